@@ -16,7 +16,7 @@ find_package(Python 3.10 COMPONENTS Interpreter Development.Module REQUIRED)
 # Pinocchio, Eigen and their dependencies come from the PyPI wheels (pin[build]) under the cmeel prefix.
 execute_process(COMMAND "${Python_EXECUTABLE}" -m cmeel cmake
                 OUTPUT_VARIABLE SCAPE_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE
-                RESULT_VARIABLE _cmeel_rc)
+                ERROR_QUIET RESULT_VARIABLE _cmeel_rc)
 if(NOT _cmeel_rc EQUAL 0)
   message(FATAL_ERROR "python -m cmeel cmake failed: install the Python dependency pin[build]==4.1.0 first")
 endif()
@@ -43,5 +43,10 @@ set_target_properties(mujoco::mujoco PROPERTIES
   IMPORTED_LOCATION "${_mujoco_lib}"
   INTERFACE_INCLUDE_DIRECTORIES "${SCAPE_MUJOCO_DIR}/include")
 message(STATUS "SCAPE: mujoco ${SCAPE_MUJOCO_VERSION} from ${SCAPE_MUJOCO_DIR}")
+
+if(SCAPE_BUILD_PYTHON AND NOT pybind11_DIR)
+  execute_process(COMMAND "${Python_EXECUTABLE}" -m pybind11 --cmakedir
+                  OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
+endif()
 
 add_subdirectory(cpp)

@@ -20,6 +20,10 @@ if(SCAPE_BUILD_PYTHON)
   set_target_properties(_core PROPERTIES
     INSTALL_RPATH "$ORIGIN/../cmeel.prefix/lib;$ORIGIN/../mujoco"
     INSTALL_RPATH_USE_LINK_PATH TRUE)
+  option(SCAPE_DEV_INPLACE "Write scape/_core*.so into the source tree (development: PYTHONPATH=.)" OFF)
+  if(SCAPE_DEV_INPLACE)
+    set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY "${PROJECT_SOURCE_DIR}/scape")
+  endif()
   install(TARGETS _core LIBRARY DESTINATION .)
   install(DIRECTORY "${PROJECT_SOURCE_DIR}/hardware" "${PROJECT_SOURCE_DIR}/sim" DESTINATION data)
 endif()
