@@ -41,7 +41,7 @@ $(STAMP): pyproject.toml | system-deps
 	$(PIP) install -q ".[test]" --no-build-isolation
 	touch $@
 
-$(BUILT): $(STAMP) $(shell find cpp scape hardware sim -type f 2>/dev/null) CMakeLists.txt
+$(BUILT): $(STAMP) $(shell find cpp scape hardware sim -type f -not -name "*.so" -not -path "*__pycache__*" 2>/dev/null) CMakeLists.txt pyproject.toml
 	$(PIP) install -q . --no-deps --no-build-isolation
 	touch $@
 
