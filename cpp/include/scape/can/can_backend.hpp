@@ -1,0 +1,207 @@
+// The hardware backend: four MIT-mode motors and the NuFingers sensor board on one CAN bus, behind
+// the ControlBackend interface of the loop, plus CanControlTask, the per-cycle work of the
+// real-time thread (poll the bus, safety checks, set-point watchdog, the shared ControlCycle,
+// telemetry for Python).
+//
+// Units: the controller works in tendon metres; motor rad = direction * tendon / Rm + zero_offset.
+// Joint angles come from the sensor board; motor angles from the MIT replies. The motors run a stiff
+// position loop (kp, kd from the motor map); the tendon springs are the passive series stiffness.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+
+#include "scape/can/can_transport.hpp"
+#include "scape/can/mit_protocol.hpp"
+#include "scape/can/sensor_board_protocol.hpp"
+#include "scape/control_backend.hpp"
+#include "scape/control_loop.hpp"
+#include "scape/realtime_loop.hpp"
+#include "scape/stiffness_controller.hpp"
+
+namespace scape::can {
+
+struct CanMotorConfig {
+  uint32_t can_id = 1;
+  MitRanges ranges{};
+  bool extended_reply = true;
+  int direction = 1;
+  double zero_offset = 0.0;            // motor rad at tendon 0
+  double tendon_per_motor_rad = 0.0285;  // Rm (m/rad)
+  double motor_min = -3.0, motor_max = 3.0;  // calibrated motor range (rad)
+  double joint_min = -1.5, joint_max = 1.5;  // joint limits of the matching joint (rad)
+  double kp = 100.0, kd = 1.0;         // MIT gains of the position loop
+  double velocity_limit = 30.0;        // rad/s
+};
+
+struct CanBackendConfig {
+  std::array<CanMotorConfig, kJoints> motors{};
+  uint32_t host_id = 0x000;
+  uint32_t joints_id = 0x010;
+  uint32_t object_id = 0x011;
+  int reply_timeout_cycles = 5;
+  int sensor_timeout_cycles = 5;
+  int startup_timeout_cycles = 500;
+  int exit_repeats = 3;                // exit-motor-mode frames per motor on a fault
+  double joint_limit_margin = 0.1;     // rad beyond the joint limits that trips a fault
+};
+
+enum class BackendState : int { kIdle = 0, kStarting = 1, kRunning = 2, kFaulted = 3, kStopped = 4 };
+
+enum class CanFault : int {
+  kNone = 0,
+  kReplyTimeout = 1,     // a motor did not answer for reply_timeout_cycles
+  kSensorTimeout = 2,    // no joint frame for sensor_timeout_cycles
+  kMotorError = 3,       // a motor reported an error code
+  kStartupTimeout = 4,   // a motor or the sensor board did not answer during start-up
+  kOutOfRange = 5,       // start-up: a motor or joint outside its calibrated range
+  kJointLimit = 6,       // a joint beyond its limit + margin while running
+  kVelocityLimit = 7,    // a motor faster than its velocity limit
+  kSendFailed = 8,       // commands could not be queued for reply_timeout_cycles cycles
+  kBusError = 9,         // bus-off or controller error reported by the driver
+  kControllerFault = 10, // the stiffness controller latched a fault
+  kSensorFault = 11,     // the sensor board flags an encoder fault
+};
+const char* to_string(CanFault fault) noexcept;
+const char* to_string(BackendState state) noexcept;
+
+struct MotorState {
+  double position = 0, velocity = 0, torque = 0, temperature = 0;
+  uint8_t error = 0;
+  bool seen = false;
+  int64_t last_reply_cycle = -1;
+  int64_t tx_time_ns = 0;       // last command (CLOCK_REALTIME)
+  bool awaiting_reply = false;
+  double latency_last_us = 0, latency_max_us = 0, latency_sum_us = 0;
+  uint64_t replies = 0, replies_lost = 0;
+};
+
+class CanBackend : public ControlBackend {
+ public:
+  CanBackend(CanTransport& transport, const CanBackendConfig& config);
+
+  // Start-up: enter motor mode on every motor, then poll them with zero-gain commands until each has
+  // answered and is inside its calibrated range (and the joints inside their limits).
+  void begin_startup(int64_t cycle) noexcept;
+  // Drains the bus and runs the per-cycle checks; call once per cycle before read()/write().
+  void poll(int64_t cycle) noexcept;
+  bool read(JointSample& sample) noexcept override;
+  bool write(const Vec4& actuator_cmd) noexcept override;
+  // Orderly stop: exit motor mode on every motor.
+  void shutdown() noexcept;
+  // Fault: exit motor mode on every motor now and for exit_repeats - 1 more cycles (see poll()).
+  void trip(CanFault fault, int motor, int detail = 0) noexcept;
+
+  BackendState state() const noexcept { return state_; }
+  CanFault fault() const noexcept { return fault_; }
+  int fault_motor() const noexcept { return fault_motor_; }
+  int fault_detail() const noexcept { return fault_detail_; }
+  const CanBackendConfig& config() const noexcept { return config_; }
+  const std::array<MotorState, kJoints>& motors() const noexcept { return motors_; }
+  const SensorJoints& joints() const noexcept { return joints_; }
+  const SensorObject& object() const noexcept { return object_; }
+  const Vec4& motor_command() const noexcept { return motor_cmd_; }
+  const Vec4& actuator_position() const noexcept { return actuator_pos_; }
+  double tendon_from_motor(int i, double motor_rad) const noexcept;
+  double motor_from_tendon(int i, double tendon_m) const noexcept;
+
+  uint64_t sensor_frames_lost() const noexcept { return sensor_lost_; }
+  uint64_t object_frames_lost() const noexcept { return object_lost_; }
+  uint64_t invalid_frames() const noexcept { return invalid_frames_; }
+  uint64_t error_frames() const noexcept { return error_frames_; }
+  uint64_t commands_clamped() const noexcept { return clamped_; }
+  uint64_t send_failures() const noexcept { return send_failures_; }
+  // Reply latency histogram: command sent -> reply received, bins of 10 us (last bin: above).
+  static constexpr int kLatencyBins = 500;
+  const std::atomic<uint64_t>* latency_histogram() const noexcept { return latency_hist_; }
+
+ private:
+  void handle(const CanFrame& frame) noexcept;
+  int motor_index(uint32_t id) const noexcept;
+  void send_special_all(MitSpecial which) noexcept;
+
+  CanTransport& transport_;
+  CanBackendConfig config_;
+  BackendState state_ = BackendState::kIdle;
+  CanFault fault_ = CanFault::kNone;
+  int fault_motor_ = -1, fault_detail_ = 0;
+  int exit_left_ = 0;
+  int64_t cycle_ = 0, startup_cycle_ = 0;
+  std::array<MotorState, kJoints> motors_{};
+  SensorJoints joints_{};
+  SensorObject object_{};
+  bool joints_seen_ = false, object_seen_ = false;
+  int64_t joints_cycle_ = -1;
+  uint64_t sensor_lost_ = 0, object_lost_ = 0, invalid_frames_ = 0, error_frames_ = 0;
+  uint64_t clamped_ = 0, send_failures_ = 0;
+  int consecutive_send_failures_ = 0;
+  Vec4 motor_cmd_ = Vec4::Zero(), actuator_pos_ = Vec4::Zero();
+  std::atomic<uint64_t> latency_hist_[kLatencyBins];
+  CanFrame rx_[64];
+};
+
+// The set-point the policy sends: task pose, stiffness, stiffness limit.
+struct Setpoint {
+  double x_d[4] = {0, 0, 0, 0};
+  double k = 1.0;
+  double k_lim = 1.0;
+};
+
+// What Python sees of the hardware loop, published once per cycle.
+struct CanTelemetry {
+  int64_t time_ns = 0;
+  uint64_t cycle = 0;
+  int state = 0, fault = 0, fault_motor = -1, fault_detail = 0;
+  double q[4] = {}, motor_position[4] = {}, motor_velocity[4] = {}, motor_torque[4] = {};
+  double motor_temperature[4] = {};
+  int motor_error[4] = {};
+  double actuator_position[4] = {}, actuator_command[4] = {}, motor_command[4] = {};
+  double x[4] = {}, x_d[4] = {}, force[4] = {};
+  double k = 0, k_lim = 0;
+  double object_angle = 0, object_force = 0;
+  bool watchdog = false;
+  double setpoint_age_s = 0;
+  uint64_t setpoints = 0, replies_lost = 0, sensor_frames_lost = 0, invalid_frames = 0;
+  uint64_t error_frames = 0, commands_clamped = 0, send_failures = 0, rx_dropped = 0;
+  double latency_last_us[4] = {}, latency_max_us[4] = {}, latency_mean_us[4] = {};
+};
+
+struct CanTaskOptions {
+  double dt = 0.002;                 // control period (s), = 1 / rate
+  double setpoint_timeout_s = 0.5;   // watchdog
+  double safe_k = 0.04;              // stiffness the watchdog falls back to (units of k_max)
+};
+
+// One cycle of the hardware loop, run by RealtimeLoop (or stepped by hand in tests).
+class CanControlTask : public CycleTask {
+ public:
+  CanControlTask(CanBackend& backend, StiffnessController& controller, CanTaskOptions options);
+
+  bool cycle(int64_t now_ns, uint64_t cycle) noexcept override;
+  void finish(int64_t now_ns) noexcept override;
+
+  // From any one thread (Python): a new set-point; lock-free.
+  void set_setpoint(const Setpoint& s) noexcept { setpoint_.store(s); }
+  CanTelemetry telemetry() const noexcept { return telemetry_.load(); }
+  uint64_t telemetry_version() const noexcept { return telemetry_.version(); }
+  CanBackend& backend() noexcept { return backend_; }
+
+ private:
+  void publish(int64_t now_ns, uint64_t cycle) noexcept;
+
+  CanBackend& backend_;
+  StiffnessController& controller_;
+  ControlCycle control_;
+  CanTaskOptions options_;
+  Seqlock<Setpoint> setpoint_;
+  Seqlock<CanTelemetry> telemetry_;
+  uint64_t setpoint_version_ = 0;
+  int64_t setpoint_time_ns_ = 0;
+  int64_t start_ns_ = 0;
+  bool watchdog_ = false;
+  bool started_ = false, running_ = false;
+  uint64_t setpoints_ = 0;
+};
+
+}  // namespace scape::can

@@ -1,0 +1,16 @@
+// A classic CAN frame as the transports and protocols exchange it (11-bit ids, up to 8 data bytes).
+#pragma once
+
+#include <cstdint>
+
+namespace scape::can {
+
+struct CanFrame {
+  uint32_t id = 0;          // 11-bit standard identifier
+  uint8_t len = 0;          // data length code, 0..8
+  uint8_t data[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  int64_t timestamp_ns = 0; // receive time (kernel timestamp where available), CLOCK_REALTIME ns
+  bool error = false;       // an error frame reported by the controller/driver (id holds the class)
+};
+
+}  // namespace scape::can

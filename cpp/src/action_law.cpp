@@ -1,0 +1,51 @@
+// The NuFingers incremental action rule (SCAPE_SPEC B.3.3 steps 1-3), with clipped accumulators.
+#include "scape/action_law.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace scape {
+
+ActionLaw::ActionLaw(double k_max) : k_max_(k_max) {
+  if (!std::isfinite(k_max) || !(k_max > 0.0))
+    throw std::invalid_argument("ActionLaw: k_max must be finite and > 0");
+  reset();
+}
+
+void ActionLaw::reset() noexcept {
+  L_ = kInitialL;
+  theta_ = 0.0;
+  k_ = k_lim_ = k_max_;
+}
+
+bool ActionLaw::apply(const double* action, int n, Vec4& x_d, double& k, double& k_lim) noexcept {
+  if (action == nullptr || (n != 2 && n != 4)) return false;
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(action[i])) return false;
+  double a[4] = {0.0, 0.0, 0.0, 0.0};
+  for (int i = 0; i < n; ++i) a[i] = std::clamp(action[i], -1.0, 1.0);
+
+  const double dl = std::clamp(a[0] / kScaleL, -kStepL, kStepL);
+  const double dtheta = std::clamp(a[1] / kScaleTheta, -kStepTheta, kStepTheta);
+  L_ = std::clamp(L_ + dl, -kLimitL, kLimitL);
+  theta_ = std::clamp(theta_ + dtheta, -kLimitTheta, kLimitTheta);
+  if (n == 4) {
+    k_lim_ = std::clamp(k_lim_ + kStiffnessRate * k_max_ * a[3], k_lim_min(), k_max_);
+    k_ = std::clamp(k_ + kStiffnessRate * k_max_ * a[2], 0.0, k_lim_);
+  } else {
+    k_ = k_lim_ = k_max_;
+  }
+  x_d = setpoint();
+  k = k_;
+  k_lim = k_lim_;
+  return true;
+}
+
+Vec4 ActionLaw::setpoint() const noexcept {
+  Vec4 x_d;
+  x_d << 0.5 * L_, theta_, 0.5 * L_, theta_;
+  return x_d;
+}
+
+}  // namespace scape

@@ -1,0 +1,380 @@
+// The hardware loop without hardware: CanBackend + CanControlTask against emulated motors on the
+// in-process loopback bus, stepped cycle by cycle; RealtimeLoop timing with a trivial task.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+#include <vector>
+
+#include "scape/can/can_backend.hpp"
+#include "scape/realtime_loop.hpp"
+
+using namespace scape;
+using namespace scape::can;
+
+namespace {
+
+const double kQ0[4] = {0.537, -1.72, -0.537, -1.72};
+constexpr double kC = 0.01575, kRm = 0.0285;
+
+// Tendon displacement of the routing T1_L = c q1L, T2_L = c (q1L + q2L), T1_R = c q1R, T2_R = c (-q1R + q2R).
+void tendons(const double q[4], double a[4]) {
+  a[0] = kC * q[0];
+  a[1] = kC * (q[0] + q[1]);
+  a[2] = kC * q[2];
+  a[3] = kC * (-q[2] + q[3]);
+}
+
+// Four MIT motors and the sensor board: a perfect position servo, joints at rest.
+struct FakeRobot {
+  std::unique_ptr<LoopbackBus::Endpoint> port;
+  CanBackendConfig config;
+  double motor[4] = {};
+  double q[4] = {};
+  bool enabled[4] = {};
+  bool silent[4] = {};
+  uint8_t error[4] = {};
+  uint8_t counter = 0;
+  std::vector<CanFrame> received;
+  int exits[4] = {};
+
+  FakeRobot(std::shared_ptr<LoopbackBus> bus, const CanBackendConfig& c) : config(c) {
+    port = bus->endpoint({1, 2, 3, 4});
+    for (int i = 0; i < 4; ++i) q[i] = kQ0[i];
+    double a[4];
+    tendons(q, a);
+    for (int i = 0; i < 4; ++i) motor[i] = a[i] / kRm;
+  }
+  void step() {
+    CanFrame in[64];
+    int n;
+    while ((n = port->receive(in, 64)) > 0) {
+      for (int k = 0; k < n; ++k) {
+        const CanFrame& f = in[k];
+        received.push_back(f);
+        const int i = static_cast<int>(f.id) - 1;
+        MitSpecial which;
+        if (is_special(f, which)) {
+          if (which == MitSpecial::kEnterMotorMode) enabled[i] = true;
+          if (which == MitSpecial::kExitMotorMode) {
+            enabled[i] = false;
+            ++exits[i];
+          }
+        } else {
+          MitCommand cmd;
+          if (decode_command(f, config.motors[i].ranges, cmd) && enabled[i] && cmd.kp > 0) motor[i] = cmd.position;
+        }
+        if (silent[i]) continue;
+        MitReply r;
+        r.motor_id = static_cast<uint8_t>(f.id);
+        r.position = motor[i];
+        r.temperature = 30;
+        r.error = error[i];
+        CanFrame out;
+        encode_reply(config.host_id, r, config.motors[i].ranges, true, out);
+        port->send(out);
+      }
+    }
+    SensorJoints s;
+    for (int i = 0; i < 4; ++i) s.q[i] = q[i];
+    s.counter = counter++ & 0xF;
+    CanFrame out;
+    encode_sensor_joints(config.joints_id, s, out);
+    port->send(out);
+  }
+  // Commands with a non-zero kp (torque applied) received so far.
+  int torque_commands() const {
+    int n = 0;
+    for (const CanFrame& f : received) {
+      MitCommand c;
+      if (decode_command(f, config.motors[f.id - 1].ranges, c) && c.kp > 0) ++n;
+    }
+    return n;
+  }
+};
+
+CanBackendConfig backend_config() {
+  CanBackendConfig c;
+  for (int i = 0; i < 4; ++i) {
+    c.motors[i].can_id = static_cast<uint32_t>(i + 1);
+    c.motors[i].joint_min = (i % 2 == 0) ? -1.5 : -2.5;
+    c.motors[i].joint_max = (i % 2 == 0) ? 1.5 : 0.0;
+  }
+  c.startup_timeout_cycles = 50;
+  return c;
+}
+
+struct Rig {
+  std::shared_ptr<LoopbackBus> bus = LoopbackBus::create();
+  CanBackendConfig config = backend_config();
+  FakeRobot robot{bus, config};
+  std::unique_ptr<LoopbackBus::Endpoint> host = bus->endpoint({0x000, 0x010, 0x011});
+  CanBackend backend{*host, config};
+  StiffnessController controller{nufingers_config(SCAPE_SOURCE_DIR "/hardware/nufingers/nufingers.urdf", 0.002)};
+  CanTaskOptions options{0.002, 0.05, 0.04};
+  CanControlTask task{backend, controller, options};
+  uint64_t cycle = 0;
+  int64_t now = 1'000'000'000;
+
+  void run(int n) {
+    for (int k = 0; k < n; ++k) {
+      task.cycle(now, cycle++);
+      robot.step();
+      now += 2'000'000;
+    }
+  }
+};
+
+}  // namespace
+
+TEST(Seqlock, StoresAndLoadsConsistently) {
+  struct Big {
+    double v[16];
+  };
+  Seqlock<Big> lock;
+  std::atomic<bool> stop{false};
+  std::thread writer([&] {
+    Big b;
+    for (int n = 0; !stop; ++n) {
+      for (double& x : b.v) x = n;
+      lock.store(b);
+    }
+  });
+  int torn = 0, reads = 0;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+  while (std::chrono::steady_clock::now() < until) {
+    Big b;
+    if (!lock.try_load(b)) continue;
+    ++reads;
+    for (double x : b.v)
+      if (x != b.v[0]) ++torn;
+  }
+  stop = true;
+  writer.join();
+  EXPECT_GT(reads, 100);
+  EXPECT_EQ(torn, 0);
+  EXPECT_GT(lock.version(), 0u);
+}
+
+TEST(RealtimeLoop, RunsAtItsRate) {
+  struct Count : CycleTask {
+    std::atomic<uint64_t> n{0};
+    std::atomic<bool> finished{false};
+    bool cycle(int64_t, uint64_t) noexcept override { return ++n < 100000; }
+    void finish(int64_t) noexcept override { finished = true; }
+  } task;
+  RealtimeOptions opt;
+  opt.rate_hz = 1000;
+  opt.realtime = false;
+  RealtimeLoop loop(task, opt);
+  loop.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  loop.request_stop();
+  loop.join();
+  EXPECT_TRUE(task.finished);
+  EXPECT_FALSE(loop.running());
+  const auto& s = loop.stats();
+  EXPECT_GT(s.cycles.load(), 150u);  // ~300 expected; loose for loaded CI machines
+  EXPECT_LT(s.cycles.load(), 320u);
+  uint64_t in_hist = 0;
+  for (const auto& b : s.period_histogram) in_hist += b.load();
+  EXPECT_EQ(in_hist + 1, s.cycles.load());
+  EXPECT_GE(s.period_min_ns.load(), 500'000);
+  EXPECT_THROW(RealtimeLoop(task, RealtimeOptions{0.0}), std::invalid_argument);
+}
+
+TEST(RealtimeLoop, TaskCanEndTheLoop) {
+  struct Three : CycleTask {
+    int n = 0;
+    bool cycle(int64_t, uint64_t) noexcept override { return ++n < 3; }
+    void finish(int64_t) noexcept override {}
+  } task;
+  RealtimeLoop loop(task, RealtimeOptions{2000.0, false});
+  loop.start();
+  loop.join();
+  EXPECT_EQ(task.n, 3);
+  EXPECT_TRUE(loop.finished());
+}
+
+TEST(CanBackend, UnitConversion) {
+  auto bus = LoopbackBus::create();
+  auto port = bus->endpoint();
+  CanBackendConfig c = backend_config();
+  c.motors[1].direction = -1;
+  c.motors[1].zero_offset = 0.5;
+  CanBackend b(*port, c);
+  EXPECT_NEAR(b.motor_from_tendon(0, 0.0285), 1.0, 1e-12);
+  EXPECT_NEAR(b.motor_from_tendon(1, 0.0285), -0.5, 1e-12);
+  for (double t : {-0.05, 0.0, 0.03}) EXPECT_NEAR(b.tendon_from_motor(1, b.motor_from_tendon(1, t)), t, 1e-12);
+}
+
+TEST(CanBackend, StartupThenRunsWithConfiguredGains) {
+  Rig rig;
+  rig.run(3);
+  EXPECT_EQ(rig.backend.state(), BackendState::kRunning);
+  for (bool e : rig.robot.enabled) EXPECT_TRUE(e);
+  rig.robot.received.clear();
+  rig.run(200);
+  ASSERT_EQ(rig.backend.state(), BackendState::kRunning) << to_string(rig.backend.fault());
+  int commands = 0;
+  for (const CanFrame& f : rig.robot.received) {
+    MitCommand c;
+    ASSERT_TRUE(decode_command(f, rig.config.motors[f.id - 1].ranges, c));
+    EXPECT_NEAR(c.kp, 100.0, 0.2);
+    EXPECT_NEAR(c.kd, 1.0, 0.002);
+    EXPECT_NEAR(c.velocity, 0.0, 0.03);
+    EXPECT_GE(c.position, -3.0 - 1e-3);
+    EXPECT_LE(c.position, 3.0 + 1e-3);
+    ++commands;
+  }
+  EXPECT_EQ(commands, 4 * 200);
+  // Holding: with no set-point the motors stay where they were.
+  const CanTelemetry t = rig.task.telemetry();
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(t.motor_command[i], rig.robot.motor[i], 0.01);
+  EXPECT_EQ(t.replies_lost, 0u);
+  EXPECT_EQ(t.sensor_frames_lost, 0u);
+}
+
+TEST(CanBackend, NoTorqueBeforeEveryMotorAnswers) {
+  Rig rig;
+  rig.robot.silent[2] = true;
+  rig.run(60);
+  EXPECT_EQ(rig.backend.state(), BackendState::kFaulted);
+  EXPECT_EQ(rig.backend.fault(), CanFault::kStartupTimeout);
+  EXPECT_EQ(rig.backend.fault_motor(), 2);
+  EXPECT_EQ(rig.robot.torque_commands(), 0);
+  for (int i = 0; i < 4; ++i) EXPECT_GE(rig.robot.exits[i], 1);
+}
+
+TEST(CanBackend, StartupRefusesAMotorOutsideItsRange) {
+  Rig rig;
+  rig.robot.motor[1] = 4.0;  // calibrated range is [-3, 3]
+  rig.run(5);
+  EXPECT_EQ(rig.backend.fault(), CanFault::kOutOfRange);
+  EXPECT_EQ(rig.backend.fault_motor(), 1);
+  EXPECT_EQ(rig.robot.torque_commands(), 0);
+}
+
+TEST(CanBackend, ReplyTimeoutExitsMotorModeOnAllMotorsWithinAFewCycles) {
+  Rig rig;
+  rig.run(20);
+  ASSERT_EQ(rig.backend.state(), BackendState::kRunning);
+  rig.robot.silent[3] = true;
+  int cycles = 0;
+  while (rig.backend.state() == BackendState::kRunning && cycles < 50) {
+    rig.run(1);
+    ++cycles;
+  }
+  EXPECT_EQ(rig.backend.fault(), CanFault::kReplyTimeout);
+  EXPECT_EQ(rig.backend.fault_motor(), 3);
+  EXPECT_LE(cycles, rig.config.reply_timeout_cycles + 2);
+  rig.run(5);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_FALSE(rig.robot.enabled[i]);
+    EXPECT_EQ(rig.robot.exits[i], rig.config.exit_repeats);
+  }
+  // No torque commands after the fault.
+  rig.robot.received.clear();
+  rig.run(10);
+  EXPECT_EQ(rig.robot.torque_commands(), 0);
+}
+
+TEST(CanBackend, MotorErrorCodeTrips) {
+  Rig rig;
+  rig.run(10);
+  rig.robot.error[0] = static_cast<uint8_t>(MitError::kOverTemperature);
+  rig.run(3);
+  EXPECT_EQ(rig.backend.fault(), CanFault::kMotorError);
+  EXPECT_EQ(rig.backend.fault_detail(), 1);
+  EXPECT_EQ(rig.task.telemetry().fault, static_cast<int>(CanFault::kMotorError));
+}
+
+TEST(CanBackend, SensorSilenceTrips) {
+  Rig rig;
+  rig.run(10);
+  // Drop the sensor board by replacing the robot's steps with motor replies only.
+  rig.robot.port.reset();
+  auto port = rig.bus->endpoint({1, 2, 3, 4});
+  for (int k = 0; k < 10 && rig.backend.state() == BackendState::kRunning; ++k) rig.task.cycle(rig.now += 2'000'000, rig.cycle++);
+  EXPECT_EQ(rig.backend.state(), BackendState::kFaulted);
+}
+
+TEST(CanBackend, SetpointStiffnessIsClampedAndWatchdogFallsBack) {
+  Rig rig;
+  rig.run(10);
+  Setpoint s;
+  const CanTelemetry t0 = rig.task.telemetry();
+  for (int i = 0; i < 4; ++i) s.x_d[i] = t0.x[i];
+  s.k = 5.0;      // above k_lim and k_max
+  s.k_lim = 3.0;  // above k_max
+  rig.task.set_setpoint(s);
+  rig.run(2);
+  CanTelemetry t = rig.task.telemetry();
+  EXPECT_LE(t.k, t.k_lim);
+  EXPECT_LE(t.k_lim, 1.0);
+  EXPECT_FALSE(t.watchdog);
+  EXPECT_EQ(t.setpoints, 1u);
+  rig.run(30);  // 60 ms > 50 ms timeout
+  t = rig.task.telemetry();
+  EXPECT_TRUE(t.watchdog);
+  EXPECT_NEAR(t.k, 0.04, 1e-12);
+  EXPECT_EQ(rig.backend.state(), BackendState::kRunning);
+  rig.task.set_setpoint(s);
+  rig.run(1);
+  EXPECT_FALSE(rig.task.telemetry().watchdog);
+}
+
+TEST(CanBackend, CommandsAreClampedToTheMotorLimits) {
+  Rig rig;
+  rig.run(10);
+  Vec4 wild = Vec4::Constant(1.0);  // 1 m of tendon = 35 rad of motor
+  ASSERT_TRUE(rig.backend.write(wild));
+  for (int i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(rig.backend.motor_command()[i], 3.0);
+  Vec4 nan = Vec4::Constant(std::nan(""));
+  ASSERT_TRUE(rig.backend.write(nan));
+  for (int i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(rig.backend.motor_command()[i], 3.0);
+  EXPECT_EQ(rig.backend.commands_clamped(), 4u);
+}
+
+TEST(CanBackend, OrderlyShutdownExitsMotorMode) {
+  Rig rig;
+  rig.run(10);
+  rig.task.finish(rig.now);
+  rig.robot.step();
+  EXPECT_EQ(rig.backend.state(), BackendState::kStopped);
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(rig.robot.enabled[i]);
+}
+
+TEST(CanBackend, RealtimeThreadEndToEnd) {
+  Rig rig;
+  std::atomic<bool> stop{false};
+  RealtimeLoop loop(rig.task, RealtimeOptions{500.0, false});
+  std::thread robot([&] {
+    while (!stop) {
+      rig.robot.step();
+      std::this_thread::sleep_for(std::chrono::microseconds(500));
+    }
+  });
+  loop.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const CanTelemetry t = rig.task.telemetry();
+  loop.request_stop();
+  loop.join();
+  stop = true;
+  robot.join();
+  EXPECT_EQ(t.state, static_cast<int>(BackendState::kRunning)) << to_string(static_cast<CanFault>(t.fault));
+  EXPECT_GT(loop.stats().cycles.load(), 50u);
+  EXPECT_EQ(rig.backend.state(), BackendState::kStopped);
+}
+
+TEST(SocketCan, ClearErrorWithoutKernelSupport) {
+  if (socketcan_available()) GTEST_SKIP() << "this kernel has SocketCAN";
+  try {
+    SocketCanTransport t("vcan0", {0});
+    FAIL() << "expected an exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("SocketCAN is not available"), std::string::npos);
+  }
+}

@@ -1,0 +1,398 @@
+"""``scape/NuFingers-v0``: two tendon-driven fingers rotate a sprung object to a goal angle.
+
+The MuJoCo model (``sim/nufingers/nufingers.xml``) is stepped by the C++ control loop
+(``scape._core.NuFingersSimulation``): per policy step (``dt`` = 0.2 s) it runs the C++
+``StiffnessController`` and ``mj_step`` at every physics step (0.002 s, 500 Hz like the robot's
+loop), the GIL released. Python only turns the policy action into a set-point (the C++ ``ActionLaw``),
+draws the uncertainties and builds the observation (``scape.envs.nufingers_observation``).
+
+See docs/nufingers_env.md for the model, the observation table, the reward and every deviation from
+the paper and from the authors' code.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from scape import _core
+from scape.envs.nufingers_observation import NuFingersObserver, observation_size
+from scape.envs.randomisation import (
+    PAPER_RANGES,
+    ObjectModelEditor,
+    ObjectParameters,
+    RandomisationRanges,
+    sample_parameters,
+)
+from scape.paths import hardware_dir, sim_dir
+
+ENV_ID = "scape/NuFingers-v0"
+ENV_VERSION = 0
+
+JOINT_NAMES = ("left_joint1", "left_joint2", "right_joint1", "right_joint2")
+ACTUATOR_NAMES = ("T1_L", "T2_L", "T1_R", "T2_R")
+OBJECT_JOINT = "object_hinge"
+TOUCH_SENSOR = "object_touch"
+
+# Uncertainties (paper A.3).
+ANGLE_NOISE = 0.02  # rad, U(-0.02, 0.02) on the observed object angle, every step
+VELOCITY_KICK = 0.5  # rad/s, U(-0.5, 0.5) added to the object's angular velocity, every grasped step
+GRASP_FORCE = 0.1  # N: "grasped" = filtered ground-truth force above this
+CONTROL_FAILURE_PROBABILITY = 0.1  # the previous action is applied instead of the new one
+
+# Goal: phi_goal = +-(7 pi/32 + U(-pi/32, pi/32)), sign equiprobable.
+GOAL_CENTRE = 7.0 * math.pi / 32.0
+GOAL_SPREAD = math.pi / 32.0
+
+# Joint angles the search for the home posture starts from (the authors' initial pose).
+_HOME_GUESS = np.array([0.537, -1.72, -0.537, -1.72])
+
+
+@dataclass(frozen=True)
+class Uncertainties:
+    """Which of the paper's uncertainties are on (A.3); all by default."""
+
+    observation_noise: bool = True
+    velocity_perturbation: bool = True
+    control_failure: bool = True
+
+    @classmethod
+    def from_arg(cls, value: bool | Mapping[str, bool] | Uncertainties) -> Uncertainties:
+        if isinstance(value, Uncertainties):
+            return value
+        if isinstance(value, bool):
+            return cls(value, value, value)
+        if isinstance(value, Mapping):
+            known = {f.name for f in fields(cls)}
+            unknown = set(value) - known
+            if unknown:
+                raise ValueError(f"unknown uncertainties {sorted(unknown)}; known: {sorted(known)}")
+            return cls(**{k: bool(v) for k, v in value.items()})
+        raise ValueError(f"uncertainties must be a bool, a mapping or Uncertainties, got {value!r}")
+
+    def as_dict(self) -> dict[str, bool]:
+        return asdict(self)
+
+
+def nufingers_reward(
+    achieved_goal: np.ndarray,
+    desired_goal: np.ndarray,
+    force_est: np.ndarray,
+    joint_motion: np.ndarray,
+    success_threshold: float,
+    force_weight: float,
+    motion_weight: float,
+) -> np.ndarray:
+    """R = r_task + r_safety, vectorised over leading dimensions.
+
+    r_task = 0 where |phi - phi_goal| < success_threshold, else -1;
+    r_safety = -force_weight ||F_est|| - motion_weight ||dq|| (F_est (..., 2) in N, dq (..., 4) in
+    rad per policy step).
+    """
+    error = np.abs(np.asarray(achieved_goal)[..., 0] - np.asarray(desired_goal)[..., 0])
+    r_task = -(error >= success_threshold).astype(np.float64)
+    r_safety = -force_weight * np.linalg.norm(force_est, axis=-1) - motion_weight * np.linalg.norm(
+        joint_motion, axis=-1
+    )
+    return r_task + r_safety
+
+
+def _controller_config(dt: float) -> Any:
+    try:
+        from scape.robot import nufingers_controller_config
+    except ImportError:
+        return _core.nufingers_config(str(hardware_dir() / "nufingers.urdf"), dt)
+    return nufingers_controller_config(dt=dt)
+
+
+class NuFingersEnv(gym.Env):
+    """Goal-conditioned NuFingers object rotation, stiffness or position control.
+
+    Args:
+        control: ``"stiffness"`` (action ``[a_l, a_theta, a_k, a_klim]``) or ``"position"``
+            (``[a_l, a_theta]``, k = k_lim = k_max).
+        uncertainties: True/False for all, or a mapping / :class:`Uncertainties` per kind.
+        domain_randomisation: randomise the object at reset (else the middle of every range).
+        randomisation_ranges: :class:`RandomisationRanges` (default: the paper's).
+        success_threshold: d in |phi - phi_goal| < d (rad); paper pi/16, authors pi/32.
+        force_weight, motion_weight: alpha (per N) and beta (per rad/step) of r_safety.
+        fragility_threshold: ground-truth force (N, filtered) at or above which the object breaks.
+        physics_timestep: MuJoCo timestep (s); physics_steps_per_control: physics steps per
+            controller cycle; policy_dt: seconds per env step. Defaults 0.002 / 1 / 0.2 (controller
+            at 500 Hz, 100 cycles per step); the authors' setting is 0.01 / 1 / 0.2 (20 steps).
+        render_mode: None or ``"rgb_array"``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+
+    def __init__(
+        self,
+        control: str = "stiffness",
+        uncertainties: bool | Mapping[str, bool] | Uncertainties = True,
+        domain_randomisation: bool = True,
+        randomisation_ranges: RandomisationRanges = PAPER_RANGES,
+        success_threshold: float = math.pi / 16.0,
+        force_weight: float = 0.4,
+        motion_weight: float = 1.0,
+        fragility_threshold: float = 4.5,
+        physics_timestep: float = 0.002,
+        physics_steps_per_control: int = 1,
+        policy_dt: float = 0.2,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (480, 640),
+    ) -> None:
+        super().__init__()
+        if control not in ("stiffness", "position"):
+            raise ValueError(f"control must be 'stiffness' or 'position', got {control!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.control = control
+        self.stiffness = control == "stiffness"
+        self.uncertainties = Uncertainties.from_arg(uncertainties)
+        self.domain_randomisation = bool(domain_randomisation)
+        self.randomisation_ranges = randomisation_ranges
+        self.success_threshold = float(success_threshold)
+        self.force_weight = float(force_weight)
+        self.motion_weight = float(motion_weight)
+        self.fragility_threshold = float(fragility_threshold)
+        self.render_mode = render_mode
+        self._render_size = render_size
+        self._renderer: mujoco.Renderer | None = None
+
+        self.model = mujoco.MjModel.from_xml_path(str(sim_dir() / "nufingers.xml"))
+        self.model.opt.timestep = float(physics_timestep)
+        self.data = mujoco.MjData(self.model)
+        control_period = physics_timestep * physics_steps_per_control
+        cycles = policy_dt / control_period
+        self.n_control_cycles = int(round(cycles))
+        if self.n_control_cycles < 1 or abs(cycles - self.n_control_cycles) > 1e-9:
+            raise ValueError(
+                f"policy_dt ({policy_dt}) must be a whole number of control periods ({control_period})"
+            )
+        self.dt = self.n_control_cycles * control_period
+
+        self._editor = ObjectModelEditor(self.model)
+        self._object_qpos = self.model.jnt_qposadr[self.model.joint(OBJECT_JOINT).id]
+        self._object_dof = self.model.jnt_dofadr[self.model.joint(OBJECT_JOINT).id]
+        self._finger_qpos = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in JOINT_NAMES])
+        self._actuators = np.array([self.model.actuator(n).id for n in ACTUATOR_NAMES])
+        gear = self.model.actuator_gear[self._actuators, 0]
+        self.motor_pulley_radius = float(1.0 / gear[0])
+
+        self.controller_config = _controller_config(control_period)
+        self.controller = _core.StiffnessController(self.controller_config)
+        self.k_max = float(self.controller_config.k_max)
+        self.action_law = _core.ActionLaw(self.k_max)
+        self.simulation = _core.NuFingersSimulation(
+            self.model,
+            self.data,
+            self.controller,
+            joint_names=list(JOINT_NAMES),
+            actuator_names=list(ACTUATOR_NAMES),
+            motor_pulley_radius=self.motor_pulley_radius,
+            physics_steps_per_cycle=int(physics_steps_per_control),
+            force_sensor=TOUCH_SENSOR,
+            force_filter_tau=float(self.controller_config.force_filter_tau),
+        )
+        self.kinematics = _core.FingerKinematics(str(self.controller_config.urdf_path))
+        self.object_centre = np.asarray(self.controller_config.object_centre, dtype=np.float64)
+        self.observer = NuFingersObserver(
+            self.kinematics,
+            self.object_centre,
+            np.asarray(self.controller_config.grasp_axes, dtype=np.float64),
+            self.k_max,
+            self.stiffness,
+        )
+        self._routing = np.asarray(self.controller_config.routing, dtype=np.float64)
+        self.home_q = self._home_posture()
+
+        n_action = 4 if self.stiffness else 2
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
+        n_obs = observation_size(self.stiffness)
+        self.observation_space = spaces.Dict(
+            {
+                "observation": spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64),
+                "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64),
+                "desired_goal": spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64),
+            }
+        )
+
+        self.goal = 0.0
+        self.object_parameters: ObjectParameters = self._editor.read()
+        self._previous_action = np.zeros(n_action)
+        self._last_obs: dict[str, np.ndarray] | None = None
+
+    # ----------------------------------------------------------------------------------- set-up
+    def _home_posture(self) -> np.ndarray:
+        """Joint angles that put both tips at the action law's initial set-point (l = L0/2, theta = 0),
+        so that an episode starts in equilibrium, with no contact and zero spring force."""
+        self.action_law.reset()
+        target = np.asarray(self.action_law.setpoint, dtype=np.float64)
+        q = _HOME_GUESS.copy()
+        for _ in range(50):
+            x = self.observer.task_position(q)
+            error = target - x
+            error[1::2] = (error[1::2] + np.pi) % (2 * np.pi) - np.pi
+            if np.max(np.abs(error)) < 1e-13:
+                break
+            tips = self.kinematics.tip_positions(q)
+            jac = self.kinematics.tip_jacobians(q)  # (2, 3, 4)
+            for f in range(2):
+                d = tips[f, :2] - self.object_centre
+                l2 = float(d @ d)
+                polar = np.array([[d[0], d[1]], [-d[1], d[0]]]) / np.array([[np.sqrt(l2)], [l2]])
+                cols = slice(2 * f, 2 * f + 2)
+                j = polar @ jac[f, :2, cols]
+                q[cols] += np.linalg.solve(j, error[2 * f : 2 * f + 2])
+        else:
+            raise RuntimeError("could not find the home posture of the fingers")
+        lower = np.asarray(self.controller_config.joint_lower)
+        upper = np.asarray(self.controller_config.joint_upper)
+        if np.any(q < lower) or np.any(q > upper):
+            raise RuntimeError(f"home posture {q} is outside the joint limits")
+        return q
+
+    def _rest_command(self, q: np.ndarray) -> np.ndarray:
+        """Motor angles (rad) at which every series spring is relaxed at joint angles q."""
+        tendon = np.concatenate([self._routing[0] @ q[0:2], self._routing[1] @ q[2:4]])
+        return tendon / self.motor_pulley_radius
+
+    # ------------------------------------------------------------------------------- Gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        rng = self.np_random
+        # Random numbers are drawn in a fixed order and number, whatever is switched on and in
+        # both control modes, so that a seed gives the same episode everywhere.
+        u_goal = rng.uniform(size=2)
+        self.goal = float((1.0 if u_goal[0] < 0.5 else -1.0) * (GOAL_CENTRE + GOAL_SPREAD * (2.0 * u_goal[1] - 1.0)))
+        self.object_parameters = sample_parameters(rng, self.randomisation_ranges, self.domain_randomisation)
+        u_noise = rng.uniform()
+        self._editor.apply(self.object_parameters)
+
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._finger_qpos] = self.home_q
+        self.data.ctrl[self._actuators] = self._rest_command(self.home_q)
+        self.controller.reset()
+        self.action_law.reset()
+        self.controller.set_setpoint(np.asarray(self.action_law.setpoint), self.k_max, self.k_max)
+        self.simulation.reset_force_filter(0.0)
+        self.simulation.reset_stats()
+        mujoco.mj_forward(self.model, self.data)
+        self.observer.reset(self.home_q)
+        self._previous_action = np.zeros(self.action_space.shape[0])
+
+        obs, info = self._observe(u_noise, control_failure=False)
+        return obs, info
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._last_obs is None:
+            raise RuntimeError("call reset() before step()")
+        action = self._check_action(action)
+        u = self.np_random.uniform(size=3)  # [control failure, angle noise, velocity kick]
+        failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
+        applied = self._previous_action if failed else action
+        self._previous_action = applied
+        law_action = applied if self.stiffness else np.concatenate([applied, np.zeros(2)])
+        x_d, k, k_lim = self.action_law.apply(law_action)
+        if self.uncertainties.velocity_perturbation and self.simulation.force_true > GRASP_FORCE:
+            self.data.qvel[self._object_dof] += VELOCITY_KICK * (2.0 * u[2] - 1.0)
+        self.simulation.step(x_d, k, k_lim, self.n_control_cycles)
+
+        obs, info = self._observe(u[1], control_failure=failed)
+        reward = float(
+            nufingers_reward(
+                obs["achieved_goal"], obs["desired_goal"], info["force_est"], info["joint_motion"],
+                self.success_threshold, self.force_weight, self.motion_weight,
+            )
+        )
+        return obs, reward, False, False, info
+
+    def compute_reward(
+        self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Mapping[str, Any] | Any
+    ) -> np.ndarray | float:
+        """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 2),
+        ``joint_motion`` (..., 4)), or a sequence of per-step info dicts."""
+        if isinstance(info, Mapping):
+            force, motion = np.asarray(info["force_est"]), np.asarray(info["joint_motion"])
+        else:
+            infos = list(np.asarray(info, dtype=object).reshape(-1))
+            force = np.stack([np.asarray(i["force_est"]) for i in infos]).reshape(*np.shape(info), 2)
+            motion = np.stack([np.asarray(i["joint_motion"]) for i in infos]).reshape(*np.shape(info), 4)
+        reward = nufingers_reward(
+            achieved_goal, desired_goal, force, motion, self.success_threshold, self.force_weight,
+            self.motion_weight,
+        )
+        return float(reward) if np.ndim(reward) == 0 else reward
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            height, width = self._render_size
+            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+        self._renderer.update_scene(self.data, camera="top")
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ---------------------------------------------------------------------------- internals
+    def _check_action(self, action: Any) -> np.ndarray:
+        n = self.action_space.shape[0]
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"action must be an array of {n} numbers, got {action!r}") from error
+        if a.shape != (n,):
+            raise ValueError(f"action must have shape ({n},) in control={self.control!r}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a}")
+        return np.clip(a, -1.0, 1.0)
+
+    @property
+    def object_angle(self) -> float:
+        return float(self.data.qpos[self._object_qpos])
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        return self.data.qpos[self._finger_qpos].copy()
+
+    def _observe(self, u_noise: float, control_failure: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        phi_true = self.object_angle
+        noise = ANGLE_NOISE * (2.0 * u_noise - 1.0) if self.uncertainties.observation_noise else 0.0
+        phi = phi_true + noise
+        force = np.asarray(self.controller.force_estimate, dtype=np.float64)
+        k, k_lim = float(self.controller.k), float(self.controller.k_lim)
+        vector, motion = self.observer.observe(self.joint_angles, phi, self.goal, force, k, k_lim)
+        obs = {
+            "observation": vector,
+            "achieved_goal": np.array([phi]),
+            "desired_goal": np.array([self.goal]),
+        }
+        force_true = float(self.simulation.force_true)
+        force_peak = max(float(self.simulation.force_true_peak), force_true)
+        info = {
+            "is_success": bool(abs(phi - self.goal) < self.success_threshold),
+            "is_safe": bool(force_peak < self.fragility_threshold),
+            "force_est": force[[0, 2]].copy(),
+            "force_true": force_true,
+            "force_true_peak": force_peak,
+            "joint_motion": motion,
+            "k": k,
+            "k_lim": k_lim,
+            "k_max": self.k_max,
+            "object_angle": phi_true,
+            "control_failure": bool(control_failure),
+        }
+        self._last_obs = obs
+        return {key: value.copy() for key, value in obs.items()}, info

@@ -1,0 +1,217 @@
+"""DDPG with behaviour cloning from demonstrations (Nair et al. 2018), as SCAPE trains it.
+
+One gradient step (``DDPGBC.update``) on a batch whose last ``n_bc`` rows are the cloning half
+(demonstrations, or the agent's own replay once the imitation regulator has switched; the trainer
+decides which, this module only sees rows):
+
+  critic   y = clip(r + gamma * Q'(s', pi'(s')), -1 / (1 - gamma), 0)        (no terminal mask)
+           L_Q = mean (y - Q(s, a))^2                                        over the whole batch
+  actor    L_pi = -w_q * mean Q(s, pi(s)) + w_q * l2 * mean pi(s)^2          over the whole batch
+                  + w_bc * SUM_{j in cloning half} 1[Q(s_j, a_j) > Q(s_j, pi(s_j))] ||pi(s_j) - a_j||^2
+
+with w_q = 0.001, l2 = 1, w_bc = 0.01 when cloning, and w_q = 1 without demonstrations. The indicator
+is the Q-filter; with ``q_filter=False`` every cloning row is cloned. Both gradients are taken with
+the critic as it was before this step (as the reference implementation computes them in one graph),
+then both Adam steps are applied. Target networks follow with polyak 0.95 once per cycle
+(``update_targets``).
+
+Optionally a frozen base policy supplies the first action entries (the hybrid baseline's stage 2:
+the position part comes from the stage-1 policy, the actor here learns only the stiffness part).
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from scape.learner.networks import Actor, Critic
+from scape.learner.normalizer import Normalizer
+
+
+@dataclass
+class AgentConfig:
+    obs_dim: int
+    goal_dim: int
+    action_dim: int
+    T: int
+    hidden: int = 256
+    layers: int = 3
+    lr_actor: float = 1e-3
+    lr_critic: float = 1e-3
+    polyak: float = 0.95
+    action_l2: float = 1.0
+    q_weight: float = 0.001      # weight of -mean Q in the actor loss (1.0 without demos)
+    bc_weight: float = 0.01      # weight of the summed cloning error
+    q_filter: bool = True
+    norm_clip: float = 5.0
+    norm_std_floor: float = 0.01
+    input_clip: float = 200.0
+    base_action_dim: int = 0     # >0: the first entries come from a frozen base policy (hybrid)
+    base_obs_dim: int = 0        # the base policy sees observation[..., :base_obs_dim]
+
+    @property
+    def gamma(self) -> float:
+        return 1.0 - 1.0 / self.T
+
+    @property
+    def clip_return(self) -> float:
+        return 1.0 / (1.0 - self.gamma)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _adam(params, lr: float) -> torch.optim.Adam:
+    """Adam (beta 0.9 / 0.999, eps 1e-8); the fused kernel where this torch has it (same maths)."""
+    try:
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return torch.optim.Adam(params, lr=lr, foreach=True)
+
+
+class DDPGBC:
+    def __init__(self, config: AgentConfig, base_policy: torch.jit.ScriptModule | None = None):
+        self.cfg = c = config
+        n_in = c.obs_dim + c.goal_dim
+        self.own_action_dim = c.action_dim - c.base_action_dim
+        if c.base_action_dim and base_policy is None:
+            raise ValueError("base_action_dim > 0 needs a base policy")
+        self.base_policy = base_policy
+        self.actor = Actor(n_in, self.own_action_dim, c.hidden, c.layers)
+        self.critic = Critic(n_in, c.action_dim, c.hidden, c.layers)
+        self.actor_target = copy.deepcopy(self.actor)
+        self.critic_target = copy.deepcopy(self.critic)
+        for p in list(self.actor_target.parameters()) + list(self.critic_target.parameters()):
+            p.requires_grad_(False)
+        self.actor_params = list(self.actor.parameters())
+        self.critic_params = list(self.critic.parameters())
+        self.actor_opt = _adam(self.actor_params, c.lr_actor)
+        self.critic_opt = _adam(self.critic_params, c.lr_critic)
+        self.o_norm = Normalizer(c.obs_dim, c.norm_clip, c.norm_std_floor, c.input_clip)
+        self.g_norm = Normalizer(c.goal_dim, c.norm_clip, c.norm_std_floor, c.input_clip)
+        self._reset_stats()
+
+    # -- policy ----------------------------------------------------------------------------
+    def inputs(self, o: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.o_norm.normalize(o), self.g_norm.normalize(g)], dim=-1)
+
+    def _full_action(self, actor: nn.Module, x: torch.Tensor, o: torch.Tensor,
+                     g: torch.Tensor) -> torch.Tensor:
+        own = actor(x)
+        if self.base_policy is None:
+            return own
+        with torch.no_grad():
+            base = self.base_policy(o[..., : self.cfg.base_obs_dim], g)
+        return torch.cat([base, own], dim=-1)
+
+    def policy(self, o: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
+        """Deterministic action for raw observation / goal tensors (no gradient)."""
+        with torch.no_grad():
+            return self._full_action(self.actor, self.inputs(o, g), o, g)
+
+    def act(self, o: np.ndarray, g: np.ndarray, rng: np.random.Generator, noise_eps: float = 0.0,
+            random_eps: float = 0.0) -> np.ndarray:
+        """One action for one raw observation: Gaussian noise, clipping, then epsilon-random."""
+        o_t = torch.from_numpy(np.asarray(o, np.float32)).unsqueeze(0)
+        g_t = torch.from_numpy(np.asarray(g, np.float32)).unsqueeze(0)
+        u = self.policy(o_t, g_t)[0].numpy().astype(np.float64)
+        if noise_eps > 0.0 or random_eps > 0.0:
+            nb = self.cfg.base_action_dim  # the frozen base part is not explored
+            own = u[nb:]
+            own = np.clip(own + noise_eps * rng.standard_normal(own.shape), -1.0, 1.0)
+            if rng.random() < random_eps:
+                own = rng.uniform(-1.0, 1.0, own.shape)
+            u[nb:] = own
+        return u
+
+    # -- learning --------------------------------------------------------------------------
+    def _reset_stats(self) -> None:
+        self._stats = torch.zeros(5, dtype=torch.float64)  # q_pi, critic loss, actor loss, bc pass, n
+        self._n_bc_rows = 0
+
+    def pop_stats(self) -> dict:
+        s = self._stats
+        n = max(float(s[4]), 1.0)
+        out = {"mean_q": float(s[0]) / n, "critic_loss": float(s[1]) / n,
+               "actor_loss": float(s[2]) / n,
+               "bc_filter_pass": float(s[3]) / max(self._n_bc_rows, 1) if self._n_bc_rows else float("nan")}
+        self._reset_stats()
+        return out
+
+    def update(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
+               r: torch.Tensor, n_bc: int = 0) -> None:
+        c = self.cfg
+        x = self.inputs(o, g)
+        x2 = self.inputs(o2, g)
+
+        # critic target
+        with torch.no_grad():
+            a2 = self._full_action(self.actor_target, x2, o2, g)
+            q2 = self.critic_target(x2, a2).squeeze(-1)
+            y = (r + c.gamma * q2).clamp_(-c.clip_return, 0.0)
+
+        q = self.critic(x, u).squeeze(-1)
+        critic_loss = (y - q).square().mean()
+        self.critic_opt.zero_grad(set_to_none=True)
+        critic_loss.backward()
+
+        # actor, through the critic as it was before this step (input gradients only)
+        own = self.actor(x)
+        pi = own if self.base_policy is None else torch.cat(
+            [self.base_policy(o[..., : c.base_obs_dim], g).detach(), own], dim=-1)
+        q_pi = self.critic(x, pi).squeeze(-1)
+        actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
+        n_pass = 0.0
+        if n_bc > 0:
+            actor_loss = actor_loss + c.bc_weight * self.cloning_loss(
+                pi[-n_bc:], u[-n_bc:], q[-n_bc:].detach(), q_pi[-n_bc:].detach())
+            n_pass = float(self._last_pass)
+            self._n_bc_rows += n_bc
+        grads = torch.autograd.grad(actor_loss, self.actor_params)
+        for p, grad in zip(self.actor_params, grads):
+            p.grad = grad
+
+        self.critic_opt.step()
+        self.actor_opt.step()
+
+        with torch.no_grad():
+            self._stats += torch.tensor([float(q_pi.detach().mean()), float(critic_loss),
+                                         float(actor_loss), n_pass, 1.0], dtype=torch.float64)
+
+    def cloning_loss(self, pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor,
+                     q_pi: torch.Tensor) -> torch.Tensor:
+        """Summed squared cloning error; with the Q-filter only where Q(s, a_demo) > Q(s, pi(s))."""
+        error = (pi - a_demo).square().sum(dim=-1)
+        if self.cfg.q_filter:
+            keep = (q_demo > q_pi).to(error.dtype)
+            self._last_pass = keep.sum()
+            return (error * keep).sum()
+        self._last_pass = float(error.shape[0])
+        return error.sum()
+
+    def update_targets(self) -> None:
+        w = 1.0 - self.cfg.polyak
+        with torch.no_grad():
+            torch._foreach_lerp_(list(self.actor_target.parameters()), self.actor_params, w)
+            torch._foreach_lerp_(list(self.critic_target.parameters()), self.critic_params, w)
+
+    # -- checkpoint ------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+                "actor_target": self.actor_target.state_dict(),
+                "critic_target": self.critic_target.state_dict(),
+                "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
+                "o_norm": self.o_norm.state_dict(), "g_norm": self.g_norm.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.o_norm.load_state_dict(state["o_norm"])
+        self.g_norm.load_state_dict(state["g_norm"])

@@ -1,0 +1,81 @@
+"""TorchScript export of a trained policy.
+
+``policy.pt`` holds ``forward(observation, desired_goal) -> action``: raw env observation and goal in,
+raw action in [-1, 1] out; input clipping (+-200), normalisation with the trainer's running
+statistics (clip +-5) and the tanh actor inside. It accepts one observation (obs_dim,) or a batch
+(..., obs_dim). The string attribute ``metadata_json`` describes it (env id and version, control
+mode, method, dimensions and layouts, k_max). Load it with ``torch.jit.load`` alone.
+"""
+
+import copy
+import io
+import json
+import os
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from scape.learner.ddpg_bc import DDPGBC
+
+
+class _Policy(nn.Module):
+    metadata_json: str
+
+    def __init__(self, agent: DDPGBC, metadata_json: str):
+        super().__init__()
+        self.body = copy.deepcopy(agent.actor.body).eval()
+        for p in self.body.parameters():
+            p.requires_grad_(False)
+        self.register_buffer("o_mean", agent.o_norm.mean_t.clone())
+        self.register_buffer("o_std", agent.o_norm.std_t.clone())
+        self.register_buffer("g_mean", agent.g_norm.mean_t.clone())
+        self.register_buffer("g_std", agent.g_norm.std_t.clone())
+        self.input_clip = float(agent.o_norm.input_clip)
+        self.clip_range = float(agent.o_norm.clip_range)
+        self.metadata_json = metadata_json
+
+    def own(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
+        o = observation.to(torch.float32).clamp(-self.input_clip, self.input_clip)
+        g = desired_goal.to(torch.float32).clamp(-self.input_clip, self.input_clip)
+        o = ((o - self.o_mean) / self.o_std).clamp(-self.clip_range, self.clip_range)
+        g = ((g - self.g_mean) / self.g_std).clamp(-self.clip_range, self.clip_range)
+        return torch.tanh(self.body(torch.cat([o, g], dim=-1)))
+
+    def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
+        return self.own(observation, desired_goal).clamp(-1.0, 1.0)
+
+
+class _ComposedPolicy(_Policy):
+    """Hybrid stage 2: the frozen stage-1 policy gives the first action entries."""
+
+    def __init__(self, agent: DDPGBC, metadata_json: str):
+        super().__init__(agent, metadata_json)
+        self.base = agent.base_policy
+        self.base_obs_dim = int(agent.cfg.base_obs_dim)
+
+    def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
+        base = self.base(observation[..., : self.base_obs_dim], desired_goal)
+        return torch.cat([base, self.own(observation, desired_goal)], dim=-1).clamp(-1.0, 1.0)
+
+
+def script_policy(agent: DDPGBC, metadata: dict) -> torch.jit.ScriptModule:
+    meta = json.dumps(metadata, sort_keys=True)
+    module = _ComposedPolicy(agent, meta) if agent.base_policy is not None else _Policy(agent, meta)
+    return torch.jit.script(module.eval())
+
+
+def export_policy(agent: DDPGBC, metadata: dict, path: str | os.PathLike) -> None:
+    """Write the TorchScript policy atomically (temporary file, then rename)."""
+    scripted = script_policy(agent, metadata)
+    buffer = io.BytesIO()
+    torch.jit.save(scripted, buffer)
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(buffer.getvalue())
+    os.replace(tmp, path)
+
+
+def load_policy(path: str | os.PathLike) -> tuple[torch.jit.ScriptModule, dict]:
+    module = torch.jit.load(str(path), map_location="cpu")
+    return module, json.loads(module.metadata_json)

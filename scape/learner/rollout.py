@@ -1,0 +1,137 @@
+"""Episodes and the paper's success metrics.
+
+- task success    = ``is_success`` at the last step (kinematic goal reached)
+- safety success  = fraction of the episode's steps with ``is_safe`` (ground-truth force below the
+                    fragility threshold)
+- overall success = ``is_success`` at the last step **and** ``is_safe`` at every step
+
+Every episode runs the full T steps (the env never terminates; the time limit truncates) and all T
+transitions are stored (the reference code drops the last one; keeping it loses nothing because
+targets bootstrap without a terminal mask).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+_SKIP_INFO = {"TimeLimit.truncated", "episode", "terminal_observation", "final_observation",
+              "final_info"}
+
+
+def _numeric(value) -> np.ndarray | None:
+    try:
+        arr = np.asarray(value, dtype=np.float32)
+    except (TypeError, ValueError):
+        return None
+    return arr if arr.dtype.kind == "f" else None
+
+
+def info_shapes(info: dict) -> dict:
+    """Shapes of the numeric per-step info entries that the buffer keeps for compute_reward."""
+    shapes = {}
+    for key, value in info.items():
+        if key in _SKIP_INFO or key.startswith("_"):
+            continue
+        arr = _numeric(value)
+        if arr is not None:
+            shapes[key] = arr.shape
+    return shapes
+
+
+class _KeyRecorder(dict):
+    def __getitem__(self, key):
+        self.used.add(key)
+        return super().__getitem__(key)
+
+    def get(self, key, default=None):
+        self.used.add(key)
+        return super().get(key, default)
+
+
+def reward_info_shapes(reward_fn, achieved_goal, desired_goal, info: dict) -> dict:
+    """The numeric info entries that ``compute_reward`` reads (name -> per-step shape).
+
+    Found by calling it once on a batch of one with a dict that records the keys read; only these
+    entries are stored per transition and required of demonstrations.
+    """
+    shapes = info_shapes(info)
+    probe = _KeyRecorder({k: np.asarray(info[k], np.float32).reshape((1,) + s)
+                          for k, s in shapes.items()})
+    probe.used = set()
+    reward_fn(np.asarray(achieved_goal, np.float32)[None], np.asarray(desired_goal, np.float32)[None],
+              probe)
+    return {k: shapes[k] for k in sorted(probe.used) if k in shapes}
+
+
+def _mean_abs(values: list) -> float:
+    if not values:
+        return float("nan")
+    return float(np.mean(np.abs(np.asarray(values, np.float64))))
+
+
+def run_episode(env, policy: Callable[[np.ndarray, np.ndarray], np.ndarray], T: int,
+                seed: int | None = None, keys: dict | None = None) -> tuple[dict, dict]:
+    """One episode with ``policy(observation, desired_goal) -> action``.
+
+    Returns (episode arrays for the buffer, metrics). ``keys`` are the info entries to record
+    (name -> shape); by default those of the first step.
+    """
+    obs, _ = env.reset(seed=seed)
+    o = [np.asarray(obs["observation"], np.float32)]
+    ag = [np.asarray(obs["achieved_goal"], np.float32)]
+    g, u = [], []
+    infos: dict[str, list] = {}
+    success = False
+    safe_steps = 0
+    force_est, force_true, k, k_lim = [], [], [], []
+    for t in range(T):
+        goal = np.asarray(obs["desired_goal"], np.float32)
+        action = np.asarray(policy(o[-1], goal), np.float32)
+        obs, _, terminated, truncated, info = env.step(action)
+        if keys is None:
+            keys = info_shapes(info)
+        for key, shape in keys.items():
+            infos.setdefault(key, []).append(np.asarray(info[key], np.float32).reshape(shape))
+        o.append(np.asarray(obs["observation"], np.float32))
+        ag.append(np.asarray(obs["achieved_goal"], np.float32))
+        g.append(goal)
+        u.append(action)
+        success = bool(info.get("is_success", False))
+        safe_steps += bool(info.get("is_safe", True))
+        for name, store in (("force_est", force_est), ("force_true", force_true), ("k", k),
+                            ("k_lim", k_lim)):
+            if name in info:
+                store.append(np.asarray(info[name], np.float64).ravel())
+        if (terminated or truncated) and t < T - 1:
+            raise RuntimeError(f"the env ended the episode after {t + 1} of {T} steps")
+    episode = {"observation": np.stack(o), "achieved_goal": np.stack(ag),
+               "desired_goal": np.stack(g), "action": np.stack(u),
+               "info": {key: np.stack(v) for key, v in infos.items()}}
+    safety = safe_steps / T
+    metrics = {"task_success": float(success), "safety_success": safety,
+               "overall_success": float(success and safe_steps == T),
+               "mean_force_est": _mean_abs(force_est), "mean_force_true": _mean_abs(force_true),
+               "mean_k": float(np.mean(k)) if k else float("nan"),
+               "mean_k_lim": float(np.mean(k_lim)) if k_lim else float("nan")}
+    return episode, metrics
+
+
+def mean_metrics(rows: list[dict], prefix: str = "") -> dict:
+    keys = rows[0].keys() if rows else []
+    out = {}
+    for key in keys:
+        vals = np.asarray([r[key] for r in rows], np.float64)
+        out[prefix + key] = float(np.nanmean(vals)) if np.isfinite(vals).any() else float("nan")
+    return out
+
+
+def wilson_interval(successes: float, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (95 % by default)."""
+    if n <= 0:
+        return (float("nan"), float("nan"))
+    p = successes / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))

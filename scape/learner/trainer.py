@@ -1,0 +1,471 @@
+"""The training loop: epochs x cycles, the imitation regulator, metrics, checkpoints, resume.
+
+One epoch = ``cycles`` x (1 exploration episode, ``batches`` gradient steps, 1 target update), then
+``test_episodes`` deterministic evaluation episodes (the reference schedule: 20 x (1, 40, 1) + 10).
+Each gradient step draws 256 samples: 128 from the agent's replay and 128 for the cloning term. The
+**imitation regulator** (``_cloning_source``) decides where the cloning half comes from: the demo
+buffer while the latest evaluation overall success is below SR_ref, the agent's own replay
+(self-imitation) once it has reached SR_ref; the switch is irreversible, logged to ``events.log``,
+the progress output and the ``regulator_source`` column.
+
+The run directory holds ``config.json``, ``metrics.csv`` (one row per epoch), TensorBoard events,
+``checkpoint.pt`` (written atomically every epoch; tensors and plain containers only, so it loads
+with ``torch.load(weights_only=True)``; RNG states included, so ``--resume`` continues exactly) and
+``policy.pt`` (TorchScript, see ``export``).
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from scape.learner.ddpg_bc import DDPGBC, AgentConfig
+from scape.learner.demo_data import DemoError, augment_to_stiffness, load_demos
+from scape.learner.export import export_policy
+from scape.learner.her_replay import EpisodeBuffer
+from scape.learner.presets import ENVS, METHODS, EnvSpec, Method, Stage
+from scape.learner.rollout import mean_metrics, reward_info_shapes, run_episode
+
+CHECKPOINT_FORMAT = "scape-learner-checkpoint-1"
+
+METRIC_COLUMNS = [
+    "epoch", "stage", "env_steps", "wall_time_s",
+    "eval_task_success", "eval_safety_success", "eval_overall_success",
+    "explore_task_success", "explore_safety_success", "explore_overall_success",
+    "mean_q", "critic_loss", "actor_loss", "bc_filter_pass",
+    "mean_force_est", "mean_force_true", "mean_k", "mean_k_lim",
+    "explore_mean_force_true", "regulator_source", "grad_steps_per_s", "env_steps_per_s",
+]
+
+
+class TrainError(Exception):
+    """A problem with the user's input (unknown env or method, bad files): one-line message."""
+
+
+@dataclass
+class TrainConfig:
+    env: str = "nufingers"
+    method: str = "scape"
+    seed: int = 0
+    steps: int = 100_000            # exploration env steps per stage (epochs = steps // (cycles*T))
+    epochs: int = 0                 # > 0 overrides steps
+    cycles: int = 20
+    batches: int = 40
+    test_episodes: int = 10
+    batch_size: int = 256
+    demo_batch: int = 128
+    n_demos: int = 25
+    demos: str = ""                 # demonstration file; made there when absent
+    buffer_size: int = 1_000_000
+    replay_k: int = 4
+    threads: int = 2
+    device: str = "cpu"
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainConfig":
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in names})
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise TrainError(f"no checkpoint at {path}; start a new run without --resume")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # noqa: BLE001 - corrupt or foreign file
+        raise TrainError(f"checkpoint {path} is unreadable ({type(error).__name__}); "
+                         "delete it and start a new run") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise TrainError(f"{path} is not a SCAPE learner checkpoint")
+    return state
+
+
+def _episode_length(env, spec: EnvSpec) -> int:
+    if env.spec is not None and env.spec.max_episode_steps:
+        return int(env.spec.max_episode_steps)
+    wrapper = env
+    while wrapper is not None:
+        steps = getattr(wrapper, "_max_episode_steps", None)
+        if steps:
+            return int(steps)
+        wrapper = getattr(wrapper, "env", None)
+    if "T" in spec.extra:
+        return int(spec.extra["T"])
+    raise TrainError(f"env '{spec.name}' has no time limit; the learner needs fixed-length episodes")
+
+
+class Trainer:
+    def __init__(self, run_dir: str | os.PathLike, config: TrainConfig, progress: bool = True,
+                 resume: bool = False):
+        self.run_dir = Path(run_dir)
+        self.cfg = config
+        self.progress = progress
+        if config.env not in ENVS:
+            raise TrainError(f"unknown env '{config.env}'; choose one of: {', '.join(sorted(ENVS))}")
+        if config.method not in METHODS:
+            raise TrainError(f"unknown method '{config.method}'; choose one of: "
+                             f"{', '.join(METHODS)}")
+        if config.device != "cpu" and not (config.device.startswith("cuda") and torch.cuda.is_available()):
+            raise TrainError(f"device '{config.device}' is not available; use --device cpu")
+        self.spec: EnvSpec = ENVS[config.env]
+        self.method: Method = METHODS[config.method]
+        torch.set_num_threads(max(1, int(config.threads)))
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.ckpt_path = self.run_dir / "checkpoint.pt"
+        self._resume_state = load_checkpoint(self.ckpt_path) if resume else None
+        if not resume and self.ckpt_path.exists():
+            raise TrainError(f"{self.run_dir} already holds a run; use --resume or another --out")
+
+        self.rng = np.random.default_rng(config.seed)
+        torch.manual_seed(config.seed)
+        self.stage_index = 0
+        self.epoch_in_stage = 0
+        self.epoch = 0
+        self.env_steps = 0
+        self.wall_time = 0.0
+        self.regulator_source = "demo"
+        self.latest_eval_overall = 0.0
+        if self._resume_state is not None:
+            s = self._resume_state
+            self.stage_index, self.epoch_in_stage = int(s["stage"]), int(s["epoch_in_stage"])
+            self.epoch, self.env_steps = int(s["epoch"]), int(s["env_steps"])
+            self.wall_time = float(s["wall_time_s"])
+            self.regulator_source = str(s["regulator_source"])
+            self.latest_eval_overall = float(s["latest_eval_overall"])
+        else:
+            (self.run_dir / "config.json").write_text(json.dumps(
+                {"train": asdict(config), "method": self.method.to_dict(),
+                 "env": {"name": self.spec.name, "gym_id": self.spec.gym_id,
+                         "sr_ref": self.spec.sr_ref}}, indent=2))
+
+    # -- stage setup -----------------------------------------------------------------------
+    @property
+    def stage(self) -> Stage:
+        return self.method.stages[self.stage_index]
+
+    def _setup_stage(self) -> None:
+        stage, cfg = self.stage, self.cfg
+        try:
+            self.env = self.spec.make(stage.control, stage.force_penalty)
+        except (ImportError, ModuleNotFoundError) as error:
+            raise TrainError(f"env '{self.spec.name}' is not available ({error})") from None
+        except NotImplementedError as error:
+            raise TrainError(str(error)) from None
+        self.reward_fn = self.env.unwrapped.compute_reward
+        self.T = _episode_length(self.env, self.spec)
+        obs, _ = self.env.reset(seed=cfg.seed)
+        obs2, _, _, _, info = self.env.step(np.zeros(self.env.action_space.shape, np.float32))
+        self.info_shapes = reward_info_shapes(self.reward_fn, obs2["achieved_goal"],
+                                              obs2["desired_goal"], info)
+        self.k_max = float(np.asarray(info.get("k_max", self.spec.k_max)))
+        obs_dim = obs["observation"].shape[-1]
+        goal_dim = obs["desired_goal"].shape[-1]
+        action_dim = self.env.action_space.shape[-1]
+        self.future_p = 1.0 - 1.0 / (1.0 + cfg.replay_k)
+        self.epochs_per_stage = cfg.epochs if cfg.epochs > 0 else max(
+            1, cfg.steps // (cfg.cycles * self.T))
+
+        base = None
+        base_action_dim = base_obs_dim = 0
+        if stage.frozen_base:
+            base_path = self.run_dir / f"stage{self.stage_index}_policy.pt"
+            base = torch.jit.load(str(base_path))
+            meta = json.loads(base.metadata_json)
+            base_action_dim, base_obs_dim = int(meta["action_dim"]), int(meta["obs_dim"])
+            if base_obs_dim != obs_dim - 2 or base_action_dim != action_dim - 2:
+                raise TrainError("the stage-1 policy does not fit the stiffness env's layout")
+        acfg = AgentConfig(obs_dim=obs_dim, goal_dim=goal_dim, action_dim=action_dim, T=self.T,
+                           q_weight=0.001 if stage.uses_demos else 1.0,
+                           q_filter=stage.q_filter, base_action_dim=base_action_dim,
+                           base_obs_dim=base_obs_dim)
+        self.agent = DDPGBC(acfg, base_policy=base)
+        self.buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, cfg.buffer_size,
+                                    self.info_shapes)
+        self.demo_buffer = None
+        resume = self._resume_state is not None and int(self._resume_state["stage"]) == self.stage_index
+        if stage.uses_demos:
+            n = cfg.n_demos
+            self.demo_buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, n * self.T,
+                                             self.info_shapes)
+            if not resume:
+                self._load_demos(obs_dim, action_dim)
+        if not stage.uses_demos:
+            self.regulator_source = "none"
+        elif not resume:
+            self.regulator_source = "demo"
+            self.latest_eval_overall = 0.0
+        if resume:
+            s = self._resume_state
+            self.agent.load_state_dict(s["agent"])
+            self.buffer.load_state_dict(s["buffer"])
+            if self.demo_buffer is not None:
+                self.demo_buffer.load_state_dict(s["demo_buffer"])
+            self.rng.bit_generator.state = s["rng"]
+            torch.set_rng_state(s["torch_rng"])
+            self._resume_state = None
+        self.metadata = self._metadata(obs_dim, goal_dim, action_dim)
+
+    def _demo_path(self) -> Path:
+        if self.cfg.demos:
+            return Path(self.cfg.demos)
+        return Path("demos") / f"{self.spec.name}_position.npz"
+
+    def _load_demos(self, obs_dim: int, action_dim: int) -> None:
+        path = self._demo_path()
+        if not path.exists():
+            if self.spec.make_demos is None:
+                raise TrainError(f"demonstrations {path} not found and env '{self.spec.name}' "
+                                 "cannot make them")
+            self._say(f"making {self.cfg.n_demos} demonstrations into {path}")
+            path.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                self.spec.make_demos(self.cfg.n_demos, self.cfg.seed, str(path))
+            except DemoError as error:
+                raise TrainError(str(error)) from None
+        try:
+            demos = load_demos(path)
+        except DemoError as error:
+            raise TrainError(str(error)) from None
+        already = demos["metadata"].get("control") == "stiffness"
+        if self.stage.demos == "augmented" and not already:
+            demos = augment_to_stiffness(demos, self.k_max)          # the paper's augmentation
+        if demos["observation"].shape[-1] != obs_dim or demos["action"].shape[-1] != action_dim:
+            raise TrainError(
+                f"demonstrations {path} have obs/action dims {demos['observation'].shape[-1]}/"
+                f"{demos['action'].shape[-1]}, the env needs {obs_dim}/{action_dim}: wrong env or "
+                "control mode")
+        if demos["action"].shape[1] != self.T:
+            raise TrainError(f"demonstrations {path} have {demos['action'].shape[1]} steps per "
+                             f"episode, the env {self.T}")
+        missing = set(self.info_shapes) - set(demos["info"])
+        if missing:
+            raise TrainError(f"demonstrations {path} lack per-step info {sorted(missing)} that "
+                             "the reward needs; remake them")
+        demos["info"] = {k: demos["info"][k].reshape(demos["action"].shape[:2] + shape)
+                         for k, shape in self.info_shapes.items()}
+        n = min(len(demos["observation"]), self.cfg.n_demos)
+        sel = {k: demos[k][:n] for k in ("observation", "achieved_goal", "desired_goal", "action")}
+        sel["info"] = {k: v[:n] for k, v in demos["info"].items()}
+        self.demo_buffer.store_many(sel)
+        for j in range(n):                                            # normalisers see the demos
+            self._update_normalizers({k: sel[k][j] for k in ("observation", "achieved_goal",
+                                                             "desired_goal")})
+
+    def _metadata(self, obs_dim: int, goal_dim: int, action_dim: int) -> dict:
+        import scape
+
+        env = self.env.unwrapped
+
+        def layout(*names, default):
+            for name in names:
+                value = getattr(env, name, None)
+                if value is not None:
+                    return list(value)
+            return default
+
+        return {"env": self.spec.name, "env_id": self.spec.gym_id, "env_version": self.spec.version,
+                "scape_version": getattr(scape, "__version__", ""), "control": self.stage.control,
+                "method": self.method.name, "stage": self.stage_index + 1,
+                "obs_dim": obs_dim, "goal_dim": goal_dim, "action_dim": action_dim,
+                "obs_layout": layout("observation_layout", "obs_layout", "observation_names",
+                                     default=[f"obs[{i}]" for i in range(obs_dim)]),
+                "goal_layout": layout("goal_layout", "goal_names",
+                                      default=[f"goal[{i}]" for i in range(goal_dim)]),
+                "action_layout": layout("action_layout", "action_names",
+                                        default=[f"action[{i}]" for i in range(action_dim)]),
+                "k_max": self.k_max, "T": self.T, "dt": float(getattr(env, "dt", float("nan"))),
+                "seed": self.cfg.seed, "uncertainties": True}
+
+    # -- pieces of an epoch -----------------------------------------------------------------
+    def _update_normalizers(self, episode: dict) -> None:
+        self.agent.o_norm.update(episode["observation"])
+        goals = EpisodeBuffer.relabelled_goals(self.buffer, episode, self.rng, self.future_p)
+        self.agent.g_norm.update(goals)
+
+    def _cloning_source(self) -> EpisodeBuffer:
+        """The imitation regulator: demos below SR_ref, the agent's own replay from then on."""
+        if self.stage.regulator and self.regulator_source == "demo" \
+                and self.latest_eval_overall >= self.spec.sr_ref:
+            self.regulator_source = "replay"
+            msg = (f"epoch {self.epoch}: imitation regulator switched to self-imitation "
+                   f"(eval overall success {self.latest_eval_overall:.2f} >= {self.spec.sr_ref})")
+            with open(self.run_dir / "events.log", "a") as f:
+                f.write(msg + "\n")
+            self._say(msg)
+        return self.demo_buffer if self.regulator_source == "demo" else self.buffer
+
+    def _gradient_step(self) -> None:
+        cfg = self.cfg
+        if self.demo_buffer is not None:
+            source = self._cloning_source()
+            main = self.buffer.sample(cfg.batch_size - cfg.demo_batch, self.rng, self.reward_fn,
+                                      self.future_p)
+            clone = source.sample(cfg.demo_batch, self.rng, self.reward_fn, self.future_p)
+            batch = {k: torch.from_numpy(np.concatenate([main[k], clone[k]])) for k in main}
+            n_bc = cfg.demo_batch
+        else:
+            main = self.buffer.sample(cfg.batch_size, self.rng, self.reward_fn, self.future_p)
+            batch = {k: torch.from_numpy(v) for k, v in main.items()}
+            n_bc = 0
+        self.agent.update(batch["o"], batch["g"], batch["o2"], batch["u"], batch["r"], n_bc)
+
+    def _explore_policy(self, o, g):
+        st = self.stage
+        return self.agent.act(o, g, self.rng, st.noise_eps, st.random_eps)
+
+    def _greedy_policy(self, o, g):
+        return self.agent.act(o, g, self.rng)
+
+    def _episode_seed(self) -> int:
+        return int(self.rng.integers(0, 2**31 - 1))
+
+    def run_epoch(self) -> dict:
+        cfg, t0 = self.cfg, time.perf_counter()
+        explore, grad_time = [], 0.0
+        for _ in range(cfg.cycles):
+            episode, m = run_episode(self.env, self._explore_policy, self.T, self._episode_seed(),
+                                     self.info_shapes)
+            self.buffer.store(episode)
+            self._update_normalizers(episode)
+            explore.append(m)
+            self.env_steps += self.T
+            tg = time.perf_counter()
+            for _ in range(cfg.batches):
+                self._gradient_step()
+            self.agent.update_targets()
+            grad_time += time.perf_counter() - tg
+        evals = [run_episode(self.env, self._greedy_policy, self.T, self._episode_seed(),
+                             self.info_shapes)[1] for _ in range(cfg.test_episodes)]
+        ev, ex = mean_metrics(evals, "eval_"), mean_metrics(explore, "explore_")
+        self.latest_eval_overall = ev["eval_overall_success"]
+        if self.stage.regulator and self.demo_buffer is not None:
+            self._cloning_source()   # switch now if reached, so the row shows the new state
+        stats = self.agent.pop_stats()
+        dt = time.perf_counter() - t0
+        self.wall_time += dt
+        self.epoch += 1
+        self.epoch_in_stage += 1
+        row = {"epoch": self.epoch, "stage": self.stage_index + 1, "env_steps": self.env_steps,
+               "wall_time_s": round(self.wall_time, 3),
+               **{k: ev[k] for k in ("eval_task_success", "eval_safety_success",
+                                     "eval_overall_success")},
+               **{k: ex[k] for k in ("explore_task_success", "explore_safety_success",
+                                     "explore_overall_success")},
+               **stats,
+               "mean_force_est": ev["eval_mean_force_est"], "mean_force_true": ev["eval_mean_force_true"],
+               "mean_k": ev["eval_mean_k"], "mean_k_lim": ev["eval_mean_k_lim"],
+               "explore_mean_force_true": ex["explore_mean_force_true"],
+               "regulator_source": self.regulator_source,
+               "grad_steps_per_s": cfg.cycles * cfg.batches / max(grad_time, 1e-9),
+               "env_steps_per_s": (cfg.cycles + cfg.test_episodes) * self.T / max(dt - grad_time, 1e-9)}
+        return row
+
+    # -- outputs ----------------------------------------------------------------------------
+    def _say(self, msg: str) -> None:
+        if self.progress:
+            from tqdm import tqdm
+            tqdm.write(msg)
+
+    def _write_metrics(self, row: dict) -> None:
+        path = self.run_dir / "metrics.csv"
+        new = not path.exists()
+        with open(path, "a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=METRIC_COLUMNS)
+            if new:
+                writer.writeheader()
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()
+                             if k in METRIC_COLUMNS})
+        for key, value in row.items():
+            if key == "regulator_source":
+                self.writer.add_scalar("regulator/self_imitation", float(value == "replay"), row["epoch"])
+            elif isinstance(value, (int, float)) and key != "epoch" and math.isfinite(value):
+                group = key.split("_")[0] if key.startswith(("eval_", "explore_")) else "train"
+                self.writer.add_scalar(f"{group}/{key}", value, row["epoch"])
+        self.writer.flush()
+
+    def _truncate_metrics(self) -> None:
+        path = self.run_dir / "metrics.csv"
+        if not path.exists():
+            return
+        with open(path, newline="") as f:
+            rows = [r for r in csv.DictReader(f) if int(r["epoch"]) <= self.epoch]
+        with open(path, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=METRIC_COLUMNS)
+            writer.writeheader()
+            writer.writerows(rows)
+
+    def save_checkpoint(self) -> None:
+        state = {"format": CHECKPOINT_FORMAT, "stage": self.stage_index,
+                 "epoch_in_stage": self.epoch_in_stage, "epoch": self.epoch,
+                 "env_steps": self.env_steps, "wall_time_s": self.wall_time,
+                 "regulator_source": self.regulator_source,
+                 "latest_eval_overall": self.latest_eval_overall,
+                 "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
+                 "demo_buffer": self.demo_buffer.state_dict() if self.demo_buffer else None,
+                 "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                 "config": asdict(self.cfg)}
+        buffer = io.BytesIO()
+        torch.save(state, buffer)
+        _atomic_write_bytes(self.ckpt_path, buffer.getvalue())
+
+    # -- the loop ---------------------------------------------------------------------------
+    def train(self) -> dict:
+        from torch.utils.tensorboard import SummaryWriter
+
+        self._truncate_metrics()
+        self.writer = SummaryWriter(str(self.run_dir), purge_step=self.epoch + 1 if self.epoch else None)
+        last_row: dict = {}
+        bar = None
+        try:
+            while self.stage_index < len(self.method.stages):
+                self._setup_stage()
+                total = self.epoch + (self.epochs_per_stage - self.epoch_in_stage) + \
+                    self.epochs_per_stage * (len(self.method.stages) - 1 - self.stage_index)
+                if self.progress and bar is None:
+                    from tqdm import tqdm
+                    bar = tqdm(total=total, initial=self.epoch, unit="epoch", dynamic_ncols=True)
+                while self.epoch_in_stage < self.epochs_per_stage:
+                    row = self.run_epoch()
+                    self._write_metrics(row)
+                    export_policy(self.agent, self.metadata, self.run_dir / "policy.pt")
+                    self.save_checkpoint()
+                    last_row = row
+                    if bar is not None:
+                        bar.set_postfix_str(
+                            f"stage {row['stage']} steps {row['env_steps']} "
+                            f"{row['env_steps_per_s']:.0f} env/s {row['grad_steps_per_s']:.0f} grad/s "
+                            f"task {row['eval_task_success']:.2f} safe {row['eval_safety_success']:.2f} "
+                            f"overall {row['eval_overall_success']:.2f} ({row['regulator_source']})")
+                        bar.update(1)
+                if self.stage_index + 1 < len(self.method.stages):
+                    export_policy(self.agent, self.metadata,
+                                  self.run_dir / f"stage{self.stage_index + 1}_policy.pt")
+                    self.stage_index += 1
+                    self.epoch_in_stage = 0
+                    self.env.close()
+                else:
+                    break
+        finally:
+            if bar is not None:
+                bar.close()
+            self.writer.close()
+        self.env.close()
+        return last_row

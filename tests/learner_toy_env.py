@@ -1,0 +1,119 @@
+"""A small goal-conditioned env for the learner's tests: a 1-D point pushed towards a goal.
+
+It mirrors the NuFingers contract at toy scale: dict observations, a vectorised
+``compute_reward(achieved_goal, desired_goal, info)`` whose penalty depends on per-step info
+(``force_est``, ``joint_motion``) and never on the goal, ``is_success`` / ``is_safe`` per step, and
+two control modes. With ``control="stiffness"`` the action has two more entries (changes of k and
+k_lim, as in the paper) and the observation ends with [k, k_lim]. The "force" of a push is k * a0, so
+a position-control demonstration (k = 1, full pushes) is unsafe, and a stiffness policy can lower k.
+"""
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from scape.learner.demo_data import save_demos
+from scape.learner.presets import EnvSpec, register_env
+
+T_TOY = 15
+GOAL_TOL = 0.05
+FORCE_LIMIT = 0.8
+
+
+class PointPushEnv(gymnasium.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, control: str = "stiffness", force_penalty: bool = True,
+                 uncertainties: bool = True):
+        if control not in ("stiffness", "position"):
+            raise ValueError(control)
+        self.control = control
+        self.alpha = 0.2 if force_penalty else 0.0
+        self.uncertainties = uncertainties
+        self.dt = 0.1
+        n_act = 3 if control == "stiffness" else 1
+        n_obs = 4 if control == "stiffness" else 2
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        box = lambda n: spaces.Box(-np.inf, np.inf, (n,), np.float64)  # noqa: E731
+        self.observation_space = spaces.Dict(
+            {"observation": box(n_obs), "achieved_goal": box(1), "desired_goal": box(1)})
+
+    def _obs(self):
+        o = [self.x, self.goal - self.x]
+        if self.control == "stiffness":
+            o += [self.k, self.k_lim]
+        return {"observation": np.array(o), "achieved_goal": np.array([self.x]),
+                "desired_goal": np.array([self.goal])}
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        r = self.np_random
+        self.x = float(r.uniform(-0.8, 0.8))
+        self.goal = float(np.clip(self.x + r.choice([-1, 1]) * r.uniform(0.3, 0.7), -0.9, 0.9))
+        self.k = self.k_lim = 1.0
+        return self._obs(), {}
+
+    def compute_reward(self, achieved_goal, desired_goal, info):
+        d = np.abs(np.asarray(achieved_goal)[..., 0] - np.asarray(desired_goal)[..., 0])
+        force = np.linalg.norm(np.asarray(info["force_est"]), axis=-1)
+        motion = np.linalg.norm(np.asarray(info["joint_motion"]), axis=-1)
+        return -(d > GOAL_TOL).astype(np.float64) - self.alpha * force - 0.0 * motion
+
+    def step(self, action):
+        a = np.clip(np.asarray(action, np.float64), -1, 1)
+        if self.control == "stiffness":
+            self.k_lim = float(np.clip(self.k_lim + 0.2 * a[2], 0.04, 1.0))
+            self.k = float(np.clip(self.k + 0.2 * a[1], 0.0, self.k_lim))
+        push = a[0]
+        dx = 0.1 * push * (0.5 + 0.5 * self.k)
+        self.x = float(np.clip(self.x + dx, -1.0, 1.0))
+        force = self.k * push
+        info = {"force_est": np.array([force, 0.0]), "force_true": np.array([force, 0.0]),
+                "joint_motion": np.array([dx, 0.0, 0.0, 0.0]), "k": self.k, "k_lim": self.k_lim,
+                "k_max": 1.0}
+        obs = self._obs()
+        info["is_success"] = bool(abs(self.x - self.goal) < GOAL_TOL)
+        info["is_safe"] = bool(abs(force) < FORCE_LIMIT)
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        return obs, reward, False, False, info
+
+
+def make_toy(control: str, force_penalty: bool = True):
+    return gymnasium.wrappers.TimeLimit(PointPushEnv(control, force_penalty), T_TOY)
+
+
+def make_toy_demos(n: int, seed: int, path: str) -> None:
+    """Scripted position-control demos: push at full speed, ignoring the force (like the paper's)."""
+    env = make_toy("position")
+    eps = {"observation": [], "achieved_goal": [], "desired_goal": [], "action": [], "info": {}}
+    i = 0
+    while len(eps["action"]) < n:
+        obs, _ = env.reset(seed=seed * 1000 + i)
+        i += 1
+        o, ag, g, u, info = [obs["observation"]], [obs["achieved_goal"]], [], [], {}
+        for _ in range(T_TOY):
+            a = np.array([np.clip(15 * obs["observation"][1], -1, 1)])
+            g.append(obs["desired_goal"])
+            obs, _, _, _, inf = env.step(a)
+            o.append(obs["observation"]); ag.append(obs["achieved_goal"]); u.append(a)
+            for key in ("force_est", "force_true", "joint_motion", "k", "k_lim"):
+                info.setdefault(key, []).append(np.asarray(inf[key], np.float32))
+        if not inf["is_success"]:
+            continue
+        for key, arr in (("observation", o), ("achieved_goal", ag), ("desired_goal", g),
+                         ("action", u)):
+            eps[key].append(np.asarray(arr, np.float32))
+        for key, v in info.items():
+            eps["info"].setdefault(key, []).append(np.stack(v))
+    demos = {k: np.stack(v) for k, v in eps.items() if k != "info"}
+    demos["info"] = {k: np.stack(v) for k, v in eps["info"].items()}
+    demos["metadata"] = {"env": "toy", "control": "position", "seed": seed}
+    save_demos(path, demos)
+
+
+def register_toy() -> EnvSpec:
+    spec = EnvSpec("toy", "tests/PointPush-v0", sr_ref=0.65, k_max=1.0, make=make_toy,
+                   make_demos=make_toy_demos, version="v0")
+    register_env(spec)
+    return spec
