@@ -49,4 +49,8 @@ if(SCAPE_BUILD_PYTHON AND NOT pybind11_DIR)
                   OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
 endif()
 
+if(SCAPE_BUILD_TESTS)
+  enable_testing()
+endif()
+
 add_subdirectory(cpp)

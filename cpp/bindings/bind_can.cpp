@@ -1,5 +1,365 @@
+// Python bindings of the CAN side: the MIT and sensor-board codecs (for tests and tools) and the
+// hardware loop (SocketCAN transport + CanBackend + StiffnessController on the real-time thread).
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "scape/can/can_backend.hpp"
+#include "scape/can/can_transport.hpp"
+#include "scape/can/mit_protocol.hpp"
+#include "scape/can/sensor_board_protocol.hpp"
+#include "scape/realtime_loop.hpp"
+#include "scape/stiffness_controller.hpp"
+
+namespace py = pybind11;
 
 namespace scape::bindings {
-void bind_can(pybind11::module_& /*m*/) {}
+namespace {
+
+using namespace scape::can;
+
+Range to_range(const py::dict& d, const char* key) {
+  if (!d.contains(key)) throw py::value_error(std::string("ranges is missing '") + key + "'");
+  auto t = d[key].cast<std::pair<double, double>>();
+  return Range{t.first, t.second};
+}
+
+MitRanges to_ranges(const py::dict& d) {
+  MitRanges r;
+  r.position = to_range(d, "position");
+  r.velocity = to_range(d, "velocity");
+  r.torque = to_range(d, "torque");
+  r.kp = to_range(d, "kp");
+  r.kd = to_range(d, "kd");
+  return r;
+}
+
+CanFrame to_frame(uint32_t id, const py::bytes& data) {
+  const std::string s = data;
+  if (s.size() > 8) throw py::value_error("a classic CAN frame has at most 8 data bytes");
+  CanFrame f;
+  f.id = id;
+  f.len = static_cast<uint8_t>(s.size());
+  for (size_t i = 0; i < s.size(); ++i) f.data[i] = static_cast<uint8_t>(s[i]);
+  return f;
+}
+
+py::bytes frame_bytes(const CanFrame& f) {
+  return py::bytes(reinterpret_cast<const char*>(f.data), f.len);
+}
+
+template <size_t N>
+py::list to_list(const double (&v)[N]) {
+  py::list out;
+  for (size_t i = 0; i < N; ++i) out.append(v[i]);
+  return out;
+}
+
+py::list to_list(const int (&v)[4]) {
+  py::list out;
+  for (int x : v) out.append(x);
+  return out;
+}
+
+CanBackendConfig to_backend_config(const py::dict& d) {
+  CanBackendConfig c;
+  c.host_id = d["host_id"].cast<uint32_t>();
+  c.joints_id = d["joints_id"].cast<uint32_t>();
+  c.object_id = d["object_id"].cast<uint32_t>();
+  c.reply_timeout_cycles = d["reply_timeout_cycles"].cast<int>();
+  c.sensor_timeout_cycles = d["sensor_timeout_cycles"].cast<int>();
+  c.startup_timeout_cycles = d["startup_timeout_cycles"].cast<int>();
+  if (d.contains("exit_repeats")) c.exit_repeats = d["exit_repeats"].cast<int>();
+  if (d.contains("joint_limit_margin")) c.joint_limit_margin = d["joint_limit_margin"].cast<double>();
+  auto motors = d["motors"].cast<py::list>();
+  if (motors.size() != 4) throw py::value_error("backend config needs exactly 4 motors");
+  for (size_t i = 0; i < 4; ++i) {
+    py::dict m = motors[i].cast<py::dict>();
+    CanMotorConfig& o = c.motors[i];
+    o.can_id = m["can_id"].cast<uint32_t>();
+    o.ranges = to_ranges(m["ranges"].cast<py::dict>());
+    o.extended_reply = m["extended_reply"].cast<bool>();
+    o.direction = m["direction"].cast<int>();
+    o.zero_offset = m["zero_offset"].cast<double>();
+    o.tendon_per_motor_rad = m["tendon_per_motor_rad"].cast<double>();
+    auto ml = m["motor_limits"].cast<std::pair<double, double>>();
+    o.motor_min = ml.first;
+    o.motor_max = ml.second;
+    auto jl = m["joint_limits"].cast<std::pair<double, double>>();
+    o.joint_min = jl.first;
+    o.joint_max = jl.second;
+    o.kp = m["kp"].cast<double>();
+    o.kd = m["kd"].cast<double>();
+    o.velocity_limit = m["velocity_limit"].cast<double>();
+  }
+  return c;
+}
+
+// Everything the hardware loop needs, owned together so Python holds one object.
+class HardwareLoop {
+ public:
+  HardwareLoop(const std::string& interface, const py::dict& backend_config, const ControllerConfig& controller,
+               double rate_hz, bool realtime, double setpoint_timeout_s, double safe_k)
+      : config_(to_backend_config(backend_config)) {
+    transport_ = std::make_unique<SocketCanTransport>(
+        interface, std::vector<uint32_t>{config_.host_id, config_.joints_id, config_.object_id});
+    backend_ = std::make_unique<CanBackend>(*transport_, config_);
+    ControllerConfig cc = controller;
+    cc.dt = 1.0 / rate_hz;
+    controller_ = std::make_unique<StiffnessController>(cc);
+    task_ = std::make_unique<CanControlTask>(*backend_, *controller_,
+                                             CanTaskOptions{1.0 / rate_hz, setpoint_timeout_s, safe_k});
+    RealtimeOptions opt;
+    opt.rate_hz = rate_hz;
+    opt.realtime = realtime;
+    loop_ = std::make_unique<RealtimeLoop>(*task_, opt);
+  }
+  ~HardwareLoop() { stop(); }
+
+  void start() { loop_->start(); }
+  void stop() {
+    loop_->request_stop();
+    loop_->join();
+  }
+
+  void set_setpoint(const std::vector<double>& x_d, double k, double k_lim) {
+    if (x_d.size() != 4) throw py::value_error("x_d must have 4 entries [l_L, theta_L, l_R, theta_R]");
+    Setpoint s;
+    for (int i = 0; i < 4; ++i) s.x_d[i] = x_d[i];
+    s.k = k;
+    s.k_lim = k_lim;
+    task_->set_setpoint(s);
+  }
+
+  py::dict telemetry() const {
+    const CanTelemetry t = task_->telemetry();
+    py::dict d;
+    d["time"] = static_cast<double>(t.time_ns) * 1e-9;
+    d["cycle"] = t.cycle;
+    d["state"] = to_string(static_cast<BackendState>(t.state));
+    d["fault"] = to_string(static_cast<CanFault>(t.fault));
+    d["fault_motor"] = t.fault_motor;
+    d["fault_detail"] = t.fault_detail;
+    d["q"] = to_list(t.q);
+    d["motor_position"] = to_list(t.motor_position);
+    d["motor_velocity"] = to_list(t.motor_velocity);
+    d["motor_torque"] = to_list(t.motor_torque);
+    d["motor_temperature"] = to_list(t.motor_temperature);
+    d["motor_error"] = to_list(t.motor_error);
+    d["actuator_position"] = to_list(t.actuator_position);
+    d["actuator_command"] = to_list(t.actuator_command);
+    d["motor_command"] = to_list(t.motor_command);
+    d["x"] = to_list(t.x);
+    d["x_d"] = to_list(t.x_d);
+    d["force"] = to_list(t.force);
+    d["k"] = t.k;
+    d["k_lim"] = t.k_lim;
+    d["object_angle"] = t.object_angle;
+    d["object_force"] = t.object_force;
+    d["watchdog"] = t.watchdog;
+    d["setpoint_age"] = t.setpoint_age_s;
+    d["setpoints"] = t.setpoints;
+    d["replies_lost"] = t.replies_lost;
+    d["sensor_frames_lost"] = t.sensor_frames_lost;
+    d["invalid_frames"] = t.invalid_frames;
+    d["error_frames"] = t.error_frames;
+    d["commands_clamped"] = t.commands_clamped;
+    d["send_failures"] = t.send_failures;
+    d["rx_dropped"] = transport_->stats().rx_dropped;
+    d["latency_last_us"] = to_list(t.latency_last_us);
+    d["latency_max_us"] = to_list(t.latency_max_us);
+    d["latency_mean_us"] = to_list(t.latency_mean_us);
+    return d;
+  }
+
+  py::dict stats() const {
+    const LoopStats& s = loop_->stats();
+    py::dict d;
+    py::array_t<uint64_t> hist(LoopStats::kBins);
+    auto h = hist.mutable_unchecked<1>();
+    for (int i = 0; i < LoopStats::kBins; ++i) h(i) = s.period_histogram[i].load(std::memory_order_relaxed);
+    py::array_t<uint64_t> lat(CanBackend::kLatencyBins);
+    auto l = lat.mutable_unchecked<1>();
+    for (int i = 0; i < CanBackend::kLatencyBins; ++i) l(i) = backend_->latency_histogram()[i].load(std::memory_order_relaxed);
+    d["rate_hz"] = loop_->options().rate_hz;
+    d["period_ns"] = loop_->period_ns();
+    d["cycles"] = s.cycles.load();
+    d["deadline_misses"] = s.deadline_misses.load();
+    d["skipped_periods"] = s.skipped_periods.load();
+    d["period_min_ns"] = s.period_min_ns.load();
+    d["period_max_ns"] = s.period_max_ns.load();
+    d["period_sum_ns"] = s.period_sum_ns.load();
+    d["period_sq_sum_ns"] = s.period_sq_sum_ns.load();
+    d["wake_latency_max_ns"] = s.wake_latency_max_ns.load();
+    d["compute_max_ns"] = s.compute_max_ns.load();
+    d["period_histogram"] = hist;
+    d["period_bin_ns"] = LoopStats::kBinNs;
+    d["latency_histogram"] = lat;
+    d["latency_bin_us"] = 10.0;
+    d["tx_frames"] = transport_->stats().tx_frames;
+    d["tx_failed"] = transport_->stats().tx_failed;
+    d["rx_frames"] = transport_->stats().rx_frames;
+    d["rx_error_frames"] = transport_->stats().rx_error_frames;
+    d["rx_dropped"] = transport_->stats().rx_dropped;
+    d["realtime_scheduling"] = loop_->realtime_scheduling();
+    d["memory_locked"] = loop_->memory_locked();
+    d["realtime_warning"] = loop_->realtime_warning();
+    return d;
+  }
+
+  bool running() const { return loop_->running(); }
+  std::string state() const { return to_string(backend_->state()); }
+  std::string fault() const { return to_string(backend_->fault()); }
+
+ private:
+  CanBackendConfig config_;
+  std::unique_ptr<SocketCanTransport> transport_;
+  std::unique_ptr<CanBackend> backend_;
+  std::unique_ptr<StiffnessController> controller_;
+  std::unique_ptr<CanControlTask> task_;
+  std::unique_ptr<RealtimeLoop> loop_;
+};
+
+}  // namespace
+
+void bind_can(py::module_& m) {
+  m.def("socketcan_available", &socketcan_available, "True when this kernel can open an AF_CAN raw socket.");
+
+  m.def("mit_encode_command",
+        [](uint32_t motor_id, double position, double velocity, double kp, double kd, double torque,
+           const py::dict& ranges) {
+          CanFrame f;
+          encode_command(motor_id, MitCommand{position, velocity, kp, kd, torque}, to_ranges(ranges), f);
+          return frame_bytes(f);
+        },
+        py::arg("motor_id"), py::arg("position"), py::arg("velocity"), py::arg("kp"), py::arg("kd"),
+        py::arg("torque"), py::arg("ranges"),
+        "8-byte MIT command frame data; ranges = {'position': (lo, hi), 'velocity', 'torque', 'kp', 'kd'}.");
+  m.def("mit_decode_command",
+        [](const py::bytes& data, const py::dict& ranges) -> py::object {
+          MitCommand c;
+          if (!decode_command(to_frame(1, data), to_ranges(ranges), c)) return py::none();
+          py::dict d;
+          d["position"] = c.position;
+          d["velocity"] = c.velocity;
+          d["kp"] = c.kp;
+          d["kd"] = c.kd;
+          d["torque"] = c.torque;
+          return d;
+        },
+        py::arg("data"), py::arg("ranges"), "Decoded command, or None (wrong length or a special frame).");
+  m.def("mit_encode_reply",
+        [](uint32_t motor_id, double position, double velocity, double torque, double temperature, int error,
+           const py::dict& ranges, bool extended) {
+          MitReply r;
+          r.motor_id = static_cast<uint8_t>(motor_id);
+          r.position = position;
+          r.velocity = velocity;
+          r.torque = torque;
+          r.temperature = temperature;
+          r.error = static_cast<uint8_t>(error);
+          CanFrame f;
+          encode_reply(0, r, to_ranges(ranges), extended, f);
+          return frame_bytes(f);
+        },
+        py::arg("motor_id"), py::arg("position"), py::arg("velocity"), py::arg("torque"),
+        py::arg("temperature") = 0.0, py::arg("error") = 0, py::arg("ranges"), py::arg("extended") = true);
+  m.def("mit_decode_reply",
+        [](const py::bytes& data, const py::dict& ranges) -> py::object {
+          MitReply r;
+          if (!decode_reply(to_frame(0, data), to_ranges(ranges), r)) return py::none();
+          py::dict d;
+          d["motor_id"] = r.motor_id;
+          d["position"] = r.position;
+          d["velocity"] = r.velocity;
+          d["torque"] = r.torque;
+          d["temperature"] = r.temperature;
+          d["error"] = r.error;
+          return d;
+        },
+        py::arg("data"), py::arg("ranges"));
+  m.def("mit_special_frame",
+        [](const std::string& which) {
+          MitSpecial w;
+          if (which == "enter") w = MitSpecial::kEnterMotorMode;
+          else if (which == "exit") w = MitSpecial::kExitMotorMode;
+          else if (which == "zero") w = MitSpecial::kSetZero;
+          else throw py::value_error("special frame must be 'enter', 'exit' or 'zero', got '" + which + "'");
+          CanFrame f;
+          encode_special(1, w, f);
+          return frame_bytes(f);
+        },
+        py::arg("which"));
+  m.def("encode_sensor_joints",
+        [](const std::vector<double>& q, int counter, int status) {
+          if (q.size() != 4) throw py::value_error("q must have 4 entries [L1, L2, R1, R2]");
+          SensorJoints s;
+          for (int i = 0; i < 4; ++i) s.q[i] = q[i];
+          s.counter = static_cast<uint8_t>(counter);
+          s.status = static_cast<uint8_t>(status);
+          CanFrame f;
+          encode_sensor_joints(0x10, s, f);
+          return frame_bytes(f);
+        },
+        py::arg("q"), py::arg("counter"), py::arg("status") = 0);
+  m.def("decode_sensor_joints",
+        [](const py::bytes& data) -> py::object {
+          SensorJoints s;
+          if (!decode_sensor_joints(to_frame(0x10, data), s)) return py::none();
+          py::dict d;
+          d["q"] = std::vector<double>(s.q, s.q + 4);
+          d["counter"] = s.counter;
+          d["status"] = s.status;
+          return d;
+        },
+        py::arg("data"));
+  m.def("encode_sensor_object",
+        [](double angle, double force, int counter, int status) {
+          SensorObject s;
+          s.angle = angle;
+          s.force = force;
+          s.counter = static_cast<uint8_t>(counter);
+          s.status = static_cast<uint8_t>(status);
+          CanFrame f;
+          encode_sensor_object(0x11, s, f);
+          return frame_bytes(f);
+        },
+        py::arg("angle"), py::arg("force"), py::arg("counter"), py::arg("status") = 0);
+  m.def("decode_sensor_object",
+        [](const py::bytes& data) -> py::object {
+          SensorObject s;
+          if (!decode_sensor_object(to_frame(0x11, data), s)) return py::none();
+          py::dict d;
+          d["angle"] = s.angle;
+          d["force"] = s.force;
+          d["counter"] = s.counter;
+          d["status"] = s.status;
+          return d;
+        },
+        py::arg("data"));
+
+  py::class_<HardwareLoop>(m, "HardwareLoop", R"doc(
+The hardware control loop: SocketCAN transport, CanBackend (four MIT motors + sensor board) and the
+StiffnessController on a real-time thread. backend_config is scape.can.motor_config.backend_config(cfg).
+Set-points go through a lock-free buffer; telemetry() and stats() read the running loop.
+)doc")
+      .def(py::init<const std::string&, const py::dict&, const ControllerConfig&, double, bool, double, double>(),
+           py::arg("interface"), py::arg("backend_config"), py::arg("controller_config"), py::arg("rate_hz") = 500.0,
+           py::arg("realtime") = true, py::arg("setpoint_timeout_s") = 0.5, py::arg("safe_k") = 0.04)
+      .def("start", &HardwareLoop::start, "Start the thread: enter motor mode, start-up check, then control.")
+      .def("stop", &HardwareLoop::stop, py::call_guard<py::gil_scoped_release>(),
+           "Stop the thread; every motor gets exit-motor-mode.")
+      .def("set_setpoint", &HardwareLoop::set_setpoint, py::arg("x_d"), py::arg("k"), py::arg("k_lim"))
+      .def("telemetry", &HardwareLoop::telemetry)
+      .def("stats", &HardwareLoop::stats)
+      .def_property_readonly("running", &HardwareLoop::running)
+      .def_property_readonly("state", &HardwareLoop::state)
+      .def_property_readonly("fault", &HardwareLoop::fault);
+}
+
 }  // namespace scape::bindings

@@ -285,3 +285,25 @@ def load_motor_config(path: str | Path | None = None) -> MotorConfig:
         where = f" line {mark.line + 1}" if mark is not None else ""
         raise MotorConfigError(f"{path.name}:{where} is not valid YAML ({getattr(error, 'problem', error)})") from None
     return parse_motor_config(data, path)
+
+
+def backend_config(config: MotorConfig, *, rate_hz: float | None = None) -> dict:
+    """The dict ``scape._core.HardwareLoop`` takes: ids, timeouts in cycles, one entry per motor."""
+    rate = rate_hz or config.loop.rate_hz
+    return {
+        "host_id": config.bus.host_id,
+        "joints_id": config.bus.joints_id,
+        "object_id": config.bus.object_id,
+        "reply_timeout_cycles": config.loop.reply_timeout_cycles,
+        "sensor_timeout_cycles": config.loop.sensor_timeout_cycles,
+        "startup_timeout_cycles": max(1, int(round(config.loop.startup_timeout_s * rate))),
+        "motors": [
+            {
+                "can_id": m.can_id, "ranges": m.model.ranges(), "extended_reply": m.model.extended_reply,
+                "direction": m.direction, "zero_offset": m.zero_offset,
+                "tendon_per_motor_rad": m.tendon_per_motor_rad, "motor_limits": m.motor_limits,
+                "joint_limits": m.joint_limits, "kp": m.kp, "kd": m.kd, "velocity_limit": m.velocity_limit,
+            }
+            for m in config.motors
+        ],
+    }

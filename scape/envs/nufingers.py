@@ -24,13 +24,14 @@ from gymnasium import spaces
 from scape import _core
 from scape.envs.nufingers_observation import NuFingersObserver, observation_size
 from scape.envs.randomisation import (
-    PAPER_RANGES,
+    DEFAULT_RANGES,
     ObjectModelEditor,
     ObjectParameters,
     RandomisationRanges,
     sample_parameters,
 )
-from scape.paths import hardware_dir, sim_dir
+from scape.paths import sim_dir
+from scape.robot import controller_config, load_nufingers
 
 ENV_ID = "scape/NuFingers-v0"
 ENV_VERSION = 0
@@ -49,9 +50,6 @@ CONTROL_FAILURE_PROBABILITY = 0.1  # the previous action is applied instead of t
 # Goal: phi_goal = +-(7 pi/32 + U(-pi/32, pi/32)), sign equiprobable.
 GOAL_CENTRE = 7.0 * math.pi / 32.0
 GOAL_SPREAD = math.pi / 32.0
-
-# Joint angles the search for the home posture starts from (the authors' initial pose).
-_HOME_GUESS = np.array([0.537, -1.72, -0.537, -1.72])
 
 
 @dataclass(frozen=True)
@@ -103,14 +101,6 @@ def nufingers_reward(
     return r_task + r_safety
 
 
-def _controller_config(dt: float) -> Any:
-    try:
-        from scape.robot import nufingers_controller_config
-    except ImportError:
-        return _core.nufingers_config(str(hardware_dir() / "nufingers.urdf"), dt)
-    return nufingers_controller_config(dt=dt)
-
-
 class NuFingersEnv(gym.Env):
     """Goal-conditioned NuFingers object rotation, stiffness or position control.
 
@@ -119,7 +109,7 @@ class NuFingersEnv(gym.Env):
             (``[a_l, a_theta]``, k = k_lim = k_max).
         uncertainties: True/False for all, or a mapping / :class:`Uncertainties` per kind.
         domain_randomisation: randomise the object at reset (else the middle of every range).
-        randomisation_ranges: :class:`RandomisationRanges` (default: the paper's).
+        randomisation_ranges: :class:`RandomisationRanges` (default: DEFAULT_RANGES).
         success_threshold: d in |phi - phi_goal| < d (rad); paper pi/16, authors pi/32.
         force_weight, motion_weight: alpha (per N) and beta (per rad/step) of r_safety.
         fragility_threshold: ground-truth force (N, filtered) at or above which the object breaks.
@@ -136,7 +126,7 @@ class NuFingersEnv(gym.Env):
         control: str = "stiffness",
         uncertainties: bool | Mapping[str, bool] | Uncertainties = True,
         domain_randomisation: bool = True,
-        randomisation_ranges: RandomisationRanges = PAPER_RANGES,
+        randomisation_ranges: RandomisationRanges = DEFAULT_RANGES,
         success_threshold: float = math.pi / 16.0,
         force_weight: float = 0.4,
         motion_weight: float = 1.0,
@@ -182,10 +172,9 @@ class NuFingersEnv(gym.Env):
         self._object_dof = self.model.jnt_dofadr[self.model.joint(OBJECT_JOINT).id]
         self._finger_qpos = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in JOINT_NAMES])
         self._actuators = np.array([self.model.actuator(n).id for n in ACTUATOR_NAMES])
-        gear = self.model.actuator_gear[self._actuators, 0]
-        self.motor_pulley_radius = float(1.0 / gear[0])
-
-        self.controller_config = _controller_config(control_period)
+        self.robot = load_nufingers()
+        self.motor_pulley_radius = float(self.robot.motor_pulley_radius)
+        self.controller_config = controller_config(self.robot, dt=control_period)
         self.controller = _core.StiffnessController(self.controller_config)
         self.k_max = float(self.controller_config.k_max)
         self.action_law = _core.ActionLaw(self.k_max)
@@ -234,7 +223,7 @@ class NuFingersEnv(gym.Env):
         so that an episode starts in equilibrium, with no contact and zero spring force."""
         self.action_law.reset()
         target = np.asarray(self.action_law.setpoint, dtype=np.float64)
-        q = _HOME_GUESS.copy()
+        q = np.array(self.robot.initial_q, dtype=np.float64)  # the authors' initial pose
         for _ in range(50):
             x = self.observer.task_position(q)
             error = target - x

@@ -5,8 +5,8 @@ At every reset the environment draws one :class:`ObjectParameters` and writes it
 
 - band stiffness (both elastic bands, N/m): ``tendon_stiffness``;
 - object width along the grasp direction: the block's ``geom_size[1]`` together with its collision
-  bounds ``geom_rbound``, ``geom_aabb`` and its body's ``bvh_aabb`` (MuJoCo's broad phase uses them; stale bounds miss
-  contacts) and the touch-sensor volume ``site_size``;
+  bounds ``geom_rbound``, ``geom_aabb`` and its body's ``bvh_aabb`` (the broad and mid phases use
+  them; stale bounds miss contacts) and the touch-sensor volume ``site_size``;
 - object location perpendicular to the grasp direction (world x): ``body_pos`` of ``object_base``
   (hinge, block and band anchors move together). The controller is not told: its object centre
   stays at the nominal hinge position, as on the robot.
@@ -23,18 +23,18 @@ import numpy as np
 
 @dataclass(frozen=True)
 class RandomisationRanges:
-    """Uniform ranges (low, high). Defaults: the paper (A.3)."""
+    """Uniform ranges (low, high) of the paper's domain randomisation (A.3)."""
 
     band_stiffness: tuple[float, float] = (0.0, 100.0)  # N/m, each band
-    # Half of the object's width along the grasp direction (m). The paper's width is U(15, 25) mm,
-    # i.e. half-width U(7.5, 12.5) mm. The authors' code uses half-width 0.02 +- 0.005 m
-    # (AUTHORS_RANGES).
-    object_half_width: tuple[float, float] = (0.0075, 0.0125)
+    # Distance from the hinge axis to each gripped face (m), i.e. the block's half-width along the
+    # grasp direction. Default: the paper's "width U(15, 25) mm" read as this distance, which is
+    # also the authors' code (0.02 +- 0.005 m). FULL_WIDTH_RANGES reads it as the full width.
+    object_half_width: tuple[float, float] = (0.015, 0.025)
     object_offset: tuple[float, float] = (-0.005, 0.005)  # m, along world x (perpendicular to the grasp)
 
 
-PAPER_RANGES = RandomisationRanges()
-AUTHORS_RANGES = RandomisationRanges(object_half_width=(0.015, 0.025))
+DEFAULT_RANGES = RandomisationRanges()
+FULL_WIDTH_RANGES = RandomisationRanges(object_half_width=(0.0075, 0.0125))
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ class ObjectParameters:
     object_offset: float  # m, world x
 
 
-def nominal_parameters(ranges: RandomisationRanges = PAPER_RANGES) -> ObjectParameters:
+def nominal_parameters(ranges: RandomisationRanges = DEFAULT_RANGES) -> ObjectParameters:
     """The middle of every range: the model used when domain randomisation is off."""
     return ObjectParameters(
         band_stiffness=float(np.mean(ranges.band_stiffness)),
@@ -54,7 +54,7 @@ def nominal_parameters(ranges: RandomisationRanges = PAPER_RANGES) -> ObjectPara
 
 
 def sample_parameters(
-    rng: np.random.Generator, ranges: RandomisationRanges = PAPER_RANGES, enabled: bool = True
+    rng: np.random.Generator, ranges: RandomisationRanges = DEFAULT_RANGES, enabled: bool = True
 ) -> ObjectParameters:
     """Draws three uniforms from ``rng`` (always three, so that the random stream does not depend on
     ``enabled``) and returns the sampled parameters, or the nominal ones when not enabled."""

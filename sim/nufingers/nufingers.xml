@@ -83,8 +83,8 @@
     <body name="object_base" pos="-0.0327 0 0.0434">
       <geom name="object_base_visual" class="visual" type="cylinder" pos="0 0 -0.03" size="0.03 0.004"
             rgba="0.4 0.4 0.4 1"/>
-      <site name="band_anchor_left" pos="0 -0.0216 0" size="0.002"/>
-      <site name="band_anchor_right" pos="0 0.0216 0" size="0.002"/>
+      <site name="band_anchor_left" pos="0 -0.0216 -0.0564" size="0.002"/>
+      <site name="band_anchor_right" pos="0 0.0216 -0.0564" size="0.002"/>
       <!-- The object: a block on a hinge about world z. Its half-width along the grasp direction
            (geom size[1], world y at phi = 0) is randomised at reset. The mass and inertia are
            explicit, so resizing the block does not change them. -->

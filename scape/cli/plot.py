@@ -1,0 +1,126 @@
+"""``scape-plot``: the paper's figures from one or more run directories, as PNG.
+
+    scape-plot RUN_DIR... --out DIR
+
+Runs are grouped by method (from their config.json); each group is drawn as the mean over its runs
+(seeds) with the min-max spread shaded. Figures: success.png (evaluation task / safety / overall
+success), exploration.png (the same during noisy exploration), force.png (estimated and ground-truth
+force), stiffness.png (k and k_lim), q.png (mean Q), all over env steps.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+
+class PlotError(Exception):
+    pass
+
+
+def _read_run(run: Path) -> tuple[str, dict]:
+    metrics = run / "metrics.csv"
+    if not metrics.is_file():
+        raise PlotError(f"{run} has no metrics.csv (is it a scape-train run directory?)")
+    label = run.name
+    cfg = run / "config.json"
+    if cfg.is_file():
+        try:
+            label = json.loads(cfg.read_text())["train"]["method"]
+        except (ValueError, KeyError, TypeError):
+            pass
+    with open(metrics, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise PlotError(f"{metrics} has no rows yet")
+    cols: dict[str, list[float]] = {}
+    for key in rows[0]:
+        values = []
+        for r in rows:
+            try:
+                values.append(float(r[key]))
+            except (TypeError, ValueError):
+                values.append(float("nan"))
+        cols[key] = values
+    return label, cols
+
+
+FIGURES = {
+    "success.png": ("evaluation (deterministic)", [("eval_task_success", "task"),
+                                                    ("eval_safety_success", "safety"),
+                                                    ("eval_overall_success", "overall")], "success rate"),
+    "exploration.png": ("exploration (noisy)", [("explore_task_success", "task"),
+                                                ("explore_safety_success", "safety"),
+                                                ("explore_overall_success", "overall")], "success rate"),
+    "force.png": ("force in evaluation", [("mean_force_est", "estimated"),
+                                          ("mean_force_true", "ground truth")], "mean |force|"),
+    "stiffness.png": ("stiffness in evaluation", [("mean_k", "k"), ("mean_k_lim", "k_lim")],
+                      "stiffness / k_max"),
+    "q.png": ("critic", [("mean_q", "mean Q(s, pi(s))")], "Q"),
+}
+
+
+def plot(runs: list[Path], out: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    groups: dict[str, list[dict]] = {}
+    for run in runs:
+        label, cols = _read_run(run)
+        groups.setdefault(label, []).append(cols)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, (title, series, ylabel) in FIGURES.items():
+        fig, axes = plt.subplots(1, len(series), figsize=(4.2 * len(series), 3.4), squeeze=False)
+        for ax, (column, sub) in zip(axes[0], series):
+            for (label, runs_cols), color in zip(groups.items(), plt.cm.tab10.colors):
+                n = min(len(c["env_steps"]) for c in runs_cols)
+                x = np.asarray(runs_cols[0]["env_steps"][:n])
+                y = np.asarray([c.get(column, [np.nan] * n)[:n] for c in runs_cols], float)
+                if not np.isfinite(y).any():
+                    continue
+                mean = np.nanmean(y, axis=0)
+                ax.plot(x, mean, color=color, label=f"{label} (n={len(runs_cols)})")
+                if len(runs_cols) > 1:
+                    ax.fill_between(x, np.nanmin(y, axis=0), np.nanmax(y, axis=0), color=color,
+                                    alpha=0.2, linewidth=0)
+            ax.set_title(f"{sub}")
+            ax.set_xlabel("env steps")
+            ax.set_ylabel(ylabel)
+            ax.grid(alpha=0.3)
+            if "success" in column:
+                ax.set_ylim(-0.03, 1.03)
+        axes[0][0].legend(fontsize=8)
+        fig.suptitle(title)
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="scape-plot", description="Plot SCAPE training curves.")
+    p.add_argument("runs", nargs="+", help="run directories written by scape-train")
+    p.add_argument("--out", default="figures", help="output folder for the PNGs")
+    args = p.parse_args(argv)
+    try:
+        runs = [Path(r) for r in args.runs]
+        for r in runs:
+            if not r.is_dir():
+                raise PlotError(f"{r} is not a directory")
+        written = plot(runs, Path(args.out))
+    except PlotError as error:
+        print(f"scape-plot: error: {error}", file=sys.stderr)
+        return 2
+    print("wrote " + ", ".join(str(w) for w in written))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
