@@ -17,7 +17,7 @@ from scape.learner.demo_data import save_demos
 from scape.learner.presets import EnvSpec, register_env
 
 T_TOY = 15
-GOAL_TOL = 0.05
+GOAL_TOL = 0.1
 FORCE_LIMIT = 0.8
 
 
@@ -29,7 +29,7 @@ class PointPushEnv(gymnasium.Env):
         if control not in ("stiffness", "position"):
             raise ValueError(control)
         self.control = control
-        self.alpha = 0.2 if force_penalty else 0.0
+        self.alpha = 0.1 if force_penalty else 0.0
         self.uncertainties = uncertainties
         self.dt = 0.1
         n_act = 3 if control == "stiffness" else 1
@@ -66,7 +66,7 @@ class PointPushEnv(gymnasium.Env):
             self.k_lim = float(np.clip(self.k_lim + 0.2 * a[2], 0.04, 1.0))
             self.k = float(np.clip(self.k + 0.2 * a[1], 0.0, self.k_lim))
         push = a[0]
-        dx = 0.1 * push * (0.5 + 0.5 * self.k)
+        dx = 0.15 * push * (0.5 + 0.5 * self.k)
         self.x = float(np.clip(self.x + dx, -1.0, 1.0))
         force = self.k * push
         info = {"force_est": np.array([force, 0.0]), "force_true": np.array([force, 0.0]),

@@ -13,7 +13,7 @@ from scape import _core
 from scape.envs.nufingers import ACTUATOR_NAMES, JOINT_NAMES
 from scape.envs.randomisation import ObjectModelEditor, ObjectParameters
 from scape.paths import sim_dir
-from scape.robot import load_nufingers
+from scape.robot import controller_config, load_nufingers
 
 TIPS = ("left_fingertip", "right_fingertip")
 
@@ -144,7 +144,7 @@ def test_offset_and_band_stiffness_are_applied(model):
 
 def test_simulation_steps_the_python_owned_model(model, robot):
     data = mujoco.MjData(model)
-    config = scape.robot.controller_config(robot, dt=model.opt.timestep)
+    config = controller_config(robot, dt=model.opt.timestep)
     controller = _core.StiffnessController(config)
     sim = _core.NuFingersSimulation(model, data, controller, motor_pulley_radius=robot.motor_pulley_radius)
     _set_q(model, data, robot.initial_q)

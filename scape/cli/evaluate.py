@@ -75,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
     p.add_argument("--threads", type=int, default=2)
     args = p.parse_args(argv)
+    from scape.cli.train import passive_openmp
+    passive_openmp()
     try:
         if args.episodes <= 0:
             raise EvalError("--episodes must be positive")

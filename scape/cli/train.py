@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -38,7 +39,18 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def passive_openmp() -> None:
+    """Let idle OpenMP threads sleep instead of spinning (before torch loads).
+
+    With spinning workers, two torch threads on a 2-core machine that is also busy elsewhere (the
+    env, another seed, a compiler) run about ten times slower than one; passive waiting keeps them
+    at least as fast as one thread. A value the user set wins.
+    """
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
 def main(argv: list[str] | None = None) -> int:
+    passive_openmp()
     from scape.learner.trainer import TrainConfig, Trainer, TrainError
 
     args = _parser().parse_args(argv)

@@ -16,7 +16,7 @@ are kept (final |phi_goal - phi| < the env's success threshold).
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, is_dataclass
 from typing import Any
 
 import gymnasium as gym
@@ -131,7 +131,11 @@ def record_demos(
         "control": "position",
         "seed": seed,
         "uncertainties": unc,
-        "env_kwargs": {k: v for k, v in kwargs.items() if k not in ("control", "uncertainties")},
+        "env_kwargs": {
+            k: asdict(v) if is_dataclass(v) else v
+            for k, v in kwargs.items()
+            if k not in ("control", "uncertainties")
+        },
         "script": asdict(script),
         "attempts": attempts,
         "successes_kept_only": not keep_failures,

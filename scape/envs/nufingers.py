@@ -171,6 +171,9 @@ class NuFingersEnv(gym.Env):
         self._object_qpos = self.model.jnt_qposadr[self.model.joint(OBJECT_JOINT).id]
         self._object_dof = self.model.jnt_dofadr[self.model.joint(OBJECT_JOINT).id]
         self._finger_qpos = np.array([self.model.jnt_qposadr[self.model.joint(n).id] for n in JOINT_NAMES])
+        first = int(self._finger_qpos[0])
+        if np.array_equal(self._finger_qpos, np.arange(first, first + 4)):
+            self._finger_qpos = slice(first, first + 4)  # contiguous: a view, no fancy indexing
         self._actuators = np.array([self.model.actuator(n).id for n in ACTUATOR_NAMES])
         self.robot = load_nufingers()
         self.motor_pulley_radius = float(self.robot.motor_pulley_radius)
@@ -215,7 +218,7 @@ class NuFingersEnv(gym.Env):
         self.goal = 0.0
         self.object_parameters: ObjectParameters = self._editor.read()
         self._previous_action = np.zeros(n_action)
-        self._last_obs: dict[str, np.ndarray] | None = None
+        self._has_reset = False
 
     # ----------------------------------------------------------------------------------- set-up
     def _home_posture(self) -> np.ndarray:
@@ -278,14 +281,14 @@ class NuFingersEnv(gym.Env):
         self.observer.reset(self.home_q)
         self._previous_action = np.zeros(self.action_space.shape[0])
 
-        obs, info = self._observe(u_noise, control_failure=False)
-        return obs, info
+        self._has_reset = True
+        return self._observe(u_noise, control_failure=False)
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        if self._last_obs is None:
+        if not self._has_reset:
             raise RuntimeError("call reset() before step()")
         action = self._check_action(action)
-        u = self.np_random.uniform(size=3)  # [control failure, angle noise, velocity kick]
+        u = self.np_random.random(3)  # U(0, 1): [control failure, angle noise, velocity kick]
         failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
         applied = self._previous_action if failed else action
         self._previous_action = applied
@@ -296,11 +299,12 @@ class NuFingersEnv(gym.Env):
         self.simulation.step(x_d, k, k_lim, self.n_control_cycles)
 
         obs, info = self._observe(u[1], control_failure=failed)
-        reward = float(
-            nufingers_reward(
-                obs["achieved_goal"], obs["desired_goal"], info["force_est"], info["joint_motion"],
-                self.success_threshold, self.force_weight, self.motion_weight,
-            )
+        # nufingers_reward for one step, in scalar arithmetic (compute_reward is the vectorised form)
+        f, dq = info["force_est"], info["joint_motion"]
+        reward = (
+            (0.0 if info["is_success"] else -1.0)
+            - self.force_weight * math.hypot(f[0], f[1])
+            - self.motion_weight * math.sqrt(float(dq @ dq))
         )
         return obs, reward, False, False, info
 
@@ -344,9 +348,9 @@ class NuFingersEnv(gym.Env):
             raise ValueError(f"action must be an array of {n} numbers, got {action!r}") from error
         if a.shape != (n,):
             raise ValueError(f"action must have shape ({n},) in control={self.control!r}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a}")
-        return np.clip(a, -1.0, 1.0)
+        return np.minimum(np.maximum(a, -1.0), 1.0)
 
     @property
     def object_angle(self) -> float:
@@ -360,16 +364,17 @@ class NuFingersEnv(gym.Env):
         phi_true = self.object_angle
         noise = ANGLE_NOISE * (2.0 * u_noise - 1.0) if self.uncertainties.observation_noise else 0.0
         phi = phi_true + noise
-        force = np.asarray(self.controller.force_estimate, dtype=np.float64)
-        k, k_lim = float(self.controller.k), float(self.controller.k_lim)
+        controller = self.controller
+        force = controller.force_estimate
+        k, k_lim = controller.k, controller.k_lim
         vector, motion = self.observer.observe(self.joint_angles, phi, self.goal, force, k, k_lim)
         obs = {
             "observation": vector,
             "achieved_goal": np.array([phi]),
             "desired_goal": np.array([self.goal]),
         }
-        force_true = float(self.simulation.force_true)
-        force_peak = max(float(self.simulation.force_true_peak), force_true)
+        force_true = self.simulation.force_true
+        force_peak = max(self.simulation.force_true_peak, force_true)
         info = {
             "is_success": bool(abs(phi - self.goal) < self.success_threshold),
             "is_safe": bool(force_peak < self.fragility_threshold),
@@ -383,5 +388,4 @@ class NuFingersEnv(gym.Env):
             "object_angle": phi_true,
             "control_failure": bool(control_failure),
         }
-        self._last_obs = obs
-        return {key: value.copy() for key, value in obs.items()}, info
+        return obs, info

@@ -36,6 +36,7 @@ Unlike the authors' code, entries 0-8 are in one consistent order (left, right) 
 """
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -61,13 +62,18 @@ def polar_coordinates(
 ) -> np.ndarray:
     """Polar task coordinates ``[l_L, theta_L, l_R, theta_R]`` of the fingertips.
 
-    tip_xy: (2, 2) world xy of [left, right] tips; object_xy: (2,); grasp_axes: (2, 2) unit vectors.
+    tip_xy: (2, >=2) world positions of the [left, right] tips (x, y used); object_xy: (2,);
+    grasp_axes: (2, 2) unit vectors. (Scalar arithmetic: this runs once per env step.)
     """
-    d = np.asarray(tip_xy, dtype=np.float64)[:, :2] - np.asarray(object_xy, dtype=np.float64)
-    u = np.asarray(grasp_axes, dtype=np.float64)
-    length = np.hypot(d[:, 0], d[:, 1])
-    theta = np.arctan2(u[:, 0] * d[:, 1] - u[:, 1] * d[:, 0], np.einsum("ij,ij->i", u, d))
-    return np.array([length[0], theta[0], length[1], theta[1]])
+    out = np.empty(4)
+    tips, axes = np.asarray(tip_xy).tolist(), np.asarray(grasp_axes).tolist()
+    ox, oy = float(object_xy[0]), float(object_xy[1])
+    for f in range(2):
+        dx, dy = tips[f][0] - ox, tips[f][1] - oy
+        ux, uy = axes[f]
+        out[2 * f] = math.hypot(dx, dy)
+        out[2 * f + 1] = math.atan2(ux * dy - uy * dx, ux * dx + uy * dy)
+    return out
 
 
 def build_observation(
@@ -136,7 +142,7 @@ class NuFingersObserver:
 
     def task_position(self, q: np.ndarray) -> np.ndarray:
         tips = self.kinematics.tip_positions(np.asarray(q, dtype=np.float64))
-        return polar_coordinates(tips[:, :2], self.object_centre, self.grasp_axes)
+        return polar_coordinates(tips, self.object_centre, self.grasp_axes)
 
     def observe(
         self,

@@ -92,6 +92,7 @@ class DDPGBC:
         self.critic_opt = _adam(self.critic_params, c.lr_critic)
         self.o_norm = Normalizer(c.obs_dim, c.norm_clip, c.norm_std_floor, c.input_clip)
         self.g_norm = Normalizer(c.goal_dim, c.norm_clip, c.norm_std_floor, c.input_clip)
+        self._np_actor = None
         self._reset_stats()
 
     # -- policy ----------------------------------------------------------------------------
@@ -115,9 +116,12 @@ class DDPGBC:
     def act(self, o: np.ndarray, g: np.ndarray, rng: np.random.Generator, noise_eps: float = 0.0,
             random_eps: float = 0.0) -> np.ndarray:
         """One action for one raw observation: Gaussian noise, clipping, then epsilon-random."""
-        o_t = torch.from_numpy(np.asarray(o, np.float32)).unsqueeze(0)
-        g_t = torch.from_numpy(np.asarray(g, np.float32)).unsqueeze(0)
-        u = self.policy(o_t, g_t)[0].numpy().astype(np.float64)
+        if self.base_policy is None:
+            u = self._act_numpy(np.asarray(o, np.float32), np.asarray(g, np.float32))
+        else:
+            o_t = torch.from_numpy(np.asarray(o, np.float32)).unsqueeze(0)
+            g_t = torch.from_numpy(np.asarray(g, np.float32)).unsqueeze(0)
+            u = self.policy(o_t, g_t)[0].numpy().astype(np.float64)
         if noise_eps > 0.0 or random_eps > 0.0:
             nb = self.cfg.base_action_dim  # the frozen base part is not explored
             own = u[nb:]
@@ -126,6 +130,30 @@ class DDPGBC:
                 own = rng.uniform(-1.0, 1.0, own.shape)
             u[nb:] = own
         return u
+
+    def _act_numpy(self, o: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """The actor for one observation in numpy: per env step this is ~10x cheaper than a torch
+        call and leaves the torch threads alone. Weights are re-read after every update."""
+        versions = (self.o_norm.version, self.g_norm.version)
+        if self._np_actor is None or self._np_versions != versions:
+            self._np_versions = versions
+            self._np_actor = [(m.weight.detach().numpy().T.copy(), m.bias.detach().numpy().copy())
+                              for m in self.actor.body if isinstance(m, nn.Linear)]
+            self._np_norm = (self.o_norm.mean_t.numpy(), self.o_norm.std_t.numpy(),
+                             self.g_norm.mean_t.numpy(), self.g_norm.std_t.numpy())
+        om, os_, gm, gs = self._np_norm
+        ic, cr = self.o_norm.input_clip, self.o_norm.clip_range
+        x = np.concatenate([np.clip((np.clip(o, -ic, ic) - om) / os_, -cr, cr),
+                            np.clip((np.clip(g, -ic, ic) - gm) / gs, -cr, cr)]).astype(np.float32)
+        layers = self._np_actor
+        for w, b in layers[:-1]:
+            x = np.maximum(x @ w + b, 0.0)
+        w, b = layers[-1]
+        return np.tanh(x @ w + b).astype(np.float64)
+
+    def invalidate_cache(self) -> None:
+        """Call after changing weights or normaliser statistics outside ``update``."""
+        self._np_actor = None
 
     # -- learning --------------------------------------------------------------------------
     def _reset_stats(self) -> None:
@@ -176,6 +204,7 @@ class DDPGBC:
 
         self.critic_opt.step()
         self.actor_opt.step()
+        self._np_actor = None
 
         with torch.no_grad():
             self._stats += torch.tensor([float(q_pi.detach().mean()), float(critic_loss),
@@ -215,3 +244,4 @@ class DDPGBC:
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.o_norm.load_state_dict(state["o_norm"])
         self.g_norm.load_state_dict(state["g_norm"])
+        self._np_actor = None

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -113,12 +111,19 @@ def _check(demos: dict, path) -> dict:
 
 
 def generate_nufingers_demos(n: int, seed: int, path: str | os.PathLike) -> None:
-    """Write position-control demonstrations with the project's demo generator (`scape-demos`)."""
-    cmd = [sys.executable, "-m", "scape.cli.demos", "--env", "nufingers", "--n", str(n),
-           "--out", str(path), "--seed", str(seed)]
-    result = subprocess.run(cmd, capture_output=True, text=True)
-    if result.returncode != 0 and "--seed" in (result.stderr or ""):
-        result = subprocess.run(cmd[:-2], capture_output=True, text=True)
-    if result.returncode != 0:
-        tail = (result.stderr or result.stdout).strip().splitlines()[-1:] or ["no output"]
-        raise DemoError(f"making demonstrations failed: {tail[0]}")
+    """Record n scripted position-control demonstrations of NuFingers (``scape.demos``) to path.
+
+    As the authors did, the demonstrations are recorded without uncertainties (domain randomisation
+    stays on); ``scape-demos --env nufingers --n 25 --out FILE`` writes the same file.
+    """
+    try:
+        from scape.demos import record_demos
+        from scape.demos import save_demos as save_demo_set
+    except ImportError as error:
+        raise DemoError(f"the NuFingers demo generator is not available ({error})") from None
+    try:
+        demos = record_demos(n=n, seed=seed)
+    except RuntimeError as error:
+        raise DemoError(f"making demonstrations failed: {error}") from None
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    save_demo_set(path, demos)

@@ -38,6 +38,7 @@ class Normalizer:
         self._refresh_torch()
 
     def _refresh_torch(self) -> None:
+        self.version = getattr(self, "version", 0) + 1   # lets cached copies notice a change
         self.mean_t = torch.as_tensor(self.mean, dtype=torch.float32)
         self.std_t = torch.as_tensor(self.std, dtype=torch.float32)
 

@@ -110,6 +110,8 @@ def _nufingers_no_penalty_kwargs() -> dict:
     from scape.envs.nufingers import NuFingersEnv
 
     params = inspect.signature(NuFingersEnv.__init__).parameters
+    if "force_weight" in params:
+        return {"force_weight": 0.0}
     if "force_penalty" in params:
         return {"force_penalty": False}
     if "reward_alpha" in params:

@@ -68,6 +68,7 @@ class TrainConfig:
     replay_k: int = 4
     threads: int = 2
     device: str = "cpu"
+    hidden: int = 256               # width of the 3 hidden layers (the paper's 256; tests use less)
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -193,6 +194,7 @@ class Trainer:
             if base_obs_dim != obs_dim - 2 or base_action_dim != action_dim - 2:
                 raise TrainError("the stage-1 policy does not fit the stiffness env's layout")
         acfg = AgentConfig(obs_dim=obs_dim, goal_dim=goal_dim, action_dim=action_dim, T=self.T,
+                           hidden=cfg.hidden,
                            q_weight=0.001 if stage.uses_demos else 1.0,
                            q_filter=stage.q_filter, base_action_dim=base_action_dim,
                            base_obs_dim=base_obs_dim)
@@ -277,20 +279,32 @@ class Trainer:
         def layout(*names, default):
             for name in names:
                 value = getattr(env, name, None)
-                if value is not None:
+                if value is not None and len(value) == len(default):
                     return list(value)
             return default
+
+        obs_default = [f"obs[{i}]" for i in range(obs_dim)]
+        try:   # NuFingers publishes its observation labels beside the env
+            from scape.envs.nufingers_observation import POSITION_LABELS, STIFFNESS_LABELS
+            if self.spec.name == "nufingers":
+                obs_default = list(STIFFNESS_LABELS if self.stage.control == "stiffness"
+                                   else POSITION_LABELS)[:obs_dim] or obs_default
+        except ImportError:
+            pass
+        act_default = [f"action[{i}]" for i in range(action_dim)]
+        if self.spec.name == "nufingers":
+            act_default = ["a_l", "a_theta", "a_k", "a_klim"][:action_dim]
 
         return {"env": self.spec.name, "env_id": self.spec.gym_id, "env_version": self.spec.version,
                 "scape_version": getattr(scape, "__version__", ""), "control": self.stage.control,
                 "method": self.method.name, "stage": self.stage_index + 1,
                 "obs_dim": obs_dim, "goal_dim": goal_dim, "action_dim": action_dim,
-                "obs_layout": layout("observation_layout", "obs_layout", "observation_names",
-                                     default=[f"obs[{i}]" for i in range(obs_dim)]),
+                "obs_layout": layout("observation_layout", "obs_layout", "observation_labels",
+                                     "observation_names", default=obs_default),
                 "goal_layout": layout("goal_layout", "goal_names",
                                       default=[f"goal[{i}]" for i in range(goal_dim)]),
-                "action_layout": layout("action_layout", "action_names",
-                                        default=[f"action[{i}]" for i in range(action_dim)]),
+                "action_layout": layout("action_layout", "action_labels", "action_names",
+                                        default=act_default),
                 "k_max": self.k_max, "T": self.T, "dt": float(getattr(env, "dt", float("nan"))),
                 "seed": self.cfg.seed, "uncertainties": True}
 
@@ -299,6 +313,7 @@ class Trainer:
         self.agent.o_norm.update(episode["observation"])
         goals = EpisodeBuffer.relabelled_goals(self.buffer, episode, self.rng, self.future_p)
         self.agent.g_norm.update(goals)
+        self.agent.invalidate_cache()
 
     def _cloning_source(self) -> EpisodeBuffer:
         """The imitation regulator: demos below SR_ref, the agent's own replay from then on."""

@@ -27,10 +27,10 @@
             group="3" rgba="0.2 0.2 0.2 0.3"/>
     </default>
     <default class="joint1">
-      <joint type="hinge" range="-1.5 1.5" damping="0.05" armature="0.0002" frictionloss="0.001"/>
+      <joint type="hinge" range="-1.5 1.5" damping="0.05" armature="0.0002"/>
     </default>
     <default class="joint2">
-      <joint type="hinge" range="-2.5 0" damping="0.01" armature="0.0001" frictionloss="0.001"/>
+      <joint type="hinge" range="-2.5 0" damping="0.01" armature="0.0001"/>
     </default>
     <!-- kp = 1400 N/m * 0.0285^2 m^2; gear = 1/0.0285 -->
     <default class="series_spring">

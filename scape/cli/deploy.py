@@ -1,0 +1,281 @@
+"""scape-deploy: run a stiffness policy on NuFingers over CAN, through the C++ real-time loop.
+
+    scape-deploy --can can0 --policy RUN/policy.pt [--goal 0.6] [--duration 15]
+                 [--log-bus run.log] [--log-csv run.csv] [--dry-run] [--sim]
+
+The policy (TorchScript: policy(observation, desired_goal) -> action) runs at the environment's
+policy rate (5 Hz); each action goes through the action law into a set-point (x_d, k, k_lim) for the
+C++ loop, which runs the stiffness controller at the loop rate and sends one MIT command per motor.
+``--policy scripted:rotate`` / ``scripted:hold`` / ``scripted:stiff`` are built-in scripted policies.
+Exit status: 0 run completed, 1 fault (motors were switched off), 2 bad configuration or policy.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+POLICY_DT = 0.2  # s, the NuFingers environment's step
+ENV_ID = "scape/NuFingers-v0"
+
+
+class ScriptedPolicy:
+    """Small hand-written policies (for tests and bring-up). Same call as an exported policy."""
+
+    def __init__(self, name: str):
+        if name not in ("rotate", "hold", "stiff"):
+            raise ValueError(f"unknown scripted policy {name!r} (rotate, hold, stiff)")
+        self.name = name
+        self.metadata = {"env_id": ENV_ID, "method": f"scripted:{name}", "obs_dim": 15, "action_dim": 4,
+                         "k_max": 1.0}
+
+    def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        k, k_lim = observation[13], observation[14]
+        if self.name == "hold":
+            return np.zeros(4)
+        if self.name == "stiff":  # asks for ever more stiffness: the limits must hold it
+            return np.array([-1.0, 0.0, 1.0, 1.0])
+        error = observation[6]  # phi_goal - phi
+        a_theta = float(np.clip(3.0 * error, -1.0, 1.0))
+        a_l = -0.2 if observation[0] > -0.35 else 0.0  # close in gently
+        return np.array([a_l, a_theta, np.clip((0.3 - k) / 0.2, -1, 1), np.clip((0.5 - k_lim) / 0.2, -1, 1)])
+
+
+class TorchPolicy:
+    def __init__(self, path: Path):
+        import torch
+
+        self.torch = torch
+        self.module = torch.jit.load(str(path), map_location="cpu")
+        self.module.eval()
+        try:
+            self.metadata = json.loads(str(self.module.metadata_json))
+        except (AttributeError, RuntimeError, ValueError) as error:
+            raise ValueError(f"{path}: no readable metadata_json attribute ({error})") from None
+
+    def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        t = self.torch
+        with t.no_grad():
+            out = self.module(t.as_tensor(observation, dtype=t.float32).unsqueeze(0),
+                              t.as_tensor(goal, dtype=t.float32).unsqueeze(0))
+        return out.squeeze(0).double().numpy()
+
+
+def load_policy(spec: str):
+    if spec.startswith("scripted:"):
+        return ScriptedPolicy(spec.split(":", 1)[1])
+    path = Path(spec)
+    if not path.is_file():
+        raise ValueError(f"policy {spec}: no such file")
+    policy = TorchPolicy(path)
+    meta = policy.metadata
+    env_id = meta.get("env_id") or meta.get("env")
+    if env_id not in (ENV_ID, "nufingers", "NuFingers-v0"):
+        raise ValueError(f"policy {spec}: trained for {env_id!r}, not {ENV_ID}")
+    return policy
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="scape-deploy", description=__doc__.split("\n\n")[0])
+    p.add_argument("--can", default="can0", help="SocketCAN interface (default can0)")
+    p.add_argument("--policy", required=True, help="TorchScript policy file or scripted:NAME")
+    p.add_argument("--goal", type=float, default=0.6, help="object goal angle phi_goal (rad)")
+    p.add_argument("--duration", type=float, default=15.0, help="run time (s), default one episode (15 s)")
+    p.add_argument("--rate", type=float, default=None, help="loop rate (Hz), default from motors.yaml")
+    p.add_argument("--motors", default=None, help="motor map (default hardware/nufingers/motors.yaml)")
+    p.add_argument("--log-bus", default=None, metavar="FILE", help="record the bus (candump format)")
+    p.add_argument("--log-csv", default=None, metavar="FILE", help="record the run (CSV, one row per status poll)")
+    p.add_argument("--dry-run", action="store_true", help="check config, policy and bus; do not enable motors")
+    p.add_argument("--sim", action="store_true", help="run the same policy path against the MuJoCo model")
+    p.add_argument("--no-realtime", action="store_true", help="do not ask for SCHED_FIFO / mlockall")
+    p.add_argument("--status-every", type=float, default=1.0, help="live status line every N s (0: off)")
+    p.add_argument("--success-threshold", type=float, default=math.pi / 16, help="|phi - goal| for success (rad)")
+    return p
+
+
+CSV_FIELDS = ["time", "state", "fault", "watchdog", "k", "k_lim", "object_angle", "object_force"] + \
+    [f"{n}_{i}" for n in ("q", "x", "x_d", "force", "motor_command", "motor_position") for i in range(4)] + \
+    ["replies_lost", "sensor_frames_lost", "invalid_frames"]
+
+
+def csv_row(t: dict) -> dict:
+    row = {k: t[k] for k in ("time", "state", "fault", "watchdog", "k", "k_lim", "object_angle", "object_force",
+                             "replies_lost", "sensor_frames_lost", "invalid_frames")}
+    for n in ("q", "x", "x_d", "force", "motor_command", "motor_position"):
+        for i in range(4):
+            row[f"{n}_{i}"] = t[n][i]
+    return row
+
+
+def status_line(t: dict, s: dict) -> str:
+    cycles = max(1, s["cycles"])
+    rate = 1e9 * (cycles - 1) / s["period_sum_ns"] if s["period_sum_ns"] > 0 else 0.0
+    return (f"[{t['time']:6.2f}s] {t['state']:<8} rate {rate:6.1f} Hz misses {s['deadline_misses']} "
+            f"phi {t['object_angle']:+.3f} F_L {t['force'][0]:+.2f} F_R {t['force'][2]:+.2f} N "
+            f"k {t['k']:.2f}/{t['k_lim']:.2f}{' WATCHDOG' if t['watchdog'] else ''} "
+            f"lost {t['replies_lost']}")
+
+
+def dry_run(args, config, policy) -> int:
+    import can
+
+    print(f"scape-deploy: motor map {config.path} ok: motors "
+          + ", ".join(f"{m.name}=0x{m.can_id:03x}" for m in config.motors))
+    print(f"scape-deploy: policy ok: {json.dumps(policy.metadata)[:200]}")
+    try:
+        bus = can.Bus(interface="socketcan", channel=args.can)
+    except (OSError, can.CanError, ValueError) as error:
+        print(f"scape-deploy: bus {args.can} cannot be opened: {error}", file=sys.stderr)
+        return 2
+    seen: dict[int, int] = {}
+    t_end = time.monotonic() + 0.5
+    while time.monotonic() < t_end:
+        msg = bus.recv(timeout=0.05)
+        if msg is not None:
+            seen[msg.arbitration_id] = seen.get(msg.arbitration_id, 0) + 1
+    bus.shutdown()
+    print(f"scape-deploy: bus {args.can} open; ids heard in 0.5 s (motors stay disabled): "
+          + (", ".join(f"0x{i:03x}x{n}" for i, n in sorted(seen.items())) or "none"))
+    return 0
+
+
+def run_sim(args, policy) -> int:
+    import gymnasium as gym
+
+    env = gym.make(ENV_ID, control="stiffness", uncertainties=False)
+    obs, _ = env.reset(seed=0)
+    env.unwrapped.goal = args.goal
+    steps = int(round(args.duration / POLICY_DT))
+    info = {}
+    for _ in range(steps):
+        goal = np.array([args.goal])
+        obs["observation"][6] = args.goal - obs["achieved_goal"][0]
+        action = np.clip(policy(obs["observation"], goal), -1, 1)
+        obs, _, _, _, info = env.step(action.astype(np.float32))
+    phi = float(obs["achieved_goal"][0])
+    summary = {"mode": "sim", "phi": phi, "goal": args.goal, "success": abs(phi - args.goal) < args.success_threshold,
+               "k": float(info.get("k", 0.0)), "k_lim": float(info.get("k_lim", 0.0))}
+    print("scape-deploy: summary " + json.dumps(summary))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from scape import _core
+    from scape.can.bus_log import BusLogger
+    from scape.can.motor_config import MotorConfigError, backend_config, load_motor_config
+    from scape.envs.nufingers_observation import build_observation
+    from scape.robot import nufingers_controller_config
+
+    try:
+        config = load_motor_config(args.motors)
+        policy = load_policy(args.policy)
+    except (MotorConfigError, ValueError) as error:
+        print(f"scape-deploy: {error}", file=sys.stderr)
+        return 2
+    if args.dry_run:
+        return dry_run(args, config, policy)
+    if args.sim:
+        return run_sim(args, policy)
+
+    rate = args.rate or config.loop.rate_hz
+    try:
+        loop = _core.HardwareLoop(args.can, backend_config(config, rate_hz=rate), nufingers_controller_config(1.0 / rate),
+                                  rate_hz=rate, realtime=not args.no_realtime,
+                                  setpoint_timeout_s=config.loop.setpoint_timeout_s, safe_k=config.loop.safe_k)
+    except RuntimeError as error:
+        print(f"scape-deploy: {error}", file=sys.stderr)
+        return 2
+    logger = BusLogger(args.can, args.log_bus) if args.log_bus else None
+    csv_file = open(args.log_csv, "w", newline="") if args.log_csv else None
+    writer = csv.DictWriter(csv_file, fieldnames=CSV_FIELDS) if csv_file else None
+    if writer:
+        writer.writeheader()
+
+    stop = {"signal": None}
+
+    def on_signal(signum, frame):  # noqa: ARG001
+        stop["signal"] = signum
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    law = _core.ActionLaw(1.0)
+    law.reset()
+    goal = np.array([args.goal])
+    result = "completed"
+    t = loop.telemetry()
+    try:
+        loop.start()
+        t_start = time.monotonic()
+        while time.monotonic() - t_start < config.loop.startup_timeout_s + 2.0:
+            t = loop.telemetry()
+            if t["state"] != "starting" and t["state"] != "idle":
+                break
+            time.sleep(0.01)
+        if t["state"] != "running":
+            result = f"start-up failed: {t['fault']} (motor {t['fault_motor']})"
+        else:
+            q_prev = np.array(t["q"])
+            t_run = time.monotonic()
+            next_policy = t_run
+            next_status = t_run
+            x_d, k, k_lim = law.apply(np.zeros(4))
+            while stop["signal"] is None and time.monotonic() - t_run < args.duration:
+                now = time.monotonic()
+                t = loop.telemetry()
+                if t["state"] != "running":
+                    result = f"fault: {t['fault']} (motor {t['fault_motor']}, detail {t['fault_detail']})"
+                    break
+                if now >= next_policy:
+                    q = np.array(t["q"])
+                    obs = build_observation(np.array(t["x"]), q - q_prev, t["object_angle"], args.goal,
+                                            np.array(t["force"]), t["k"], t["k_lim"], 1.0, True)
+                    q_prev = q
+                    action = np.clip(np.asarray(policy(obs, goal), dtype=np.float64), -1.0, 1.0)
+                    x_d, k, k_lim = law.apply(action)
+                    loop.set_setpoint(list(np.asarray(x_d)), float(k), float(k_lim))
+                    next_policy += POLICY_DT
+                if writer:
+                    writer.writerow(csv_row(t))
+                if args.status_every > 0 and now >= next_status:
+                    print("scape-deploy: " + status_line(t, loop.stats()), flush=True)
+                    next_status += args.status_every
+                time.sleep(0.02)
+            if stop["signal"] is not None:
+                result = f"stopped by signal {signal.Signals(stop['signal']).name}"
+    finally:
+        loop.stop()  # exit motor mode on every motor
+        t = loop.telemetry()
+        s = loop.stats()
+        if writer:
+            writer.writerow(csv_row(t))
+            csv_file.close()
+        if logger:
+            time.sleep(0.05)
+            logger.close()
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+    cycles = max(1, s["cycles"])
+    summary = {
+        "result": result, "state": t["state"], "fault": t["fault"], "fault_motor": t["fault_motor"],
+        "phi": t["object_angle"], "goal": args.goal,
+        "success": result == "completed" and abs(t["object_angle"] - args.goal) < args.success_threshold,
+        "object_force": t["object_force"], "k": t["k"], "k_lim": t["k_lim"], "cycles": s["cycles"],
+        "rate_hz": 1e9 * (cycles - 1) / s["period_sum_ns"] if s["period_sum_ns"] > 0 else 0.0,
+        "deadline_misses": s["deadline_misses"], "replies_lost": t["replies_lost"],
+        "invalid_frames": t["invalid_frames"], "realtime_warning": s["realtime_warning"],
+    }
+    print("scape-deploy: summary " + json.dumps(summary), flush=True)
+    if result.startswith("fault") or result.startswith("start-up"):
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,185 @@
+"""Normaliser, HER sampling, the DDPG + BC update and the target networks."""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from scape.learner.ddpg_bc import AgentConfig, DDPGBC
+from scape.learner.her_replay import EpisodeBuffer
+from scape.learner.normalizer import Normalizer
+
+
+def test_normalizer_statistics_floor_and_clips():
+    rng = np.random.default_rng(0)
+    x = rng.normal([1.0, -3.0, 0.0], [2.0, 0.5, 0.0], size=(5000, 3))
+    x[0, 0] = 1e6  # pre-clipped to 200 before it enters the statistics
+    norm = Normalizer(3)
+    norm.update(x[:2000])
+    norm.update(x[2000:])
+    clipped = np.clip(x, -200, 200)
+    np.testing.assert_allclose(norm.mean, clipped.mean(0), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(norm.std[:2], clipped.std(0)[:2], rtol=1e-6)
+    assert norm.std[2] == pytest.approx(0.01)          # std floor
+    z = norm.normalize(torch.tensor([[1e9, -1e9, 0.5]])).numpy()
+    assert z[0, 0] == pytest.approx(5.0) and z[0, 1] == pytest.approx(-5.0)  # clip 5
+    np.testing.assert_allclose(norm.normalize(torch.tensor(x[:10], dtype=torch.float32)).numpy(),
+                               norm.normalize_np(x[:10]), atol=1e-5)
+    other = Normalizer(3)
+    other.load_state_dict(norm.state_dict())
+    np.testing.assert_array_equal(other.std, norm.std)
+
+
+def _reward(ag, g, info):
+    return -(np.abs(ag[..., 0] - g[..., 0]) > 0.05).astype(np.float32) - info["force_est"][..., 0]
+
+
+def _buffer(n_episodes=6, T=10):
+    buf = EpisodeBuffer(T, 2, 1, 1, 10_000, {"force_est": (2,)})
+    for e in range(n_episodes):
+        ag = (100 * e + np.arange(T + 1, dtype=np.float32))[:, None]   # encodes (episode, t)
+        buf.store({"observation": np.concatenate([ag, ag], 1), "achieved_goal": ag,
+                   "desired_goal": np.full((T, 1), -1.0, np.float32),
+                   "action": np.zeros((T, 1), np.float32),
+                   "info": {"force_est": np.stack([ag[1:, 0] * 1e-4, np.zeros(T)], 1)}})
+    return buf
+
+
+def test_her_future_relabelling_is_vectorised_and_correct():
+    T = 10
+    buf = _buffer(T=T)
+    rng = np.random.default_rng(1)
+    s = buf.sample(20_000, rng, _reward, future_p=0.8)
+    ep, t = (s["o"][:, 0] // 100).astype(int), (s["o"][:, 0] % 100).astype(int)
+    relabelled = s["g"][:, 0] >= 0
+    assert abs(relabelled.mean() - 0.8) < 0.02                      # k = 4 -> p = 0.8
+    g_ep, g_t = (s["g"][relabelled, 0] // 100).astype(int), (s["g"][relabelled, 0] % 100).astype(int)
+    assert np.all(g_ep == ep[relabelled])                            # same episode
+    assert np.all(g_t > t[relabelled]) and np.all(g_t <= T)          # strictly in the future
+    assert np.all(s["o2"][:, 0] == s["o"][:, 0] + 1)
+    # reward recomputed from the next achieved goal and the (relabelled) goal; the force term is
+    # the transition's own (state), never relabelled
+    expected = _reward(s["o2"][:, :1], s["g"], {"force_est": np.stack(
+        [s["o2"][:, 0] * 1e-4, np.zeros(len(ep))], 1)})
+    np.testing.assert_allclose(s["r"], expected, rtol=1e-6)
+    # the transition right before the future goal gets the task reward 0
+    hit = relabelled & (s["g"][:, 0] == s["o2"][:, 0])
+    assert hit.any() and np.all(s["r"][hit] > -0.1)
+
+
+def test_buffer_ring_and_state_dict_roundtrip():
+    buf = EpisodeBuffer(10, 2, 1, 1, 30, {"force_est": (2,)})   # 3 episodes
+    full = _buffer(n_episodes=5)
+    for e in range(5):
+        buf.store({"observation": full.obs[e], "achieved_goal": full.ag[e],
+                   "desired_goal": full.g[e], "action": full.u[e],
+                   "info": {"force_est": full.info["force_est"][e]}})
+    assert buf.size == 3 and buf.next == 2
+    assert buf.ag[0, 0, 0] == 300 and buf.ag[2, 0, 0] == 200
+    other = EpisodeBuffer(10, 2, 1, 1, 30, {"force_est": (2,)})
+    other.load_state_dict(buf.state_dict())
+    np.testing.assert_array_equal(other.obs[:3], buf.obs[:3])
+    assert (other.size, other.next) == (3, 2)
+
+
+def _agent(q_filter=True, q_weight=0.001, seed=0):
+    torch.manual_seed(seed)
+    a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=32,
+                           q_filter=q_filter, q_weight=q_weight))
+    rng = np.random.default_rng(seed)
+    a.o_norm.update(rng.normal(size=(100, 3)))
+    a.g_norm.update(rng.normal(size=(100, 1)))
+    return a
+
+
+def _batch(n=64, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return (torch.randn(n, 3, generator=g), torch.randn(n, 1, generator=g),
+            torch.randn(n, 3, generator=g), torch.rand(n, 2, generator=g) * 2 - 1,
+            -torch.rand(n, generator=g))
+
+
+def _reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc):
+    """The losses of the paper written out plainly, applied with fresh Adam states."""
+    c = agent.cfg
+    actor, critic = copy.deepcopy(agent.actor), copy.deepcopy(agent.critic)
+    x = agent.inputs(o, g)
+    x2 = agent.inputs(o2, g)
+    with torch.no_grad():
+        y = torch.clamp(r + c.gamma * agent.critic_target(x2, agent.actor_target(x2)).squeeze(-1),
+                        -1.0 / (1.0 - c.gamma), 0.0)
+    q = critic(x, u).squeeze(-1)
+    critic_loss = torch.mean((y - q) ** 2)
+    pi = actor(x)
+    q_pi = critic(x, pi).squeeze(-1)
+    actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * (pi ** 2).mean()
+    if n_bc:
+        d = slice(len(o) - n_bc, None)
+        mask = (q[d] > q_pi[d]).float() if c.q_filter else torch.ones(n_bc)
+        actor_loss = actor_loss + c.bc_weight * torch.sum(mask.detach() *
+                                                          ((pi[d] - u[d]) ** 2).sum(-1))
+    c_opt = torch.optim.Adam(critic.parameters(), lr=c.lr_critic)
+    a_opt = torch.optim.Adam(actor.parameters(), lr=c.lr_actor)
+    c_grads = torch.autograd.grad(critic_loss, list(critic.parameters()))
+    a_grads = torch.autograd.grad(actor_loss, list(actor.parameters()))
+    for p, gr in zip(critic.parameters(), c_grads):
+        p.grad = gr
+    for p, gr in zip(actor.parameters(), a_grads):
+        p.grad = gr
+    c_opt.step()
+    a_opt.step()
+    return actor, critic
+
+
+@pytest.mark.parametrize("q_filter,n_bc,q_weight", [(True, 32, 0.001), (False, 32, 0.001),
+                                                    (True, 0, 1.0)])
+def test_update_matches_the_written_out_losses(q_filter, n_bc, q_weight):
+    agent = _agent(q_filter=q_filter, q_weight=q_weight)
+    batch = _batch()
+    ref_actor, ref_critic = _reference_step(agent, *batch, n_bc)
+    agent.update(*batch, n_bc=n_bc)
+    for p, q in zip(agent.actor.parameters(), ref_actor.parameters()):
+        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
+    for p, q in zip(agent.critic.parameters(), ref_critic.parameters()):
+        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
+    stats = agent.pop_stats()
+    assert np.isfinite(stats["mean_q"]) and np.isfinite(stats["critic_loss"])
+    if n_bc:
+        assert 0.0 <= stats["bc_filter_pass"] <= 1.0
+        if not q_filter:
+            assert stats["bc_filter_pass"] == 1.0
+
+
+def test_q_filter_clones_only_where_the_demo_action_is_rated_higher():
+    agent = _agent(q_filter=True)
+    pi = torch.zeros(4, 2)
+    a = torch.ones(4, 2)
+    q_demo = torch.tensor([1.0, -1.0, 0.5, 0.0])
+    q_pi = torch.tensor([0.0, 0.0, 0.0, 0.0])
+    assert float(agent.cloning_loss(pi, a, q_demo, q_pi)) == pytest.approx(2.0 * 2)  # rows 0, 2
+    agent.cfg.q_filter = False
+    assert float(agent.cloning_loss(pi, a, q_demo, q_pi)) == pytest.approx(2.0 * 4)  # all, summed
+
+
+def test_targets_follow_with_polyak_095_and_gamma():
+    agent = _agent()
+    assert agent.cfg.gamma == pytest.approx(1 - 1 / 20)
+    assert agent.cfg.clip_return == pytest.approx(20.0)
+    before = [p.clone() for p in agent.critic_target.parameters()]
+    agent.update(*_batch(), n_bc=0)
+    agent.update_targets()
+    for t, b, m in zip(agent.critic_target.parameters(), before, agent.critic.parameters()):
+        torch.testing.assert_close(t, 0.95 * b + 0.05 * m)
+
+
+def test_act_explores_within_bounds():
+    agent = _agent()
+    rng = np.random.default_rng(0)
+    o, g = np.zeros(3), np.zeros(1)
+    greedy = agent.act(o, g, rng)
+    noisy = np.stack([agent.act(o, g, rng, 0.2, 0.3) for _ in range(500)])
+    assert np.all(np.abs(noisy) <= 1.0)
+    assert noisy.std(0).min() > 0.1
+    np.testing.assert_allclose(agent.act(o, g, rng), greedy)

@@ -1,0 +1,203 @@
+"""Training end to end: learning on the toy env, the CLI, checkpoints, resume, errors, plots."""
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from learner_toy_env import register_toy
+from scape.cli import evaluate as eval_cli
+from scape.cli import plot as plot_cli
+from scape.cli import train as train_cli
+from scape.learner.trainer import METRIC_COLUMNS, TrainConfig, Trainer
+
+register_toy()
+
+SMALL = ["--env", "toy", "--epochs", "2", "--cycles", "3", "--batches", "5", "--test-episodes", "3",
+         "--no-progress"]
+
+
+def _rows(run):
+    with open(run / "metrics.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_rl_learns_the_toy_task_quickly(tmp_path):
+    """Fails if learning is broken: DDPG + HER from scratch must reach the goals."""
+    t0 = time.time()
+    cfg = TrainConfig(env="toy", method="rl", seed=3, epochs=8, cycles=10, batches=40,
+                      test_episodes=20, hidden=64)
+    Trainer(tmp_path / "run", cfg, progress=False).train()
+    rows = _rows(tmp_path / "run")
+    final = np.mean([float(r["eval_task_success"]) for r in rows[-2:]])
+    assert final >= 0.85, [r["eval_task_success"] for r in rows]
+    assert time.time() - t0 < 90
+
+
+def test_cli_train_eval_plot_end_to_end(tmp_path, capsys):
+    run = tmp_path / "run"
+    demos = tmp_path / "demos.npz"
+    assert train_cli.main(SMALL + ["--out", str(run), "--demos", str(demos)]) == 0
+    assert demos.is_file()                                       # made on the fly
+    for name in ("config.json", "metrics.csv", "checkpoint.pt", "policy.pt"):
+        assert (run / name).is_file(), name
+    assert any(p.name.startswith("events.out.tfevents") for p in run.iterdir())
+    rows = _rows(run)
+    assert len(rows) == 2 and list(rows[0]) == METRIC_COLUMNS
+    assert rows[-1]["regulator_source"] in ("demo", "replay")
+    assert int(rows[-1]["env_steps"]) == 2 * 3 * 15
+    state = torch.load(run / "checkpoint.pt", weights_only=True)
+    assert state["epoch"] == 2 and state["buffer"]["size"] == 6
+    config = json.loads((run / "config.json").read_text())
+    assert config["method"]["stages"][0]["q_filter"] is True
+
+    capsys.readouterr()
+    assert eval_cli.main(["--policy", str(run / "policy.pt"), "--env", "toy",
+                          "--episodes", "5"]) == 0
+    out = capsys.readouterr().out
+    for name in ("task", "safety", "overall"):
+        assert f"{name:8s} success" in out
+    assert "95% CI" in out
+
+    figs = tmp_path / "figs"
+    assert plot_cli.main([str(run), str(run), "--out", str(figs)]) == 0
+    for name in ("success.png", "force.png", "stiffness.png", "q.png"):
+        assert (figs / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_resume_continues_exactly(tmp_path):
+    demos = tmp_path / "demos.npz"
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    args = ["--env", "toy", "--cycles", "3", "--batches", "5", "--test-episodes", "2",
+            "--no-progress", "--demos", str(demos)]
+    assert train_cli.main(args + ["--epochs", "3", "--out", str(straight)]) == 0
+    assert train_cli.main(args + ["--epochs", "3", "--out", str(split)]) == 0
+    # simulate a run killed after epoch 2: keep the epoch-2 state of a fresh run
+    killed = tmp_path / "killed"
+    cfg = TrainConfig(env="toy", method="scape", epochs=2, cycles=3, batches=5, test_episodes=2,
+                      demos=str(demos))
+    Trainer(killed, cfg, progress=False).train()
+    conf = json.loads((killed / "config.json").read_text())
+    conf["train"]["epochs"] = 3
+    (killed / "config.json").write_text(json.dumps(conf))
+    assert train_cli.main(["--out", str(killed), "--resume", "--no-progress"]) == 0
+    a = torch.load(straight / "checkpoint.pt", weights_only=True)
+    b = torch.load(killed / "checkpoint.pt", weights_only=True)
+    for key in ("actor", "critic", "critic_target"):
+        for name, tensor in a["agent"][key].items():
+            torch.testing.assert_close(b["agent"][key][name], tensor, rtol=0, atol=0)
+    ra, rb = _rows(straight), _rows(killed)
+    assert len(rb) == 3
+    for x, y in zip(ra, rb):
+        for col in ("eval_task_success", "explore_safety_success", "mean_q", "env_steps"):
+            assert x[col] == y[col]
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--env", "nosuchenv"], "unknown env"),
+    (["--env", "toy", "--method", "nosuch"], "unknown method"),
+    (["--env", "toy", "--resume"], "no run to resume"),
+])
+def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, argv, needle):
+    code = train_cli.main(argv + ["--out", str(tmp_path / "r"), "--no-progress"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and needle in err and len(err.splitlines()) == 1
+
+
+def test_corrupt_inputs_exit_2(tmp_path, capsys):
+    run = tmp_path / "run"
+    demos = tmp_path / "demos.npz"
+    assert train_cli.main(SMALL + ["--epochs", "1", "--out", str(run), "--demos", str(demos)]) == 0
+    capsys.readouterr()
+    (run / "checkpoint.pt").write_bytes(b"not a checkpoint")
+    assert train_cli.main(["--out", str(run), "--resume", "--no-progress"]) == 2
+    assert "unreadable" in capsys.readouterr().err
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"garbage")
+    assert train_cli.main(SMALL + ["--out", str(tmp_path / "r2"), "--demos", str(bad)]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    assert eval_cli.main(["--policy", str(tmp_path / "missing.pt"), "--env", "toy"]) == 2
+    assert eval_cli.main(["--policy", str(bad), "--env", "toy"]) == 2
+    assert eval_cli.main(["--policy", str(run / "policy.pt"), "--env", "nufingers"]) == 2
+    assert "not 'nufingers'" in capsys.readouterr().err
+    assert plot_cli.main([str(tmp_path / "nothing"), "--out", str(tmp_path / "f")]) == 2
+
+
+def test_imitation_regulator_switches_once_and_logs(tmp_path):
+    demos = tmp_path / "demos.npz"
+    cfg = TrainConfig(env="toy", method="scape", epochs=1, cycles=1, batches=1, test_episodes=1,
+                      demos=str(demos))
+    tr = Trainer(tmp_path / "run", cfg, progress=False)
+    tr._setup_stage()
+    tr.buffer.store(tr.demo_buffer.state_dict() and {
+        "observation": tr.demo_buffer.obs[0], "achieved_goal": tr.demo_buffer.ag[0],
+        "desired_goal": tr.demo_buffer.g[0], "action": tr.demo_buffer.u[0],
+        "info": {k: v[0] for k, v in tr.demo_buffer.info.items()}})
+    tr.latest_eval_overall = tr.spec.sr_ref - 0.01
+    assert tr._cloning_source() is tr.demo_buffer
+    tr.latest_eval_overall = tr.spec.sr_ref
+    assert tr._cloning_source() is tr.buffer and tr.regulator_source == "replay"
+    tr.latest_eval_overall = 0.0                                   # irreversible
+    assert tr._cloning_source() is tr.buffer
+    assert "self-imitation" in (tmp_path / "run" / "events.log").read_text()
+    # without the regulator (il-qf) the demos stay the cloning source
+    cfg2 = TrainConfig(env="toy", method="il-qf", epochs=1, cycles=1, batches=1, test_episodes=1,
+                       demos=str(demos))
+    tr2 = Trainer(tmp_path / "run2", cfg2, progress=False)
+    tr2._setup_stage()
+    tr2.latest_eval_overall = 1.0
+    assert tr2._cloning_source() is tr2.demo_buffer
+
+
+def test_presets_follow_the_paper():
+    from scape.learner.presets import METHODS
+    s = {n: m.stages[0] for n, m in METHODS.items()}
+    assert (s["scape"].control, s["scape"].demos, s["scape"].q_filter, s["scape"].regulator) == \
+        ("stiffness", "augmented", True, True)
+    assert (s["position"].control, s["position"].demos) == ("position", "position")
+    assert s["rl"].demos is None and (s["rl"].noise_eps, s["rl"].random_eps) == (0.2, 0.3)
+    assert (s["scape"].noise_eps, s["scape"].random_eps) == (0.1, 0.1)
+    assert (s["il"].q_filter, s["il"].regulator) == (False, False)
+    assert (s["il-ir"].q_filter, s["il-ir"].regulator) == (False, True)
+    assert (s["il-qf"].q_filter, s["il-qf"].regulator) == (True, False)
+    h = METHODS["hybrid"].stages
+    assert h[0].control == "position" and not h[0].force_penalty
+    assert h[1].control == "stiffness" and h[1].force_penalty and h[1].frozen_base
+
+
+def test_hybrid_runs_both_stages(tmp_path):
+    run = tmp_path / "run"
+    assert train_cli.main(SMALL + ["--method", "hybrid", "--epochs", "1", "--out", str(run),
+                                   "--demos", str(tmp_path / "d.npz")]) == 0
+    rows = _rows(run)
+    assert [r["stage"] for r in rows] == ["1", "2"]
+    assert (run / "stage1_policy.pt").is_file()
+    from scape.learner.export import load_policy
+    policy, meta = load_policy(run / "policy.pt")
+    assert meta["control"] == "stiffness" and meta["action_dim"] == 3
+    base, _ = load_policy(run / "stage1_policy.pt")
+    o, g = torch.zeros(4), torch.zeros(1)
+    torch.testing.assert_close(policy(o, g)[:1], base(o[:2], g))
+
+
+def test_nufingers_cli_short_training(tmp_path):
+    """CI: two short epochs on NuFingers through the installed entry point."""
+    pytest.importorskip("scape.envs.nufingers")
+    run = tmp_path / "run"
+    cmd = [sys.executable, "-m", "scape.cli.train", "--env", "nufingers", "--epochs", "2",
+           "--cycles", "2", "--batches", "5", "--test-episodes", "2", "--out", str(run),
+           "--demos", str(tmp_path / "demos.npz"), "--no-progress"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert len(_rows(run)) == 2 and (run / "policy.pt").is_file()
+    ev = subprocess.run([sys.executable, "-m", "scape.cli.evaluate", "--policy",
+                         str(run / "policy.pt"), "--env", "nufingers", "--episodes", "2"],
+                        capture_output=True, text=True, timeout=300)
+    assert ev.returncode == 0, ev.stderr[-2000:]
+    assert "overall  success" in ev.stdout
