@@ -280,11 +280,13 @@ class Emulator:
         next_physics = next_sensor = time.monotonic()
         while not self._stop.is_set():
             now = time.monotonic()
-            while next_physics <= now:
+            steps = 0
+            while next_physics <= now and steps < 4:  # bounded, so sensor frames and replies still go out
                 self.step_physics()
                 next_physics += self.physics_dt
-                if now - next_physics > 0.1:  # far behind (slow machine): drop the backlog
-                    next_physics = now
+                steps += 1
+            if now - next_physics > 0.05:  # far behind (slow machine): drop the backlog
+                next_physics = now
             if next_sensor <= now:
                 self._sensor_frames()
                 next_sensor += self.sensor_period

@@ -26,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "error (VALUE = code), silence, sensor-silence; START s after enter-motor-mode")
     p.add_argument("--duration", type=float, default=0.0, help="exit after this many seconds (0: run until killed)")
     p.add_argument("--status-every", type=float, default=0.0, help="print status every N s (0: never)")
+    p.add_argument("--physics-dt", type=float, default=0.002, help="physics step (s)")
     p.add_argument("--seed", type=int, default=0)
     return p
 
@@ -50,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     effects = MotorEffects(latency=args.latency, backlash=args.backlash, coulomb_friction=args.friction)
     emulator = Emulator(bus, config, effects=effects, faults=faults, sensor_rate_hz=args.sensor_rate,
-                        seed=args.seed, object_angle=args.object_angle)
+                        seed=args.seed, object_angle=args.object_angle,
+                        physics_dt=args.physics_dt)
     stop = {"flag": False}
 
     def on_signal(signum, frame):  # noqa: ARG001

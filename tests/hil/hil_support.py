@@ -13,6 +13,7 @@ IN_VM = os.environ.get("SCAPE_HIL_IN_VM") == "1"
 RATE_HZ = 100 if IN_VM else 500
 SLOW = 4.0 if IN_VM else 1.0
 IFACE = "vcan0"
+MOTORS = str(Path(__file__).with_name("motors_vm.yaml")) if IN_VM else None
 
 
 def _python(module: str, *args: str) -> list[str]:
@@ -22,6 +23,8 @@ def _python(module: str, *args: str) -> list[str]:
 class Emulator:
     def __init__(self, *faults: str, extra: tuple[str, ...] = ()):
         args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ)]
+        if IN_VM:
+            args += ["--motors", MOTORS, "--physics-dt", "0.005"]
         for f in faults:
             args += ["--fault", f]
         self.proc = subprocess.Popen(_python("scape.cli.emulate", *args, *extra), stdout=subprocess.PIPE,
@@ -50,7 +53,8 @@ class Emulator:
 def deploy_args(tmp: Path, policy: str, duration: float, *extra: str) -> list[str]:
     return _python("scape.cli.deploy", "--can", IFACE, "--policy", policy, "--duration", str(duration),
                    "--rate", str(RATE_HZ), "--no-realtime", "--log-bus", str(tmp / "bus.log"),
-                   "--log-csv", str(tmp / "run.csv"), "--status-every", "1", *extra)
+                   "--log-csv", str(tmp / "run.csv"), "--status-every", "1",
+                   *(["--motors", MOTORS] if MOTORS else []), *extra)
 
 
 def summary_of(output: str) -> dict:
