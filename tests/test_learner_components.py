@@ -152,6 +152,20 @@ def test_update_matches_the_written_out_losses(q_filter, n_bc, q_weight):
             assert stats["bc_filter_pass"] == 1.0
 
 
+def test_explicit_backward_equals_autograd():
+    a, b = _agent(), _agent()
+    batch = _batch(seed=5)
+    for _ in range(3):
+        a.update(*batch, n_bc=32)
+        b.update_autograd(*batch, n_bc=32)
+    for p, q in zip(list(a.actor.parameters()) + list(a.critic.parameters()),
+                    list(b.actor.parameters()) + list(b.critic.parameters())):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5)
+    sa, sb = a.pop_stats(), b.pop_stats()
+    for key in sa:
+        assert sa[key] == pytest.approx(sb[key], rel=1e-4, abs=1e-6)
+
+
 def test_q_filter_clones_only_where_the_demo_action_is_rated_higher():
     agent = _agent(q_filter=True)
     pi = torch.zeros(4, 2)

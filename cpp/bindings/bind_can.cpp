@@ -1,7 +1,10 @@
 // Python bindings of the CAN side: the MIT and sensor-board codecs (for tests and tools) and the
 // hardware loop (SocketCAN transport + CanBackend + StiffnessController on the real-time thread).
+#include <atomic>
+#include <chrono>
 #include <memory>
 #include <stdexcept>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -100,6 +103,89 @@ CanBackendConfig to_backend_config(const py::dict& d) {
   return c;
 }
 
+// A stand-in robot on the in-process loopback bus, for timing the loop on machines without
+// SocketCAN: ideal motors (the shaft is where the last command put it; a reply to every command at
+// once) and a sensor board with fixed joint angles (a joint frame after each command to the last
+// motor, an object frame every object_divider-th). Its own thread polls the bus every 50 us.
+class LoopbackRobot {
+ public:
+  LoopbackRobot(std::shared_ptr<LoopbackBus> bus, const CanBackendConfig& config, const std::vector<double>& q,
+                const std::vector<double>& motor_positions, int object_divider)
+      : config_(config), object_divider_(object_divider < 1 ? 1 : object_divider) {
+    std::vector<uint32_t> ids;
+    for (const auto& m : config_.motors) ids.push_back(m.can_id);
+    port_ = bus->endpoint(ids);
+    for (int i = 0; i < 4; ++i) {
+      joints_.q[i] = q.at(i);
+      position_[i] = motor_positions.at(i);
+    }
+    thread_ = std::thread([this] { run(); });
+  }
+  ~LoopbackRobot() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  uint64_t frames_sent() const noexcept { return sent_.load(); }
+
+ private:
+  void run() noexcept {
+    CanFrame rx[64];
+    while (!stop_.load(std::memory_order_relaxed)) {
+      const int n = port_->receive(rx, 64);
+      for (int k = 0; k < n; ++k) handle(rx[k]);
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+  }
+  void send(const CanFrame& f) noexcept {
+    if (port_->send(f)) sent_.fetch_add(1, std::memory_order_relaxed);
+  }
+  void handle(const CanFrame& f) noexcept {
+    int i = 0;
+    while (i < 4 && config_.motors[i].can_id != f.id) ++i;
+    if (i == 4) return;
+    const CanMotorConfig& m = config_.motors[i];
+    MitSpecial which;
+    MitCommand cmd;
+    if (is_special(f, which)) {
+      if (which == MitSpecial::kEnterMotorMode) enabled_[i] = true;
+      if (which == MitSpecial::kExitMotorMode) enabled_[i] = false;
+    } else if (decode_command(f, m.ranges, cmd)) {
+      if (enabled_[i] && cmd.kp > 0.0) position_[i] = cmd.position;
+    } else {
+      return;
+    }
+    MitReply r;
+    r.motor_id = static_cast<uint8_t>(m.can_id);
+    r.position = position_[i];
+    r.temperature = 30.0;
+    CanFrame out;
+    encode_reply(config_.host_id, r, m.ranges, m.extended_reply, out);
+    send(out);
+    if (i == 3) {  // one sensor cycle per command round
+      joints_.counter = static_cast<uint8_t>((joints_.counter + 1) & 0x0F);
+      encode_sensor_joints(config_.joints_id, joints_, out);
+      send(out);
+      if (++rounds_ % object_divider_ == 0) {
+        object_.counter = static_cast<uint8_t>(object_.counter + 1);
+        encode_sensor_object(config_.object_id, object_, out);
+        send(out);
+      }
+    }
+  }
+
+  CanBackendConfig config_;
+  int object_divider_;
+  std::unique_ptr<LoopbackBus::Endpoint> port_;
+  SensorJoints joints_{};
+  SensorObject object_{};
+  double position_[4] = {};
+  bool enabled_[4] = {false, false, false, false};
+  uint64_t rounds_ = 0;
+  std::atomic<uint64_t> sent_{0};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
 // Everything the hardware loop needs, owned together so Python holds one object.
 class HardwareLoop {
  public:
@@ -108,6 +194,23 @@ class HardwareLoop {
       : config_(to_backend_config(backend_config)) {
     transport_ = std::make_unique<SocketCanTransport>(
         interface, std::vector<uint32_t>{config_.host_id, config_.joints_id, config_.object_id});
+    build(controller, rate_hz, realtime, setpoint_timeout_s, safe_k);
+  }
+  // The same loop over the in-process loopback bus against LoopbackRobot (benchmarks, no SocketCAN).
+  HardwareLoop(const py::dict& backend_config, const ControllerConfig& controller, double rate_hz, bool realtime,
+               double setpoint_timeout_s, double safe_k, const std::vector<double>& q,
+               const std::vector<double>& motor_positions, int object_divider)
+      : config_(to_backend_config(backend_config)) {
+    if (q.size() != 4 || motor_positions.size() != 4)
+      throw py::value_error("q and motor_positions need 4 entries each");
+    bus_ = LoopbackBus::create();
+    transport_ = bus_->endpoint({config_.host_id, config_.joints_id, config_.object_id});
+    robot_ = std::make_unique<LoopbackRobot>(bus_, config_, q, motor_positions, object_divider);
+    build(controller, rate_hz, realtime, setpoint_timeout_s, safe_k);
+  }
+
+  void build(const ControllerConfig& controller, double rate_hz, bool realtime, double setpoint_timeout_s,
+             double safe_k) {
     backend_ = std::make_unique<CanBackend>(*transport_, config_);
     ControllerConfig cc = controller;
     cc.dt = 1.0 / rate_hz;
@@ -119,7 +222,10 @@ class HardwareLoop {
     opt.realtime = realtime;
     loop_ = std::make_unique<RealtimeLoop>(*task_, opt);
   }
-  ~HardwareLoop() { stop(); }
+  ~HardwareLoop() {
+    stop();
+    robot_.reset();
+  }
 
   void start() { loop_->start(); }
   void stop() {
@@ -218,11 +324,13 @@ class HardwareLoop {
 
  private:
   CanBackendConfig config_;
-  std::unique_ptr<SocketCanTransport> transport_;
+  std::shared_ptr<LoopbackBus> bus_;
+  std::unique_ptr<CanTransport> transport_;
   std::unique_ptr<CanBackend> backend_;
   std::unique_ptr<StiffnessController> controller_;
   std::unique_ptr<CanControlTask> task_;
   std::unique_ptr<RealtimeLoop> loop_;
+  std::unique_ptr<LoopbackRobot> robot_;  // loopback only; declared last, so destroyed first
 };
 
 }  // namespace
@@ -351,6 +459,19 @@ Set-points go through a lock-free buffer; telemetry() and stats() read the runni
       .def(py::init<const std::string&, const py::dict&, const ControllerConfig&, double, bool, double, double>(),
            py::arg("interface"), py::arg("backend_config"), py::arg("controller_config"), py::arg("rate_hz") = 500.0,
            py::arg("realtime") = true, py::arg("setpoint_timeout_s") = 0.5, py::arg("safe_k") = 0.04)
+      .def_static(
+          "loopback",
+          [](const py::dict& backend_config, const ControllerConfig& controller, double rate_hz, bool realtime,
+             double setpoint_timeout_s, double safe_k, const std::vector<double>& q,
+             const std::vector<double>& motor_positions, int object_divider) {
+            return std::make_unique<HardwareLoop>(backend_config, controller, rate_hz, realtime, setpoint_timeout_s,
+                                                  safe_k, q, motor_positions, object_divider);
+          },
+          py::arg("backend_config"), py::arg("controller_config"), py::arg("rate_hz") = 500.0,
+          py::arg("realtime") = true, py::arg("setpoint_timeout_s") = 0.5, py::arg("safe_k") = 0.04,
+          py::arg("q"), py::arg("motor_positions"), py::arg("object_divider") = 5,
+          "The same loop over the in-process loopback bus against a C++ stand-in robot (ideal motors at "
+          "motor_positions, joints fixed at q): for timing the loop where there is no SocketCAN.")
       .def("start", &HardwareLoop::start, "Start the thread: enter motor mode, start-up check, then control.")
       .def("stop", &HardwareLoop::stop, py::call_guard<py::gil_scoped_release>(),
            "Stop the thread; every motor gets exit-motor-mode.")

@@ -112,26 +112,47 @@ class Emulator:
         self._qadr = env._finger_qpos
         self._act = env._actuators
         self._obj = env._object_qpos
-        self.data.qpos[self._obj] = object_angle
-        routing = np.asarray(env.controller_config.routing)
-        q = np.asarray(env.home_q)
-        tendon = np.concatenate([routing[0] @ q[0:2], routing[1] @ q[2:4]])
-        for i, m in enumerate(config.motors):
-            angle = m.motor_from_tendon(float(tendon[i]))
-            self.motors[i].rotor = self.motors[i].shaft = angle
+        self._routing = np.asarray(env.controller_config.routing)
         self._touch = self.model.sensor("object_touch").adr[0]
-        mujoco.mj_forward(self.model, self.data)
+        # The ground-truth force as the env filters it (first-order low-pass, tau 0.05 s) and its peak.
+        self.force_filter_tau = 0.05
+        self._force_alpha = 1.0 - math.exp(-physics_dt / self.force_filter_tau)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
-        self._t0: float | None = None  # first enter-motor-mode
-        self._pending: list[tuple[float, int, bytes, int]] = []  # (due, seq, data, arbitration id)
-        self._seq = 0
-        self._joints_counter = 0
-        self._object_counter = 0
-        self._sensor_cycles = 0
-        self.counts = {"commands": 0, "replies": 0, "dropped": 0, "specials": 0, "sensor_frames": 0}
+        self.reset(object_angle=object_angle, faults=self.faults)
         self.rng = np.random.default_rng(seed)
+
+    def reset(self, *, object_angle: float = 0.0, faults: list[Fault] | None = None) -> None:
+        """Back to the start of a run: fingers at the home posture with relaxed springs, object at
+        object_angle, motors out of motor mode, fault clock stopped (it starts at the next
+        enter-motor-mode), counters zero; faults replaced by the given ones."""
+        mj = self._mujoco
+        with self._lock:
+            self.faults = list(faults or [])
+            mj.mj_resetData(self.model, self.data)
+            q = np.asarray(self.env.home_q)
+            self.data.qpos[self._qadr] = q
+            self.data.qpos[self._obj] = object_angle
+            tendon = np.concatenate([self._routing[0] @ q[0:2], self._routing[1] @ q[2:4]])
+            for i, m in enumerate(self.config.motors):
+                motor = self.motors[i]
+                motor.rotor = motor.shaft = m.motor_from_tendon(float(tendon[i]))
+                motor.rotor_velocity = motor.torque = 0.0
+                motor.enabled = False
+                motor.command = frames.MitCommand()
+                self.data.ctrl[self._act[i]] = motor.shaft
+            mj.mj_forward(self.model, self.data)
+            self._t0 = None  # first enter-motor-mode
+            self._pending = []  # (due, seq, data, arbitration id)
+            self._seq = 0
+            self._joints_counter = 0
+            self._object_counter = 0
+            self._sensor_cycles = 0
+            self.force_filtered = 0.0
+            self.force_peak = 0.0
+            self.counts = {"commands": 0, "replies": 0, "dropped": 0, "specials": 0, "sensor_frames": 0,
+                           "exits": 0}
 
     # ---- state for tests and status
     def fault_time(self) -> float:
@@ -201,6 +222,7 @@ class Emulator:
                     if self._t0 is None:
                         self._t0 = time.monotonic()
                 elif special == frames.EXIT_MOTOR_MODE:
+                    self.counts["exits"] += 1
                     m.enabled = False
                     m.command = frames.MitCommand()
                 elif special == frames.SET_ZERO:
@@ -260,7 +282,9 @@ class Emulator:
                 a = self._act[i]
                 self._motor_step(m, self.physics_dt, float(data.actuator_force[a]))
                 data.ctrl[a] = m.shaft
-        mj.mj_step(model, data)
+            mj.mj_step(model, data)
+            self.force_filtered += self._force_alpha * (float(data.sensordata[self._touch]) - self.force_filtered)
+            self.force_peak = max(self.force_peak, self.force_filtered)
 
     def _sensor_frames(self) -> None:
         if self._faults("silence") or self._faults("sensor-silence"):
@@ -326,4 +350,5 @@ class Emulator:
     def status(self) -> dict:
         return {"t": self.fault_time(), "enabled": [m.enabled for m in self.motors],
                 "q": self.joint_angles.round(4).tolist(), "phi": round(self.object_angle, 4),
-                "force": round(self.object_force, 3), **self.counts}
+                "force": round(self.object_force, 3), "force_filtered": round(self.force_filtered, 3),
+                "force_peak": round(self.force_peak, 3), "faults": len(self.faults), **self.counts}

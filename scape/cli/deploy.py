@@ -23,11 +23,24 @@ from pathlib import Path
 import numpy as np
 
 POLICY_DT = 0.2  # s, the NuFingers environment's step
+OBS_DIM = 15  # stiffness-mode observation
 ENV_ID = "scape/NuFingers-v0"
 
 
 class ScriptedPolicy:
-    """Small hand-written policies (for tests and bring-up). Same call as an exported policy."""
+    """Small hand-written test policies (for tests and bring-up, not learned). Same call as an
+    exported policy: ``policy(observation, desired_goal) -> action`` on the observation vector of
+    ``scape.envs.nufingers_observation``.
+
+    ``rotate``: close in until both radial force estimates show a light squeeze (GRIP_LOW..GRIP_HIGH N),
+    then turn the grasp towards the goal in proportion to the error, holding the squeeze; full
+    stiffness. Its constants are tuned to the NuFingers model (goal within pi/16 with a peak contact
+    force of about 2.5 N, below the 4.5 N fragility threshold). ``hold``: no change.
+    ``stiff``: asks for ever more stiffness (the limits must hold it).
+    """
+
+    GRIP_LOW, GRIP_HIGH, GRIP_TURN = 0.8, 1.6, 0.5  # N of squeeze (radial force estimate)
+    SQUEEZE, RELEASE, TURN_GAIN = -0.3, 0.2, 3.0
 
     def __init__(self, name: str):
         if name not in ("rotate", "hold", "stiff"):
@@ -37,15 +50,16 @@ class ScriptedPolicy:
                          "k_max": 1.0}
 
     def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        k, k_lim = observation[13], observation[14]
         if self.name == "hold":
             return np.zeros(4)
-        if self.name == "stiff":  # asks for ever more stiffness: the limits must hold it
+        if self.name == "stiff":
             return np.array([-1.0, 0.0, 1.0, 1.0])
-        error = observation[6]  # phi_goal - phi
-        a_theta = float(np.clip(3.0 * error, -1.0, 1.0))
-        a_l = -0.2 if observation[0] > -0.35 else 0.0  # close in gently
-        return np.array([a_l, a_theta, np.clip((0.3 - k) / 0.2, -1, 1), np.clip((0.5 - k_lim) / 0.2, -1, 1)])
+        k, k_lim = observation[13], observation[14]
+        error = float(observation[6])  # phi_goal - phi
+        squeeze = min(-10.0 * observation[7], -10.0 * observation[8])  # the weaker finger's squeeze, N
+        a_l = self.SQUEEZE if squeeze < self.GRIP_LOW else (self.RELEASE if squeeze > self.GRIP_HIGH else 0.0)
+        a_theta = float(np.clip(self.TURN_GAIN * error, -1.0, 1.0)) if squeeze >= self.GRIP_TURN else 0.0
+        return np.array([a_l, a_theta, np.clip((1.0 - k) / 0.2, -1, 1), np.clip((1.0 - k_lim) / 0.2, -1, 1)])
 
 
 class TorchPolicy:
@@ -123,12 +137,41 @@ def status_line(t: dict, s: dict) -> str:
             f"lost {t['replies_lost']}")
 
 
+def bus_problem(interface: str) -> str | None:
+    """Why the SocketCAN interface cannot be used, or None."""
+    from scape import _core
+
+    if not _core.socketcan_available():
+        return ("this kernel has no SocketCAN (socket(AF_CAN) fails); run on a machine with CAN "
+                "support, or use --sim")
+    if not Path("/sys/class/net", interface).exists():
+        return (f"no CAN interface {interface!r} (ip link show {interface}); for a virtual bus: "
+                f"ip link add dev {interface} type vcan && ip link set up {interface}")
+    return None
+
+
+def check_policy(policy, goal: float) -> None:
+    """One call on a neutral observation: the policy must return 4 finite numbers."""
+    action = np.asarray(policy(np.zeros(OBS_DIM), np.array([goal])), dtype=np.float64).reshape(-1)
+    if action.shape != (4,) or not np.isfinite(action).all():
+        raise ValueError(f"policy returned {action!r} for a {OBS_DIM}-entry observation; expected 4 finite numbers")
+
+
 def dry_run(args, config, policy) -> int:
     import can
 
     print(f"scape-deploy: motor map {config.path} ok: motors "
           + ", ".join(f"{m.name}=0x{m.can_id:03x}" for m in config.motors))
+    try:
+        check_policy(policy, args.goal)
+    except (ValueError, RuntimeError) as error:
+        print(f"scape-deploy: {error}", file=sys.stderr)
+        return 2
     print(f"scape-deploy: policy ok: {json.dumps(policy.metadata)[:200]}")
+    problem = bus_problem(args.can)
+    if problem:
+        print(f"scape-deploy: bus {args.can} cannot be opened: {problem}", file=sys.stderr)
+        return 2
     try:
         bus = can.Bus(interface="socketcan", channel=args.can)
     except (OSError, can.CanError, ValueError) as error:
@@ -147,22 +190,38 @@ def dry_run(args, config, policy) -> int:
 
 
 def run_sim(args, policy) -> int:
-    import gymnasium as gym
+    """The same policy path against the MuJoCo model (nominal object, no uncertainties): the env's
+    observation builder, the goal given to the policy as desired_goal, one action per policy step."""
+    from scape.envs.nufingers import NuFingersEnv
+    from scape.envs.nufingers_observation import build_observation
 
-    env = gym.make(ENV_ID, control="stiffness", uncertainties=False)
-    obs, _ = env.reset(seed=0)
-    env.unwrapped.goal = args.goal
-    steps = int(round(args.duration / POLICY_DT))
-    info = {}
-    for _ in range(steps):
-        goal = np.array([args.goal])
-        obs["observation"][6] = args.goal - obs["achieved_goal"][0]
-        action = np.clip(policy(obs["observation"], goal), -1, 1)
-        obs, _, _, _, info = env.step(action.astype(np.float32))
+    env = NuFingersEnv(control="stiffness", uncertainties=False, domain_randomisation=False,
+                       success_threshold=args.success_threshold)
+    obs, info = env.reset(seed=0)
+    env.goal = float(args.goal)  # the goal of this run, not the one reset drew
+    c = env.controller
+    vector = build_observation(env.observer.task_position(env.joint_angles), np.zeros(4),
+                               float(obs["achieved_goal"][0]), env.goal, np.asarray(c.force_estimate), c.k, c.k_lim,
+                               env.k_max, True)
+    goal = np.array([env.goal])
+    steps = int(round(args.duration / env.dt))
+    peak, safe, k_over = 0.0, True, False
+    for step in range(steps):
+        action = np.clip(np.asarray(policy(vector, goal), dtype=np.float64), -1.0, 1.0)
+        obs, _, _, _, info = env.step(action)
+        vector = obs["observation"]
+        peak = max(peak, info["force_true_peak"])
+        safe = safe and info["is_safe"]
+        k_over = k_over or info["k"] > info["k_lim"] + 1e-12
+        if args.status_every > 0 and (step + 1) % max(1, int(round(args.status_every / env.dt))) == 0:
+            print(f"scape-deploy: [{(step + 1) * env.dt:6.2f}s] sim phi {obs['achieved_goal'][0]:+.3f} "
+                  f"F_true {info['force_true']:.2f} N k {info['k']:.2f}/{info['k_lim']:.2f}", flush=True)
     phi = float(obs["achieved_goal"][0])
-    summary = {"mode": "sim", "phi": phi, "goal": args.goal, "success": abs(phi - args.goal) < args.success_threshold,
-               "k": float(info.get("k", 0.0)), "k_lim": float(info.get("k_lim", 0.0))}
-    print("scape-deploy: summary " + json.dumps(summary))
+    summary = {"mode": "sim", "result": "completed", "phi": phi, "goal": env.goal, "steps": steps,
+               "success": bool(info["is_success"]), "safe": bool(safe), "force_true_peak": peak,
+               "fragility_threshold": env.fragility_threshold, "k_above_k_lim": bool(k_over),
+               "k": float(info["k"]), "k_lim": float(info["k_lim"])}
+    print("scape-deploy: summary " + json.dumps(summary), flush=True)
     return 0
 
 
@@ -185,6 +244,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.sim:
         return run_sim(args, policy)
 
+    problem = bus_problem(args.can)
+    if problem:
+        print(f"scape-deploy: bus {args.can} cannot be opened: {problem}", file=sys.stderr)
+        return 2
     rate = args.rate or config.loop.rate_hz
     try:
         loop = _core.HardwareLoop(args.can, backend_config(config, rate_hz=rate), nufingers_controller_config(1.0 / rate),

@@ -1,11 +1,18 @@
 """scape-emulate: the NuFingers robot in software on a CAN bus (four MIT motors + sensor board).
 
     scape-emulate --can vcan0 [--latency 0.0005] [--backlash 0.002] [--friction 0.05]
-                  [--fault drop:T2_L@2.0] [--fault silence@5] [--duration 30]
+                  [--fault drop:T2_L@2.0] [--fault silence@5] [--duration 30] [--control stdin]
+
+With ``--control stdin`` one emulator serves many runs: it reads one command per line on stdin and
+answers each with one line ``scape-emulate: ok {JSON status}`` (or ``scape-emulate: error ...``):
+``reset [SPEC ...]`` (home posture, motors off, fault clock stopped until the next
+enter-motor-mode, counters zero, the given faults replace the old ones), ``status``, ``quit``.
+End of input also ends it.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import signal
 import sys
 import time
@@ -28,7 +35,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--status-every", type=float, default=0.0, help="print status every N s (0: never)")
     p.add_argument("--physics-dt", type=float, default=0.002, help="physics step (s)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--control", choices=("none", "stdin"), default="none",
+                   help="stdin: take reset/status/quit commands on stdin (one emulator for many runs)")
     return p
+
+
+def serve(emulator, args) -> None:
+    """The stdin control channel (see the module docstring)."""
+    from scape.can.emulator import Fault
+    from scape.can.motor_config import ACTUATOR_NAMES
+
+    for line in sys.stdin:
+        words = line.split()
+        if not words:
+            continue
+        try:
+            if words[0] == "quit":
+                print("scape-emulate: ok " + json.dumps(emulator.status()), flush=True)
+                return
+            if words[0] == "reset":
+                faults = [Fault.parse(w, ACTUATOR_NAMES) for w in words[1:]]
+                emulator.reset(object_angle=args.object_angle, faults=faults)
+            elif words[0] != "status":
+                raise ValueError(f"unknown command {words[0]!r} (reset [SPEC ...], status, quit)")
+            print("scape-emulate: ok " + json.dumps(emulator.status()), flush=True)
+        except ValueError as error:
+            print(f"scape-emulate: error {error}", flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,6 +89,8 @@ def main(argv: list[str] | None = None) -> int:
 
     def on_signal(signum, frame):  # noqa: ARG001
         stop["flag"] = True
+        if args.control == "stdin":
+            raise SystemExit(0)  # leave the blocking read of stdin
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
@@ -67,7 +101,9 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.monotonic()
     last = t0
     try:
-        while not stop["flag"] and (args.duration <= 0 or time.monotonic() - t0 < args.duration):
+        if args.control == "stdin":
+            serve(emulator, args)
+        while not stop["flag"] and args.control == "none" and (args.duration <= 0 or time.monotonic() - t0 < args.duration):
             time.sleep(0.05)
             if args.status_every > 0 and time.monotonic() - last >= args.status_every:
                 last = time.monotonic()

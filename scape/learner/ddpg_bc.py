@@ -64,6 +64,38 @@ class AgentConfig:
         return asdict(self)
 
 
+def _forward(layers: list[nn.Linear], x: torch.Tensor) -> list[torch.Tensor]:
+    """[input, hidden activations (after ReLU)..., output (linear)] of an MLP."""
+    acts = [x]
+    for i, layer in enumerate(layers):
+        h = torch.addmm(layer.bias, acts[-1], layer.weight.t())
+        acts.append(h.relu_() if i < len(layers) - 1 else h)
+    return acts
+
+
+def _backward(layers: list[nn.Linear], acts: list[torch.Tensor], grad_out: torch.Tensor,
+              weight_rows: int | None = None, input_rows: int | None = 0):
+    """Backpropagate grad_out through the MLP of ``_forward``.
+
+    Returns (weight and bias gradients in ``parameters()`` order, computed from the first
+    ``weight_rows`` rows (all if None), and the input gradient of the last ``input_rows`` rows
+    (all if None, none if 0)).
+    """
+    grads: list[torch.Tensor] = []
+    d = grad_out
+    w = slice(None) if weight_rows is None else slice(0, weight_rows)
+    for i in range(len(layers) - 1, -1, -1):
+        layer, h_in = layers[i], acts[i]
+        grads += [d[w].sum(0), d[w].t().mm(h_in[w])]       # bias, weight (reversed below)
+        if i > 0:
+            d = torch.ops.aten.threshold_backward(d.mm(layer.weight), h_in, 0.0)
+    grads.reverse()   # -> weight0, bias0, weight1, bias1, ... as in parameters()
+    if input_rows == 0:
+        return grads, None
+    rows = d if input_rows is None else d[-input_rows:]
+    return grads, rows.mm(layers[0].weight)
+
+
 def _adam(params, lr: float) -> torch.optim.Adam:
     """Adam (beta 0.9 / 0.999, eps 1e-8); the fused kernel where this torch has it (same maths)."""
     try:
@@ -86,6 +118,8 @@ class DDPGBC:
         self.critic_target = copy.deepcopy(self.critic)
         for p in list(self.actor_target.parameters()) + list(self.critic_target.parameters()):
             p.requires_grad_(False)
+        self._actor_layers = [m for m in self.actor.body if isinstance(m, nn.Linear)]
+        self._critic_layers = [m for m in self.critic.body if isinstance(m, nn.Linear)]
         self.actor_params = list(self.actor.parameters())
         self.critic_params = list(self.critic.parameters())
         self.actor_opt = _adam(self.actor_params, c.lr_actor)
@@ -171,6 +205,71 @@ class DDPGBC:
 
     def update(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
                r: torch.Tensor, n_bc: int = 0) -> None:
+        """One gradient step on both networks (the losses of the module docstring).
+
+        Written as explicit forward and backward passes over the Linear layers instead of autograd:
+        the same arithmetic (``update_autograd`` is the autograd form, the tests compare them), with
+        no graph bookkeeping, and the critic's backward for the actor term computes input
+        gradients only.
+        """
+        c = self.cfg
+        n = o.shape[0]
+        x = self.inputs(o, g)
+        x2 = self.inputs(o2, g)
+        actor_layers, critic_layers = self._actor_layers, self._critic_layers
+
+        with torch.no_grad():
+            # critic target: y = clip(r + gamma Q'(s', pi'(s')), -1/(1-gamma), 0)
+            a2 = self._full_action(self.actor_target, x2, o2, g)
+            q2 = self.critic_target(x2, a2).squeeze(-1)
+            y = (r + c.gamma * q2).clamp_(-c.clip_return, 0.0)
+
+            # forward passes with the current networks
+            own_acts = _forward(actor_layers, x)
+            own = torch.tanh(own_acts[-1])
+            pi = own if self.base_policy is None else torch.cat(
+                [self.base_policy(o[..., : c.base_obs_dim], g), own], dim=-1)
+            # Q(s, a) and Q(s, pi(s)) in one pass of 2n rows (same critic weights)
+            acts = _forward(critic_layers, torch.cat([torch.cat([x, u], dim=-1),
+                                                      torch.cat([x, pi], dim=-1)]))
+            q, q_pi = acts[-1][:n, 0], acts[-1][n:, 0]
+
+            # critic: L_Q = mean (y - Q(s, a))^2 -> weight gradients from the first n rows only;
+            # actor term -w_q mean Q(s, pi) -> input gradient of the last n rows only
+            critic_loss = (y - q).square().mean()
+            grad_q = torch.cat([(2.0 / n) * (q - y), torch.full_like(q_pi, -c.q_weight / n)])
+            critic_grads, dq_dinput = _backward(critic_layers, acts, grad_q.unsqueeze(-1),
+                                                weight_rows=n, input_rows=n)
+
+            # actor: L_pi = -w_q mean Q(s, pi) + w_q l2 mean pi^2 + w_bc sum_clone ||pi - a||^2
+            grad_own = dq_dinput[:, x.shape[1] + c.base_action_dim:].clone()
+            grad_own += (2.0 * c.q_weight * c.action_l2 / own.numel()) * own
+            actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
+            n_pass = 0.0
+            if n_bc > 0:
+                keep = self.clone_mask(q[-n_bc:], q_pi[-n_bc:])        # the Q-filter
+                diff = pi[-n_bc:, c.base_action_dim:] - u[-n_bc:, c.base_action_dim:]
+                actor_loss = actor_loss + c.bc_weight * self.cloning_loss(
+                    pi[-n_bc:], u[-n_bc:], q[-n_bc:], q_pi[-n_bc:])
+                grad_own[-n_bc:] += (2.0 * c.bc_weight) * keep.unsqueeze(-1) * diff
+                n_pass = float(keep.sum())
+                self._n_bc_rows += n_bc
+            grad_pre = grad_own * (1.0 - own.square())                  # through tanh
+            actor_grads, _ = _backward(actor_layers, own_acts, grad_pre)
+
+        for p, grad in zip(self.critic_params, critic_grads):
+            p.grad = grad
+        for p, grad in zip(self.actor_params, actor_grads):
+            p.grad = grad
+        self.critic_opt.step()
+        self.actor_opt.step()
+        self._np_actor = None
+        self._stats += torch.tensor([float(q_pi.mean()), float(critic_loss), float(actor_loss),
+                                     n_pass, 1.0], dtype=torch.float64)
+
+    def update_autograd(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
+               r: torch.Tensor, n_bc: int = 0) -> None:
+        """The same step as ``update`` through torch autograd (reference for the tests)."""
         c = self.cfg
         x = self.inputs(o, g)
         x2 = self.inputs(o2, g)
@@ -214,12 +313,15 @@ class DDPGBC:
                      q_pi: torch.Tensor) -> torch.Tensor:
         """Summed squared cloning error; with the Q-filter only where Q(s, a_demo) > Q(s, pi(s))."""
         error = (pi - a_demo).square().sum(dim=-1)
+        keep = self.clone_mask(q_demo.detach(), q_pi.detach())
+        self._last_pass = keep.sum()
+        return (error * keep).sum()
+
+    def clone_mask(self, q_demo: torch.Tensor, q_pi: torch.Tensor) -> torch.Tensor:
+        """The Q-filter: 1 where Q(s, a_demo) > Q(s, pi(s)); all ones without the filter."""
         if self.cfg.q_filter:
-            keep = (q_demo > q_pi).to(error.dtype)
-            self._last_pass = keep.sum()
-            return (error * keep).sum()
-        self._last_pass = float(error.shape[0])
-        return error.sum()
+            return (q_demo > q_pi).to(q_demo.dtype)
+        return torch.ones_like(q_demo)
 
     def update_targets(self) -> None:
         w = 1.0 - self.cfg.polyak

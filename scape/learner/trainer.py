@@ -124,8 +124,9 @@ class Trainer:
         if config.method not in METHODS:
             raise TrainError(f"unknown method '{config.method}'; choose one of: "
                              f"{', '.join(METHODS)}")
-        if config.device != "cpu" and not (config.device.startswith("cuda") and torch.cuda.is_available()):
-            raise TrainError(f"device '{config.device}' is not available; use --device cpu")
+        if config.device != "cpu":
+            raise TrainError(f"device '{config.device}' is not supported; the learner runs on the "
+                             "CPU (--device cpu): its small networks are fastest there")
         self.spec: EnvSpec = ENVS[config.env]
         self.method: Method = METHODS[config.method]
         torch.set_num_threads(max(1, int(config.threads)))
@@ -292,6 +293,9 @@ class Trainer:
         except ImportError:
             pass
         act_default = [f"action[{i}]" for i in range(action_dim)]
+        goal_default = [f"goal[{i}]" for i in range(goal_dim)]
+        if self.spec.name == "nufingers":
+            goal_default = ["phi_goal"][:goal_dim] or goal_default
         if self.spec.name == "nufingers":
             act_default = ["a_l", "a_theta", "a_k", "a_klim"][:action_dim]
 
@@ -301,8 +305,7 @@ class Trainer:
                 "obs_dim": obs_dim, "goal_dim": goal_dim, "action_dim": action_dim,
                 "obs_layout": layout("observation_layout", "obs_layout", "observation_labels",
                                      "observation_names", default=obs_default),
-                "goal_layout": layout("goal_layout", "goal_names",
-                                      default=[f"goal[{i}]" for i in range(goal_dim)]),
+                "goal_layout": layout("goal_layout", "goal_names", default=goal_default),
                 "action_layout": layout("action_layout", "action_labels", "action_names",
                                         default=act_default),
                 "k_max": self.k_max, "T": self.T, "dt": float(getattr(env, "dt", float("nan"))),

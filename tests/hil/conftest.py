@@ -22,6 +22,22 @@ VM_RUNNER = HIL_DIR / "vm" / "run_in_vm.sh"
 VM_TIMEOUT_S = int(os.environ.get("SCAPE_HIL_VM_TIMEOUT", "900"))
 
 
+def pytest_sessionstart(session):  # noqa: ARG001
+    if os.environ.get("SCAPE_HIL_IN_VM") == "1":
+        import hil_support
+
+        hil_support.start_early()
+
+
+def precompile(paths: list[Path]) -> None:
+    """The VM sees this tree read-only: compile the Python sources here so that it finds .pyc files
+    (unchanged files are skipped quickly)."""
+    for path in paths:
+        if path.is_dir():
+            subprocess.run([sys.executable, "-m", "compileall", "-q", "-j", "0", str(path)],
+                           capture_output=True, check=False)
+
+
 def vcan_here() -> bool:
     from scape import _core
 
@@ -57,6 +73,7 @@ class _VmRun:
         command = (f"cd '{REPO}' && '{sys.executable}' -m pytest -q -p no:cacheprovider -rfE "
                    f"--junitxml=/tmp/out/junit.xml {args}")
         env = dict(os.environ, PYTHONPATH=os.environ.get("PYTHONPATH", str(REPO)))
+        precompile([REPO / "scape", HIL_DIR] + [Path(p) / "scape" for p in env["PYTHONPATH"].split(os.pathsep) if p])
         proc = subprocess.run(["sh", str(VM_RUNNER), str(self.results), command, str(VM_TIMEOUT_S)],
                               capture_output=True, text=True, env=env, timeout=VM_TIMEOUT_S + 120)
         (self.results / "host.log").write_text(proc.stdout + proc.stderr)

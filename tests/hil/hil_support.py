@@ -1,15 +1,19 @@
-"""Start the emulator and the deployment as the user would (their CLIs, separate processes) on vcan0."""
+"""Drive the emulator and the deployment on vcan0: one emulator process for the whole suite (reset
+and faults over its stdin), the deployment in this process through scape.cli.deploy.main."""
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
+import select
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 IN_VM = os.environ.get("SCAPE_HIL_IN_VM") == "1"
-# The VM emulates its CPU: a lower loop rate and looser timing there.
+# The VM emulates its CPU (several times slower): a lower loop rate, the timeouts of motors_vm.yaml.
 RATE_HZ = 100 if IN_VM else 500
 SLOW = 4.0 if IN_VM else 1.0
 IFACE = "vcan0"
@@ -20,41 +24,84 @@ def _python(module: str, *args: str) -> list[str]:
     return [sys.executable, "-m", module, *args]
 
 
-class Emulator:
-    def __init__(self, *faults: str, extra: tuple[str, ...] = ()):
-        args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ)]
+class EmulatorServer:
+    """``scape-emulate --control stdin``: started once, reset before every case."""
+
+    def __init__(self):
+        args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin"]
         if IN_VM:
             args += ["--motors", MOTORS, "--physics-dt", "0.005"]
-        for f in faults:
-            args += ["--fault", f]
-        self.proc = subprocess.Popen(_python("scape.cli.emulate", *args, *extra), stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True)
-        line = self.proc.stdout.readline()  # printed once the emulator is on the bus
+        self.proc = subprocess.Popen(_python("scape.cli.emulate", *args), stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        self.ready = False
+
+    def _line(self, timeout: float) -> str:
+        ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
+        if not ready:
+            raise RuntimeError(f"the emulator did not answer within {timeout:.0f} s")
+        return self.proc.stdout.readline()
+
+    def wait_ready(self, timeout: float = 300.0) -> None:
+        if self.ready:
+            return
+        line = self._line(timeout)
         if "NuFingers on" not in line:
             self.proc.kill()
             raise RuntimeError(f"emulator did not start: {line}{self.proc.stdout.read()}")
+        self.ready = True
 
-    def stop(self) -> str:
-        self.proc.terminate()
-        try:
-            out, _ = self.proc.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            out, _ = self.proc.communicate()
-        return out
+    def command(self, text: str, timeout: float = 60.0) -> dict:
+        self.wait_ready()
+        if self.proc.poll() is not None:
+            raise RuntimeError(f"the emulator exited ({self.proc.returncode}): {self.proc.stdout.read()}")
+        self.proc.stdin.write(text + "\n")
+        self.proc.stdin.flush()
+        while True:
+            line = self._line(timeout)
+            if not line:
+                raise RuntimeError("the emulator closed its output")
+            if line.startswith("scape-emulate: ok "):
+                return json.loads(line[len("scape-emulate: ok "):])
+            if line.startswith("scape-emulate: error"):
+                raise ValueError(line.strip())
 
-    def __enter__(self):
-        return self
+    def reset(self, *faults: str) -> dict:
+        return self.command("reset " + " ".join(faults))
 
-    def __exit__(self, *exc):
-        self.stop()
+    def status(self) -> dict:
+        return self.command("status")
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                self.proc.stdin.close()
+                self.proc.wait(timeout=20)
+            except (OSError, subprocess.TimeoutExpired):
+                self.proc.kill()
+                self.proc.wait()
+
+
+_EARLY: EmulatorServer | None = None
+
+
+def start_early() -> None:
+    """Start the suite's emulator now (its imports then overlap with this process's)."""
+    global _EARLY
+    if _EARLY is None:
+        _EARLY = EmulatorServer()
+
+
+def emulator_server() -> EmulatorServer:
+    global _EARLY
+    server, _EARLY = _EARLY, None
+    return server or EmulatorServer()
 
 
 def deploy_args(tmp: Path, policy: str, duration: float, *extra: str) -> list[str]:
-    return _python("scape.cli.deploy", "--can", IFACE, "--policy", policy, "--duration", str(duration),
-                   "--rate", str(RATE_HZ), "--no-realtime", "--log-bus", str(tmp / "bus.log"),
-                   "--log-csv", str(tmp / "run.csv"), "--status-every", "1",
-                   *(["--motors", MOTORS] if MOTORS else []), *extra)
+    return ["--can", IFACE, "--policy", policy, "--duration", str(duration),
+            "--rate", str(RATE_HZ), "--no-realtime", "--log-bus", str(tmp / "bus.log"),
+            "--log-csv", str(tmp / "run.csv"), "--status-every", "1",
+            *(["--motors", MOTORS] if MOTORS else []), *extra]
 
 
 def summary_of(output: str) -> dict:
@@ -64,11 +111,21 @@ def summary_of(output: str) -> dict:
     raise AssertionError(f"no summary in the deployment output:\n{output[-3000:]}")
 
 
-def deploy(tmp: Path, policy: str, duration: float, *extra: str, timeout: float = 120.0):
-    proc = subprocess.run(deploy_args(tmp, policy, duration, *extra), capture_output=True, text=True,
-                          timeout=timeout * SLOW)
-    out = proc.stdout + proc.stderr
-    return proc.returncode, summary_of(out), out
+def deploy(tmp: Path, policy: str, duration: float, *extra: str):
+    """scape-deploy in this process (its imports are paid once for the suite)."""
+    from scape.cli.deploy import main
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
+        rc = main(deploy_args(tmp, policy, duration, *extra))
+    out = buffer.getvalue()
+    sys.stdout.write(out)  # kept in the test report
+    return rc, (summary_of(out) if "scape-deploy: summary " in out else {}), out
+
+
+def deploy_process(tmp: Path, policy: str, duration: float, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(_python("scape.cli.deploy", *deploy_args(tmp, policy, duration, *extra)),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
 def wait_for(predicate, timeout: float, step: float = 0.05) -> bool:

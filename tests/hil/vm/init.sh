@@ -1,5 +1,6 @@
 #!/bin/busybox sh
-# /init of the HIL VM: modules, vcan0, the host's root (read-only 9p) as the new root with a tmpfs
+# /init of the HIL VM: modules, vcan0, the host's root (read-only 9p, cached in the guest: it does
+# not change during a run) as the new root with a tmpfs
 # /tmp and the writable results share at /tmp/out, then /tmp/out/run.sh; power off.
 /bin/busybox --install -s /bin
 export PATH=/bin
@@ -10,7 +11,7 @@ for m in can can-raw can-dev vcan virtio_ring virtio virtio_pci_legacy_dev virti
          virtio_pci netfs fscache 9pnet 9pnet_virtio 9p; do
   insmod /lib/modules/$m.ko 2>/dev/null || echo "hil-vm: insmod $m failed"
 done
-mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144 hostroot /newroot || { echo "hil-vm: no host root"; poweroff -f; }
+mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144,cache=loose hostroot /newroot || { echo "hil-vm: no host root"; poweroff -f; }
 mount -t proc proc /newroot/proc
 mount -t sysfs sys /newroot/sys
 mount -o bind /dev /newroot/dev

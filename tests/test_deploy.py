@@ -1,0 +1,98 @@
+"""scape-deploy on the host: --sim with the scripted test policy and with a TorchScript policy,
+--dry-run's error when the CAN interface is missing, and the loopback loop (no SocketCAN needed)."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from scape.cli.deploy import ScriptedPolicy, main
+
+
+def summary(out: str) -> dict:
+    line = next(l for l in reversed(out.splitlines()) if l.startswith("scape-deploy: summary "))
+    return json.loads(line[len("scape-deploy: summary "):])
+
+
+@pytest.mark.parametrize("goal", [0.6, -0.65])
+def test_sim_applies_the_goal_and_the_scripted_policy_completes_the_task(capsys, goal):
+    rc = main(["--sim", "--policy", "scripted:rotate", "--goal", str(goal), "--status-every", "0"])
+    s = summary(capsys.readouterr().out)
+    assert rc == 0
+    assert s["goal"] == pytest.approx(goal)
+    assert abs(s["phi"] - goal) < math.pi / 16 and s["success"], s
+    assert s["safe"] and s["force_true_peak"] < s["fragility_threshold"], s
+    assert s["force_true_peak"] > 0.3, s  # it did grasp the object
+    assert not s["k_above_k_lim"]
+
+
+def test_sim_runs_a_torchscript_policy_through_the_same_interface(tmp_path, capsys):
+    torch = pytest.importorskip("torch")
+    scripted = ScriptedPolicy("rotate")
+
+    class Rotate(torch.nn.Module):  # (no postponed annotations in this file: TorchScript reads them)
+        """The scripted policy as TorchScript: policy(observation, desired_goal) -> action, batched."""
+        metadata_json: str
+
+        def __init__(self):
+            super().__init__()
+            self.metadata_json = json.dumps(scripted.metadata)
+
+        def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
+            error = observation[:, 6]
+            squeeze = torch.minimum(-10.0 * observation[:, 7], -10.0 * observation[:, 8])
+            a_l = torch.where(squeeze < 0.8, torch.full_like(error, -0.3),
+                              torch.where(squeeze > 1.6, torch.full_like(error, 0.2), torch.zeros_like(error)))
+            a_t = torch.where(squeeze >= 0.5, torch.clamp(3.0 * error, -1.0, 1.0), torch.zeros_like(error))
+            ones = torch.ones_like(error)
+            return torch.stack([a_l, a_t, ones, ones], dim=1) + 0.0 * desired_goal
+
+    path = tmp_path / "policy.pt"
+    torch.jit.save(torch.jit.script(Rotate()), str(path))
+    rc = main(["--sim", "--policy", str(path), "--goal", "0.6", "--status-every", "0"])
+    s = summary(capsys.readouterr().out)
+    assert rc == 0 and s["success"] and s["safe"], s
+
+
+def test_dry_run_says_clearly_when_the_interface_is_missing(capsys):
+    rc = main(["--dry-run", "--can", "nocan7", "--policy", "scripted:rotate"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "nocan7" in err and ("no CAN interface" in err or "no SocketCAN" in err), err
+
+
+def test_a_wrong_policy_is_refused(tmp_path, capsys):
+    rc = main(["--dry-run", "--can", "vcan0", "--policy", str(tmp_path / "missing.pt")])
+    assert rc == 2
+    assert "no such file" in capsys.readouterr().err
+
+
+def test_the_hardware_loop_runs_over_the_loopback_bus():
+    """The C++ loop (start-up check, control, orderly stop) against the C++ stand-in robot."""
+    import time
+
+    from scape import _core
+    from scape.can.motor_config import backend_config, load_motor_config
+    from scape.envs.nufingers import NuFingersEnv
+    from scape.robot import nufingers_controller_config
+
+    config = load_motor_config()
+    env = NuFingersEnv(uncertainties=False, domain_randomisation=False)
+    routing = np.asarray(env.controller_config.routing)
+    tendon = np.concatenate([routing[0] @ env.home_q[0:2], routing[1] @ env.home_q[2:4]])
+    motors = [m.motor_from_tendon(float(t)) for m, t in zip(config.motors, tendon)]
+    rate = 200.0
+    loop = _core.HardwareLoop.loopback(backend_config(config, rate_hz=rate), nufingers_controller_config(1 / rate),
+                                       rate_hz=rate, realtime=False, q=list(env.home_q), motor_positions=motors)
+    loop.set_setpoint([0.04, 0.0, 0.04, 0.0], 1.0, 1.0)
+    loop.start()
+    end = time.monotonic() + 10.0
+    while loop.telemetry()["state"] != "running" and time.monotonic() < end:
+        time.sleep(0.01)
+    time.sleep(0.3)
+    t = loop.telemetry()
+    loop.stop()
+    assert t["state"] == "running", t["fault"]
+    assert loop.state == "stopped"
+    s = loop.stats()
+    assert s["cycles"] > 20 and s["tx_frames"] > 4 * 20
