@@ -70,7 +70,7 @@ class _VmRun:
         junit = self.results / "junit.xml"
         junit.unlink(missing_ok=True)
         args = " ".join(f"'{n}'" for n in self.nodeids)
-        command = (f"cd '{REPO}' && '{sys.executable}' -m pytest -q -p no:cacheprovider -rfE "
+        command = (f"cd '{REPO}' && '{sys.executable}' -P -m pytest -q -p no:cacheprovider -rfE "
                    f"--junitxml=/tmp/out/junit.xml {args}")
         env = dict(os.environ, PYTHONPATH=os.environ.get("PYTHONPATH", str(REPO)))
         precompile([REPO / "scape", HIL_DIR] + [Path(p) / "scape" for p in env["PYTHONPATH"].split(os.pathsep) if p])

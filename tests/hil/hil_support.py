@@ -21,7 +21,17 @@ MOTORS = str(Path(__file__).with_name("motors_vm.yaml")) if IN_VM else None
 
 
 def _python(module: str, *args: str) -> list[str]:
-    return [sys.executable, "-m", module, *args]
+    # -P: with PYTHONPATH set, import scape from there, not from the working directory
+    return [sys.executable, *(["-P"] if os.environ.get("PYTHONPATH") else []), "-m", module, *args]
+
+
+def runs_here() -> bool:
+    """The HIL cases run in this process (in the VM, or on a kernel with vcan0)."""
+    if IN_VM:
+        return True
+    from scape import _core
+
+    return _core.socketcan_available() and Path("/sys/class/net", IFACE).exists()
 
 
 class EmulatorServer:

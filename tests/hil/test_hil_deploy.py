@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from hil_support import IN_VM, MOTORS, RATE_HZ, SLOW, deploy, deploy_args, emulator_server, summary_of
+from hil_support import IN_VM, MOTORS, RATE_HZ, SLOW, deploy, deploy_args, emulator_server, runs_here, summary_of
 from scape.can import frames
 from scape.can.bus_log import audit_log, read_log
 from scape.can.motor_config import load_motor_config
@@ -35,6 +35,9 @@ SCHEDULING_ALLOWANCE_S = 0.25 if IN_VM else 0.02
 
 @pytest.fixture(scope="module")
 def emulator():
+    if not runs_here():  # the cases run in the VM; conftest reports their results here
+        yield None
+        return
     server = emulator_server()
     try:
         server.wait_ready()
