@@ -13,8 +13,9 @@ import time
 from pathlib import Path
 
 IN_VM = os.environ.get("SCAPE_HIL_IN_VM") == "1"
-# The VM emulates its CPU (several times slower): a lower loop rate, the timeouts of motors_vm.yaml.
-RATE_HZ = 100 if IN_VM else 500
+# The VM emulates its CPU (several times slower): the Python emulator cannot answer 4 motors at
+# 100 Hz there, so a lower loop rate and the timeouts of motors_vm.yaml (in cycles).
+RATE_HZ = 50 if IN_VM else 500
 SLOW = 4.0 if IN_VM else 1.0
 IFACE = "vcan0"
 MOTORS = str(Path(__file__).with_name("motors_vm.yaml")) if IN_VM else None
@@ -40,7 +41,7 @@ class EmulatorServer:
     def __init__(self):
         args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin"]
         if IN_VM:
-            args += ["--motors", MOTORS, "--physics-dt", "0.005"]
+            args += ["--motors", MOTORS, "--physics-dt", "0.01"]
         self.proc = subprocess.Popen(_python("scape.cli.emulate", *args), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
         self.ready = False

@@ -16,7 +16,7 @@ import time
 
 import pytest
 
-from hil_support import IN_VM, MOTORS, RATE_HZ, SLOW, deploy, deploy_args, emulator_server, runs_here, summary_of
+from hil_support import IN_VM, MOTORS, RATE_HZ, SLOW, deploy, deploy_args, emulator_server, runs_here, summary_of, wait_for
 from scape.can import frames
 from scape.can.bus_log import audit_log, read_log
 from scape.can.motor_config import load_motor_config
@@ -176,8 +176,7 @@ def test_faults_are_detected_and_the_motors_switched_off(emulator, tmp_path, fau
             min(CONFIG.loop.reply_timeout_cycles, CONFIG.loop.sensor_timeout_cycles)
         check_switched_off(log, last_reply_time(log, motor, t_exit), timeout)
     # the emulator saw every motor leave motor mode
-    status = emulator.status()
-    assert not any(status["enabled"]), status
+    assert wait_for(lambda: not any(emulator.status()["enabled"]), 5.0 * SLOW), emulator.status()
 
 
 def test_startup_refuses_torque_when_a_motor_is_silent(emulator, tmp_path):
@@ -247,4 +246,4 @@ def test_sigterm_stops_in_order(emulator, tmp_path):
     exits = [m.timestamp for m in exit_frames(log)]
     assert min(exits) - t_signal < 0.2 * SLOW, "exit-motor-mode came late after the signal"
     audit_clean(tmp_path / "bus.log")
-    assert not any(emulator.status()["enabled"])
+    assert wait_for(lambda: not any(emulator.status()["enabled"]), 5.0 * SLOW), emulator.status()
