@@ -41,7 +41,7 @@ class EmulatorServer:
     def __init__(self):
         args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin"]
         if IN_VM:
-            args += ["--motors", MOTORS, "--physics-dt", "0.01"]
+            args += ["--motors", MOTORS, "--physics-dt", "0.005"]  # 0.01 s: contacts go unstable
         self.proc = subprocess.Popen(_python("scape.cli.emulate", *args), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
         self.ready = False

@@ -117,7 +117,13 @@ def test_scripted_policy_reaches_the_goal_and_the_bus_log_passes_the_audit(emula
     # filtered ground-truth force below the fragility threshold for the whole run.
     assert abs(summary["phi"] - 0.6) < SUCCESS_THRESHOLD, summary
     assert summary["success"], summary
-    assert abs(status["phi"] - 0.6) < SUCCESS_THRESHOLD, status
+    # the object angle the board sent last before the motors were switched off (decoded here in
+    # Python, independently of the C++ loop): after exit-motor-mode the bands turn the object back
+    log = read_log(tmp_path / "bus.log")
+    t_exit = min(m.timestamp for m in exit_frames(log))
+    angles = [frames.decode_sensor_object(bytes(m.data)) for m in log
+              if m.arbitration_id == CONFIG.bus.object_id and m.timestamp < t_exit]
+    assert angles and abs(angles[-1][0] - 0.6) < SUCCESS_THRESHOLD, angles[-1:]
     assert 0.3 < status["force_peak"] < FRAGILITY_THRESHOLD, status  # it did grasp, and gently
     report = audit_clean(tmp_path / "bus.log")
     assert report.commands > 100
