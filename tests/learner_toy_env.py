@@ -13,7 +13,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from scape.learner.demo_data import save_demos
+from scape.demos import DemoSet, save_demos
 from scape.learner.presets import EnvSpec, register_env
 
 T_TOY = 15
@@ -86,30 +86,34 @@ def make_toy(control: str, force_penalty: bool = True):
 def make_toy_demos(n: int, seed: int, path: str) -> None:
     """Scripted position-control demos: push at full speed, ignoring the force (like the paper's)."""
     env = make_toy("position")
-    eps = {"observation": [], "achieved_goal": [], "desired_goal": [], "action": [], "info": {}}
+    keys = ("force_est", "joint_motion", "is_safe", "is_success")
+    episodes: list[dict] = []
+    seeds: list[int] = []
     i = 0
-    while len(eps["action"]) < n:
-        obs, _ = env.reset(seed=seed * 1000 + i)
+    while len(episodes) < n:
+        episode_seed = seed * 1000 + i
         i += 1
-        o, ag, g, u, info = [obs["observation"]], [obs["achieved_goal"]], [], [], {}
+        obs, _ = env.reset(seed=episode_seed)
+        ep = {"obs": [obs["observation"]], "ag": [obs["achieved_goal"]], "g": [obs["desired_goal"]],
+              "u": [], "r": [], **{k: [] for k in keys}}
         for _ in range(T_TOY):
             a = np.array([np.clip(15 * obs["observation"][1], -1, 1)])
-            g.append(obs["desired_goal"])
-            obs, _, _, _, inf = env.step(a)
-            o.append(obs["observation"]); ag.append(obs["achieved_goal"]); u.append(a)
-            for key in ("force_est", "force_true", "joint_motion", "k", "k_lim"):
-                info.setdefault(key, []).append(np.asarray(inf[key], np.float32))
-        if not inf["is_success"]:
-            continue
-        for key, arr in (("observation", o), ("achieved_goal", ag), ("desired_goal", g),
-                         ("action", u)):
-            eps[key].append(np.asarray(arr, np.float32))
-        for key, v in info.items():
-            eps["info"].setdefault(key, []).append(np.stack(v))
-    demos = {k: np.stack(v) for k, v in eps.items() if k != "info"}
-    demos["info"] = {k: np.stack(v) for k, v in eps["info"].items()}
-    demos["metadata"] = {"env": "toy", "control": "position", "seed": seed}
-    save_demos(path, demos)
+            obs, reward, _, _, info = env.step(a)
+            ep["obs"].append(obs["observation"]); ep["ag"].append(obs["achieved_goal"])
+            ep["g"].append(obs["desired_goal"]); ep["u"].append(a); ep["r"].append(reward)
+            for key in keys:
+                ep[key].append(np.asarray(info[key], np.float64))
+        if info["is_success"]:
+            episodes.append(ep)
+            seeds.append(episode_seed)
+
+    def stack(key):
+        return np.stack([np.asarray(ep[key]) for ep in episodes])
+
+    save_demos(path, DemoSet(
+        obs=stack("obs"), achieved_goal=stack("ag"), desired_goal=stack("g"), actions=stack("u"),
+        rewards=stack("r"), info={k: stack(k) for k in keys}, episode_seed=np.asarray(seeds),
+        metadata={"env": "toy", "control": "position", "seed": seed}))
 
 
 def register_toy() -> EnvSpec:

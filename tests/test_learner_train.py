@@ -5,6 +5,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -189,30 +190,17 @@ def test_nufingers_cli_short_training(tmp_path):
     """CI: two short epochs on NuFingers through the installed entry point."""
     pytest.importorskip("scape.envs.nufingers")
     run = tmp_path / "run"
-    cmd = [sys.executable, "-m", "scape.cli.train", "--env", "nufingers", "--epochs", "2",
+    scripts = Path(sys.executable).parent
+    cmd = [str(scripts / "scape-train"), "--env", "nufingers", "--epochs", "2",
            "--cycles", "2", "--batches", "5", "--test-episodes", "2", "--out", str(run),
            "--demos", str(tmp_path / "demos.npz"), "--no-progress", "--threads", "1"]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
     assert len(_rows(run)) == 2 and (run / "policy.pt").is_file()
-    ev = subprocess.run([sys.executable, "-m", "scape.cli.evaluate", "--policy",
+    ev = subprocess.run([str(scripts / "scape-eval"), "--policy",
                          str(run / "policy.pt"), "--env", "nufingers", "--episodes", "2"],
                         capture_output=True, text=True, timeout=300)
     assert ev.returncode == 0, ev.stderr[-2000:]
     assert "overall  success" in ev.stdout
 
 
-def test_augmentation_agrees_with_the_demo_package(tmp_path):
-    """The learner's augmentation step and scape.demos' produce the same stiffness demos."""
-    demos_pkg = pytest.importorskip("scape.demos")
-    from scape.learner.demo_data import augment_to_stiffness, generate_nufingers_demos, load_demos
-    path = tmp_path / "d.npz"
-    generate_nufingers_demos(n=2, seed=0, path=path)
-    ours = augment_to_stiffness(load_demos(path), k_max=1.0)
-    theirs = demos_pkg.augment_to_stiffness(demos_pkg.load_demos(path))
-    # the learner keeps float32
-    np.testing.assert_array_equal(ours["observation"], theirs.obs.astype(np.float32))
-    np.testing.assert_array_equal(ours["action"], theirs.actions.astype(np.float32))
-    np.testing.assert_array_equal(ours["desired_goal"],
-                                  theirs.desired_goal[:, :-1].astype(np.float32))
-    assert set(theirs.info) >= {"force_est", "joint_motion"}

@@ -99,27 +99,8 @@ def _make_nufingers(control: str, force_penalty: bool = True):
     register_envs()
     kwargs = {"control": control, "uncertainties": True}
     if not force_penalty:
-        kwargs.update(_nufingers_no_penalty_kwargs())
+        kwargs["force_weight"] = 0.0  # hybrid stage 1: no force term in the reward
     return gymnasium.make("scape/NuFingers-v0", **kwargs)
-
-
-def _nufingers_no_penalty_kwargs() -> dict:
-    """Env options that switch the force term of the reward off (hybrid stage 1)."""
-    import inspect
-
-    from scape.envs.nufingers import NuFingersEnv
-
-    params = inspect.signature(NuFingersEnv.__init__).parameters
-    if "force_weight" in params:
-        return {"force_weight": 0.0}
-    if "force_penalty" in params:
-        return {"force_penalty": False}
-    if "reward_alpha" in params:
-        return {"reward_alpha": 0.0}
-    if "alpha" in params:
-        return {"alpha": 0.0}
-    raise NotImplementedError(
-        "the NuFingers env has no option to switch the force penalty off; the hybrid baseline needs it")
 
 
 def _make_nufingers_demos(n: int, seed: int, path: str) -> None:

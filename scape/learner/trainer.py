@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from scape.learner.ddpg_bc import DDPGBC, AgentConfig
-from scape.learner.demo_data import DemoError, augment_to_stiffness, load_demos
+from scape.learner.demo_data import DemoError, load_for_training
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
 from scape.learner.presets import ENVS, METHODS, EnvSpec, Method, Stage
@@ -244,12 +244,9 @@ class Trainer:
             except DemoError as error:
                 raise TrainError(str(error)) from None
         try:
-            demos = load_demos(path)
+            demos = load_for_training(path, augment=self.stage.demos == "augmented")
         except DemoError as error:
             raise TrainError(str(error)) from None
-        already = demos["metadata"].get("control") == "stiffness"
-        if self.stage.demos == "augmented" and not already:
-            demos = augment_to_stiffness(demos, self.k_max)          # the paper's augmentation
         if demos["observation"].shape[-1] != obs_dim or demos["action"].shape[-1] != action_dim:
             raise TrainError(
                 f"demonstrations {path} have obs/action dims {demos['observation'].shape[-1]}/"
