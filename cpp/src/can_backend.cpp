@@ -7,11 +7,6 @@
 namespace scape::can {
 
 namespace {
-int64_t realtime_ns() noexcept {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return int64_t(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 constexpr uint32_t kErrBusOff = 0x040;     // CAN_ERR_BUSOFF
 constexpr uint32_t kErrController = 0x004; // CAN_ERR_CRTL
 }  // namespace
@@ -80,7 +75,7 @@ void CanBackend::begin_startup(int64_t cycle) noexcept {
   startup_cycle_ = cycle;
   cycle_ = cycle;
   send_special_all(MitSpecial::kEnterMotorMode);
-  const int64_t now = realtime_ns();
+  const int64_t now = frame_clock_ns();
   for (auto& m : motors_) {
     m.tx_time_ns = now;
     m.awaiting_reply = true;
@@ -224,7 +219,7 @@ void CanBackend::poll(int64_t cycle) noexcept {
     }
     // Zero-gain polls: each one makes the motor answer with its state, no torque is applied.
     CanFrame f;
-    const int64_t now = realtime_ns();
+    const int64_t now = frame_clock_ns();
     for (int i = 0; i < kJoints; ++i) {
       encode_command(config_.motors[i].can_id, MitCommand{0, 0, 0, 0, 0}, config_.motors[i].ranges, f);
       transport_.send(f);
@@ -263,7 +258,7 @@ bool CanBackend::write(const Vec4& actuator_cmd) noexcept {
   if (state_ != BackendState::kRunning) return false;
   CanFrame f;
   bool ok = true;
-  const int64_t now = realtime_ns();
+  const int64_t now = frame_clock_ns();
   for (int i = 0; i < kJoints; ++i) {
     const CanMotorConfig& c = config_.motors[i];
     double target = motor_from_tendon(i, actuator_cmd[i]);

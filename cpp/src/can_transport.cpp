@@ -21,13 +21,6 @@
 
 namespace scape::can {
 
-namespace {
-int64_t realtime_ns() noexcept {
-  timespec ts;
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return int64_t(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-}  // namespace
 
 bool socketcan_available() noexcept {
   const int fd = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
@@ -128,7 +121,7 @@ int SocketCanTransport::receive(CanFrame* out, int max) noexcept {
         last_drop_count_ = drops;
       }
     }
-    if (o.timestamp_ns == 0) o.timestamp_ns = realtime_ns();
+    if (o.timestamp_ns == 0) o.timestamp_ns = frame_clock_ns();
     o.error = (f.can_id & CAN_ERR_FLAG) != 0;
     o.id = o.error ? (f.can_id & CAN_ERR_MASK) : (f.can_id & CAN_SFF_MASK);
     o.len = std::min<uint8_t>(f.can_dlc, 8);
@@ -166,7 +159,7 @@ void LoopbackBus::Endpoint::deliver(const CanFrame& frame) noexcept {
 
 bool LoopbackBus::Endpoint::send(const CanFrame& frame) noexcept {
   CanFrame f = frame;
-  f.timestamp_ns = realtime_ns();
+  f.timestamp_ns = frame_clock_ns();
   std::lock_guard<std::mutex> lock(bus_->mutex_);
   for (Endpoint* e : bus_->endpoints_)
     if (e != this) e->deliver(f);

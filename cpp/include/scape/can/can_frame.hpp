@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <ctime>
 
 namespace scape::can {
 
@@ -12,5 +13,12 @@ struct CanFrame {
   int64_t timestamp_ns = 0; // receive time (kernel timestamp where available), CLOCK_REALTIME ns
   bool error = false;       // an error frame reported by the controller/driver (id holds the class)
 };
+
+// The clock of CanFrame::timestamp_ns (the kernel stamps received frames with CLOCK_REALTIME).
+inline int64_t frame_clock_ns() noexcept {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return int64_t(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
 
 }  // namespace scape::can
