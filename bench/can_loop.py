@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -33,7 +34,11 @@ PHYSICAL_LIMIT_HZ = BITRATE / CYCLE_BITS
 
 
 def histogram_percentile(hist: np.ndarray, bin_ns: float, nominal_ns: float, q: float) -> float:
-    """q-quantile of |period - nominal| (ns) from the period histogram."""
+    """q-quantile of |period - nominal| (ns) from the period histogram; NaN where the histogram's range
+    (bins x bin width, 10 ms) does not reach well beyond the nominal period (<= 100 Hz): longer periods
+    all fall into its last bin, so the quantiles would be meaningless."""
+    if 1.5 * nominal_ns > len(hist) * bin_ns:
+        return math.nan
     centres = (np.arange(len(hist)) + 0.5) * bin_ns
     dev = np.abs(centres - nominal_ns)
     order = np.argsort(dev, kind="stable")
@@ -136,8 +141,9 @@ def main(argv: list[str] | None = None) -> int:
                                                    safe_k=config.loop.safe_k, q=q, motor_positions=motors,
                                                    object_divider=config.bus.object_divider)
             else:
-                cmd = [sys.executable, "-m", "scape.cli.emulate", "--can", args.can, "--sensor-rate", str(rate),
-                       "--physics-dt", args.physics_dt] + (["--motors", args.motors] if args.motors else [])
+                # -P where PYTHONPATH is set: scape from there, not from the working directory
+                cmd = [sys.executable, *(["-P"] if os.environ.get("PYTHONPATH") else []), "-m", "scape.cli.emulate",
+                       "--can", args.can, "--sensor-rate", str(rate), "--physics-dt", args.physics_dt] + (["--motors", args.motors] if args.motors else [])
                 emulator = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
                 line = emulator.stdout.readline()
                 if "NuFingers on" not in line:

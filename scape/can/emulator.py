@@ -1,19 +1,29 @@
-"""A software stand-in for the NuFingers robot on a CAN bus (python-can).
+"""A software stand-in for the NuFingers robot on a CAN bus (raw SocketCAN, or any python-can bus).
 
 Four MIT-mode motors and the sensor board. Each motor runs the stiff position loop the firmware
 runs (the command's kp, kd, position, velocity and feed-forward torque) on a rotor with inertia,
 Coulomb friction, a torque limit and optional backlash; its shaft is the position source of a
 series spring (the MuJoCo position actuator of ``sim/nufingers``), so the simulated fingers move as
-the real ones do. Replies go out when a command arrives (optionally late), sensor frames at a
-fixed rate. Faults can be injected: drop or delay replies, corrupt frames, report error codes,
+the real ones do. Faults can be injected: drop or delay replies, corrupt frames, report error codes,
 go silent.
+
+Timing: one thread serves the bus and the physics. Every command is answered as soon as it is read,
+with the latest simulated state (a reply never waits for more than the physics step in progress);
+the bus is read again between any two physics steps. The physics advances its own simulated clock
+in fixed steps of ``physics_dt``, paced to real time; where the machine cannot keep up (an emulated
+CPU) the simulated clock runs slower than real time instead of skipping physics. The sensor board
+sends its frames on the simulated clock (one joint frame per sensor period of simulated time), so a
+host that counts them follows the simulated robot's time. One thread rather than two: with the GIL,
+a second Python thread only adds switching latency to the replies.
 """
 from __future__ import annotations
 
-import dataclasses
 import heapq
 import math
 import re
+import select
+import socket
+import struct
 import threading
 import time
 from dataclasses import dataclass, field
@@ -23,6 +33,7 @@ import numpy as np
 from scape.can import frames
 from scape.can.motor_config import MotorConfig
 
+_IDLE = frames.MitCommand()  # out of motor mode: no torque
 FAULT_KINDS = ("drop", "delay", "corrupt", "error", "silence", "sensor-silence")
 
 
@@ -61,6 +72,85 @@ class Fault:
                    duration=float(m.group(5)) if m.group(5) else math.inf)
 
 
+class SocketCanLink:
+    """A raw SocketCAN socket (standard frames only), without python-can's per-frame objects: the
+    emulator's bus on Linux. ``recv()`` never blocks (None when nothing is queued); ``wait(t)``
+    blocks until a frame is readable or t seconds passed."""
+
+    _FRAME = struct.Struct("=IB3x8s")
+    _SKIP = socket.CAN_EFF_FLAG | socket.CAN_RTR_FLAG | socket.CAN_ERR_FLAG if hasattr(socket, "CAN_EFF_FLAG") else 0
+
+    def __init__(self, channel: str):
+        self.sock = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        try:
+            self.sock.bind((channel,))
+        except OSError:
+            self.sock.close()
+            raise
+        self.sock.setblocking(False)
+
+    def send(self, arbitration_id: int, data: bytes) -> bool:
+        try:
+            self.sock.send(self._FRAME.pack(arbitration_id, len(data), data))
+            return True
+        except OSError:  # ENOBUFS and the like: the frame is lost, as on a full bus
+            return False
+
+    def recv(self):
+        while True:
+            try:
+                raw = self.sock.recv(16)
+            except (BlockingIOError, InterruptedError):
+                return None
+            can_id, dlc, data = self._FRAME.unpack(raw)
+            if can_id & self._SKIP:
+                continue
+            return can_id, data[:dlc]
+
+    def wait(self, timeout: float) -> None:
+        if timeout > 0:
+            select.select([self.sock], [], [], timeout)
+
+    def shutdown(self) -> None:
+        self.sock.close()
+
+
+class PythonCanLink:
+    """The same interface over any python-can bus (virtual buses, other interfaces)."""
+
+    def __init__(self, bus):
+        self.bus = bus
+        self._held = None
+
+    def send(self, arbitration_id: int, data: bytes) -> bool:
+        import can
+
+        try:
+            self.bus.send(can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False), timeout=0.01)
+            return True
+        except can.CanError:
+            return False
+
+    def _take(self, timeout: float):
+        msg = self.bus.recv(timeout=timeout)
+        while msg is not None and (msg.is_error_frame or msg.is_extended_id or msg.is_remote_frame):
+            msg = self.bus.recv(timeout=0.0)
+        return None if msg is None else (msg.arbitration_id, bytes(msg.data))
+
+    def recv(self):
+        if self._held is not None:
+            frame, self._held = self._held, None
+            return frame
+        return self._take(0.0)
+
+    def wait(self, timeout: float) -> None:
+        if self._held is None and timeout > 0:
+            self._held = self._take(timeout)
+
+    def shutdown(self) -> None:
+        self.bus.shutdown()
+
+
 @dataclass
 class MotorEffects:
     """Effects the training model lacks."""
@@ -86,16 +176,19 @@ class _Motor:
 
 
 class Emulator:
-    """Run with :meth:`run` (blocks) or :meth:`start`/:meth:`stop` (thread). ``bus`` is a python-can bus."""
+    """Run with :meth:`run` (blocks) or :meth:`start`/:meth:`stop` (thread). ``bus``: a
+    :class:`SocketCanLink` or a python-can bus. ``max_lag``: how far (s) the physics may fall behind
+    real time before the simulated clock gives up catching up (it then runs slower than real time)."""
 
     def __init__(self, bus, config: MotorConfig, *, effects: MotorEffects | None = None,
                  faults: list[Fault] | None = None, sensor_rate_hz: float | None = None,
-                 physics_dt: float = 0.002, seed: int = 0, object_angle: float = 0.0):
+                 physics_dt: float = 0.002, seed: int = 0, object_angle: float = 0.0, max_lag: float = 0.02):
         import mujoco
 
         from scape.envs.nufingers import NuFingersEnv
 
-        self.bus = bus
+        self.link = bus if isinstance(bus, SocketCanLink) else PythonCanLink(bus)
+        self.max_lag = max_lag
         self.config = config
         self.effects = effects or MotorEffects()
         self.faults = list(faults or [])
@@ -110,10 +203,10 @@ class Emulator:
         self._mujoco = mujoco
         self.model.opt.timestep = physics_dt
         self._qadr = env._finger_qpos
-        self._act = env._actuators
+        self._act = [int(a) for a in env._actuators]
         self._obj = env._object_qpos
         self._routing = np.asarray(env.controller_config.routing)
-        self._touch = self.model.sensor("object_touch").adr[0]
+        self._touch = int(self.model.sensor("object_touch").adr[0])
         # The ground-truth force as the env filters it (first-order low-pass, tau 0.05 s) and its peak.
         self.force_filter_tau = 0.05
         self._force_alpha = 1.0 - math.exp(-physics_dt / self.force_filter_tau)
@@ -149,6 +242,11 @@ class Emulator:
             self._joints_counter = 0
             self._object_counter = 0
             self._sensor_cycles = 0
+            self.sim_time = 0.0  # the simulated clock (s)
+            self._next_sensor = 0.0
+            self._wall_start = time.monotonic()
+            self._sim_at_enable = None  # sim_time at the first enter-motor-mode
+            self.lag_dropped = 0.0  # s of real time the physics gave up catching up on
             self.force_filtered = 0.0
             self.force_peak = 0.0
             self.counts = {"commands": 0, "replies": 0, "dropped": 0, "specials": 0, "sensor_frames": 0,
@@ -178,13 +276,8 @@ class Emulator:
         return float(self.data.sensordata[self._touch])
 
     # ---- bus side
-    def _send(self, arbitration_id: int, data: bytes) -> None:
-        import can
-
-        try:
-            self.bus.send(can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False), timeout=0.01)
-        except can.CanError:
-            pass
+    def _send(self, arbitration_id: int, data: bytes) -> bool:
+        return self.link.send(arbitration_id, data)
 
     def _reply(self, i: int) -> None:
         m = self.motors[i]
@@ -201,8 +294,8 @@ class Emulator:
         delay = self.effects.latency + sum(f.value for f in self._faults("delay", i))
         host = self.config.bus.host_id
         if delay <= 0:
-            self._send(host, data)
-            self.counts["replies"] += 1
+            if self._send(host, data):
+                self.counts["replies"] += 1
         else:
             with self._lock:
                 self._seq += 1
@@ -221,6 +314,7 @@ class Emulator:
                     m.enabled = True
                     if self._t0 is None:
                         self._t0 = time.monotonic()
+                        self._sim_at_enable = self.sim_time
                 elif special == frames.EXIT_MOTOR_MODE:
                     self.counts["exits"] += 1
                     m.enabled = False
@@ -236,55 +330,63 @@ class Emulator:
                 m.command = cmd
         self._reply(i)
 
-    def _receive_loop(self) -> None:
-        while not self._stop.is_set():
-            msg = self.bus.recv(timeout=0.05)
-            if msg is None or msg.is_error_frame or msg.is_extended_id:
-                continue
-            self.handle(msg.arbitration_id, bytes(msg.data))
-
     # ---- physics side
     def _motor_step(self, m: _Motor, dt: float, spring_torque: float) -> None:
         """Rotor under the firmware's PD law (implicit Euler: stable at stiff gains), the spring,
         Coulomb friction and the torque limit; then backlash between rotor and pulley."""
-        c = m.command if m.enabled else frames.MitCommand()
-        limit = m.ranges["torque"][1]
-        inertia = self.effects.rotor_inertia
+        c = m.command if m.enabled else _IDLE
+        effects = self.effects
+        inertia = effects.rotor_inertia
         kp, kd = c.kp, c.kd
-        drive = kp * (c.position - m.rotor) + kd * c.velocity + c.torque
-        v = (inertia * m.rotor_velocity + dt * (drive - spring_torque)) / (inertia + dt * kd + dt * dt * kp)
-        tau = kp * (c.position - m.rotor - dt * v) + kd * (c.velocity - v) + c.torque
-        if abs(tau) > limit:
+        rotor, v0 = m.rotor, m.rotor_velocity
+        drive = kp * (c.position - rotor) + kd * c.velocity + c.torque
+        v = (inertia * v0 + dt * (drive - spring_torque)) / (inertia + dt * kd + dt * dt * kp)
+        tau = kp * (c.position - rotor - dt * v) + kd * (c.velocity - v) + c.torque
+        limit = m.ranges["torque"][1]
+        if tau > limit or tau < -limit:
             tau = math.copysign(limit, tau)
-            v = m.rotor_velocity + dt * (tau - spring_torque) / inertia
-        friction = self.effects.coulomb_friction
+            v = v0 + dt * (tau - spring_torque) / inertia
+        friction = effects.coulomb_friction
         if friction > 0.0:
-            if abs(v) <= friction * dt / inertia:
+            dv = friction * dt / inertia
+            if -dv <= v <= dv:
                 v = 0.0
             else:
-                v -= math.copysign(friction * dt / inertia, v)
+                v -= math.copysign(dv, v)
         m.torque = tau
         m.rotor_velocity = v
-        m.rotor += v * dt
-        half = 0.5 * self.effects.backlash
-        if m.rotor - m.shaft > half:
-            m.shaft = m.rotor - half
-        elif m.shaft - m.rotor > half:
-            m.shaft = m.rotor + half
+        rotor += v * dt
+        m.rotor = rotor
+        half = 0.5 * effects.backlash
+        if rotor - m.shaft > half:
+            m.shaft = rotor - half
+        elif m.shaft - rotor > half:
+            m.shaft = rotor + half
 
     def step_physics(self) -> None:
-        """One physics step: motors, then MuJoCo with the shaft angles as the spring sources."""
-        mj, model, data = self._mujoco, self.model, self.data
+        """One physics step: motors, then MuJoCo with the shaft angles as the spring sources; the
+        sensor board's frames when a sensor period of simulated time has passed."""
+        mj, model, data, act = self._mujoco, self.model, self.data, self._act
+        dt = self.physics_dt
         with self._lock:
+            force = data.actuator_force.tolist()
+            ctrl = data.ctrl
             for i, m in enumerate(self.motors):
                 # The position actuator is the spring; its force (ctrl in motor rad) is the torque
                 # the spring puts on the motor, so the reaction on the rotor is that force.
-                a = self._act[i]
-                self._motor_step(m, self.physics_dt, float(data.actuator_force[a]))
-                data.ctrl[a] = m.shaft
+                a = act[i]
+                self._motor_step(m, dt, force[a])
+                ctrl[a] = m.shaft
             mj.mj_step(model, data)
+            self.sim_time += dt
             self.force_filtered += self._force_alpha * (float(data.sensordata[self._touch]) - self.force_filtered)
-            self.force_peak = max(self.force_peak, self.force_filtered)
+            if self.force_filtered > self.force_peak:
+                self.force_peak = self.force_filtered
+            sensor_due = self.sim_time >= self._next_sensor - 1e-9
+            if sensor_due:
+                self._next_sensor += self.sensor_period
+        if sensor_due:
+            self._sensor_frames()
 
     def _sensor_frames(self) -> None:
         if self._faults("silence") or self._faults("sensor-silence"):
@@ -300,37 +402,40 @@ class Emulator:
                        frames.encode_sensor_object(self.object_angle, force, self._object_counter))
             self._object_counter = (self._object_counter + 1) & 0xFF
 
-    def _physics_loop(self) -> None:
-        next_physics = next_sensor = time.monotonic()
+    def _serve(self) -> None:
+        """The bus and the physics in one loop: every readable frame is handled (and answered) before
+        the next physics step; physics steps are due every physics_dt of real time."""
+        link = self.link
+        next_step = time.monotonic()
         while not self._stop.is_set():
+            frame = link.recv()
+            while frame is not None:
+                self.handle(frame[0], frame[1])
+                frame = link.recv()
             now = time.monotonic()
-            steps = 0
-            while next_physics <= now and steps < 4:  # bounded, so sensor frames and replies still go out
+            if self._pending:
+                with self._lock:
+                    due = []
+                    while self._pending and self._pending[0][0] <= now:
+                        due.append(heapq.heappop(self._pending))
+                for _, _, data, arbitration_id in due:
+                    if self._send(arbitration_id, data):
+                        self.counts["replies"] += 1
+            if next_step <= now:
                 self.step_physics()
-                next_physics += self.physics_dt
-                steps += 1
-            if now - next_physics > 0.05:  # far behind (slow machine): drop the backlog
-                next_physics = now
-            if next_sensor <= now:
-                self._sensor_frames()
-                next_sensor += self.sensor_period
-                if now - next_sensor > 0.1:
-                    next_sensor = now
-            with self._lock:
-                due = [heapq.heappop(self._pending) for _ in range(len(self._pending))
-                       if self._pending and self._pending[0][0] <= now]
-            for _, _, data, arbitration_id in due:
-                self._send(arbitration_id, data)
-                self.counts["replies"] += 1
-            wake = min(next_physics, next_sensor)
-            delay = wake - time.monotonic()
-            if delay > 0:
-                time.sleep(min(delay, 0.002))
+                next_step += self.physics_dt
+                if now - next_step > self.max_lag:  # cannot keep up: the simulated clock slows down
+                    self.lag_dropped += now - next_step
+                    next_step = now
+                continue  # read the bus again before the next step
+            wake = next_step
+            if self._pending:
+                wake = min(wake, self._pending[0][0])
+            link.wait(min(wake - now, 0.05))
 
     def start(self) -> None:
         self._stop.clear()
-        self._threads = [threading.Thread(target=self._receive_loop, daemon=True, name="emulator-rx"),
-                         threading.Thread(target=self._physics_loop, daemon=True, name="emulator-physics")]
+        self._threads = [threading.Thread(target=self._serve, daemon=True, name="emulator")]
         for t in self._threads:
             t.start()
 
@@ -348,7 +453,16 @@ class Emulator:
             self.stop()
 
     def status(self) -> dict:
-        return {"t": self.fault_time(), "enabled": [m.enabled for m in self.motors],
+        """Counters and state; ``sim_time``: the simulated clock since the reset, ``sim_rate``: simulated
+        seconds per real second since the first enter-motor-mode (since the reset before it)."""
+        t = self.fault_time()
+        if t > 0 and self._sim_at_enable is not None:
+            rate = (self.sim_time - self._sim_at_enable) / t
+        else:
+            wall = time.monotonic() - self._wall_start
+            rate = self.sim_time / wall if wall > 0 else 0.0
+        return {"t": t, "sim_time": round(self.sim_time, 3), "sim_rate": round(rate, 3),
+                "lag_dropped": round(self.lag_dropped, 3), "enabled": [m.enabled for m in self.motors],
                 "q": self.joint_angles.round(4).tolist(), "phi": round(self.object_angle, 4),
                 "force": round(self.object_force, 3), "force_filtered": round(self.force_filtered, 3),
                 "force_peak": round(self.force_peak, 3), "faults": len(self.faults), **self.counts}

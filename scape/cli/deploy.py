@@ -4,7 +4,9 @@
                  [--log-bus run.log] [--log-csv run.csv] [--dry-run] [--sim]
 
 The policy (TorchScript: policy(observation, desired_goal) -> action) runs at the environment's
-policy rate (5 Hz); each action goes through the action law into a set-point (x_d, k, k_lim) for the
+policy rate (5 Hz), by default on this machine's clock; ``--policy-clock sensor`` paces it (and
+``--duration``) by the sensor board's joint frames instead, one per ``1/--sensor-rate`` s of the
+robot's time (an emulated robot's simulated clock, which may run slower than real time); each action goes through the action law into a set-point (x_d, k, k_lim) for the
 C++ loop, which runs the stiffness controller at the loop rate and sends one MIT command per motor.
 ``--policy scripted:rotate`` / ``scripted:hold`` / ``scripted:stiff`` are built-in scripted policies.
 Exit status: 0 run completed, 1 fault (motors were switched off), 2 bad configuration or policy.
@@ -16,6 +18,8 @@ import csv
 import json
 import math
 import signal
+import socket
+import struct
 import sys
 import time
 from pathlib import Path
@@ -96,6 +100,40 @@ def load_policy(spec: str):
     return policy
 
 
+class SensorClock:
+    """The robot's time from the sensor board's joint frames: a raw CAN socket of its own that
+    receives only the joint frame id; ``time()`` = frames counted / sensor rate. The board sends one
+    joint frame per sensor period of its clock (an emulator: of its simulated clock)."""
+
+    def __init__(self, interface: str, joints_id: int, rate_hz: float):
+        self.sock = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+        self.sock.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FILTER, struct.pack("=II", joints_id, 0x7FF))
+        self.sock.bind((interface,))
+        self.sock.setblocking(False)
+        self.period = 1.0 / rate_hz
+        self.frames = 0
+        self.last_frame = time.monotonic()
+
+    def time(self) -> float:
+        """Drain the socket; the robot's time (s) since this clock was opened."""
+        while True:
+            try:
+                self.sock.recv(16)
+            except (BlockingIOError, InterruptedError):
+                break
+            self.frames += 1
+            self.last_frame = time.monotonic()
+        return self.frames * self.period
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+# With --policy-clock sensor a run also ends after this many times --duration of real time (an
+# emulated robot far slower than real time would otherwise keep the run going for ever).
+SENSOR_CLOCK_WALL_FACTOR = 10.0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="scape-deploy", description=__doc__.split("\n\n")[0])
     p.add_argument("--can", default="can0", help="SocketCAN interface (default can0)")
@@ -110,6 +148,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sim", action="store_true", help="run the same policy path against the MuJoCo model")
     p.add_argument("--no-realtime", action="store_true", help="do not ask for SCHED_FIFO / mlockall")
     p.add_argument("--status-every", type=float, default=1.0, help="live status line every N s (0: off)")
+    p.add_argument("--policy-clock", choices=("wall", "sensor"), default="wall",
+                   help="pace the policy and --duration by this machine's clock (wall) or by the sensor "
+                        "board's joint frames (sensor: the robot's time; for an emulated robot)")
+    p.add_argument("--sensor-rate", type=float, default=None,
+                   help="joint frames per second of robot time (--policy-clock sensor; default: the loop rate)")
     p.add_argument("--success-threshold", type=float, default=math.pi / 16, help="|phi - goal| for success (rad)")
     return p
 
@@ -256,6 +299,13 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as error:
         print(f"scape-deploy: {error}", file=sys.stderr)
         return 2
+    clock = None
+    if args.policy_clock == "sensor":
+        try:
+            clock = SensorClock(args.can, config.bus.joints_id, args.sensor_rate or rate)
+        except OSError as error:
+            print(f"scape-deploy: sensor clock on {args.can}: {error}", file=sys.stderr)
+            return 2
     logger = BusLogger(args.can, args.log_bus) if args.log_bus else None
     csv_file = open(args.log_csv, "w", newline="") if args.log_csv else None
     writer = csv.DictWriter(csv_file, fieldnames=CSV_FIELDS) if csv_file else None
@@ -273,6 +323,8 @@ def main(argv: list[str] | None = None) -> int:
     goal = np.array([args.goal])
     result = "completed"
     t = loop.telemetry()
+    elapsed = 0.0
+    policy_steps = 0
     try:
         loop.start()
         t_start = time.monotonic()
@@ -286,16 +338,29 @@ def main(argv: list[str] | None = None) -> int:
         else:
             q_prev = np.array(t["q"])
             t_run = time.monotonic()
-            next_policy = t_run
-            next_status = t_run
+            clock_start = clock.time() if clock else 0.0
+
+            def run_time() -> float:  # s since the run started, on the policy's clock
+                return clock.time() - clock_start if clock else time.monotonic() - t_run
+
+            next_policy = 0.0
+            next_status = 0.0
+            wall_limit = args.duration * SENSOR_CLOCK_WALL_FACTOR + 5.0
             x_d, k, k_lim = law.apply(np.zeros(4))
-            while stop["signal"] is None and time.monotonic() - t_run < args.duration:
-                now = time.monotonic()
+            while stop["signal"] is None:
+                elapsed = run_time()
+                if elapsed >= args.duration:
+                    break
+                wall = time.monotonic() - t_run
+                if clock and wall >= wall_limit:
+                    result = (f"too slow: the sensor clock advanced {elapsed:.2f} s in {wall:.1f} s of real time "
+                              f"(limit {wall_limit:.0f} s)")
+                    break
                 t = loop.telemetry()
                 if t["state"] != "running":
                     result = f"fault: {t['fault']} (motor {t['fault_motor']}, detail {t['fault_detail']})"
                     break
-                if now >= next_policy:
+                if elapsed >= next_policy:
                     q = np.array(t["q"])
                     obs = build_observation(np.array(t["x"]), q - q_prev, t["object_angle"], args.goal,
                                             np.array(t["force"]), t["k"], t["k_lim"], 1.0, True)
@@ -303,11 +368,15 @@ def main(argv: list[str] | None = None) -> int:
                     action = np.clip(np.asarray(policy(obs, goal), dtype=np.float64), -1.0, 1.0)
                     x_d, k, k_lim = law.apply(action)
                     loop.set_setpoint(list(np.asarray(x_d)), float(k), float(k_lim))
+                    policy_steps += 1
                     next_policy += POLICY_DT
+                    if next_policy <= elapsed:  # never a burst of steps to catch up: the next one a full step on
+                        next_policy = elapsed + POLICY_DT
                 if writer:
                     writer.writerow(csv_row(t))
-                if args.status_every > 0 and now >= next_status:
-                    print("scape-deploy: " + status_line(t, loop.stats()), flush=True)
+                if args.status_every > 0 and wall >= next_status:
+                    line = status_line(t, loop.stats())
+                    print("scape-deploy: " + line + (f" clock {elapsed:6.2f}s" if clock else ""), flush=True)
                     next_status += args.status_every
                 time.sleep(0.02)
             if stop["signal"] is not None:
@@ -324,6 +393,8 @@ def main(argv: list[str] | None = None) -> int:
             logger.close()
         for sig, handler in old.items():
             signal.signal(sig, handler)
+        if clock:
+            clock.close()
     cycles = max(1, s["cycles"])
     summary = {
         "result": result, "state": t["state"], "fault": t["fault"], "fault_motor": t["fault_motor"],
@@ -333,9 +404,10 @@ def main(argv: list[str] | None = None) -> int:
         "rate_hz": 1e9 * (cycles - 1) / s["period_sum_ns"] if s["period_sum_ns"] > 0 else 0.0,
         "deadline_misses": s["deadline_misses"], "replies_lost": t["replies_lost"],
         "invalid_frames": t["invalid_frames"], "realtime_warning": s["realtime_warning"],
+        "policy_clock": args.policy_clock, "run_time": round(elapsed, 3), "policy_steps": policy_steps,
     }
     print("scape-deploy: summary " + json.dumps(summary), flush=True)
-    if result.startswith("fault") or result.startswith("start-up"):
+    if result.startswith(("fault", "start-up", "too slow")):
         return 1
     return 0
 

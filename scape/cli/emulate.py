@@ -34,6 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=0.0, help="exit after this many seconds (0: run until killed)")
     p.add_argument("--status-every", type=float, default=0.0, help="print status every N s (0: never)")
     p.add_argument("--physics-dt", type=float, default=0.002, help="physics step (s)")
+    p.add_argument("--max-lag", type=float, default=0.02,
+                   help="s the physics may fall behind real time before its simulated clock slows down instead")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--control", choices=("none", "stdin"), default="none",
                    help="stdin: take reset/status/quit commands on stdin (one emulator for many runs)")
@@ -67,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     import can
 
-    from scape.can.emulator import Emulator, Fault, MotorEffects
+    from scape.can.emulator import Emulator, Fault, MotorEffects, SocketCanLink
     from scape.can.motor_config import ACTUATOR_NAMES, MotorConfigError, load_motor_config
 
     try:
@@ -77,14 +79,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"scape-emulate: {error}", file=sys.stderr)
         return 2
     try:
-        bus = can.Bus(interface=args.interface, channel=args.can, receive_own_messages=False)
+        # SocketCAN: a raw socket of the emulator's own (no per-frame python-can objects: cheaper
+        # where the CPU is slow); any other python-can interface through python-can.
+        if args.interface == "socketcan":
+            bus = SocketCanLink(args.can)
+        else:
+            bus = can.Bus(interface=args.interface, channel=args.can, receive_own_messages=False)
     except (OSError, can.CanError, ValueError) as error:
         print(f"scape-emulate: cannot open {args.interface} bus {args.can}: {error}", file=sys.stderr)
         return 2
     effects = MotorEffects(latency=args.latency, backlash=args.backlash, coulomb_friction=args.friction)
     emulator = Emulator(bus, config, effects=effects, faults=faults, sensor_rate_hz=args.sensor_rate,
                         seed=args.seed, object_angle=args.object_angle,
-                        physics_dt=args.physics_dt)
+                        physics_dt=args.physics_dt, max_lag=args.max_lag)
     stop = {"flag": False}
 
     def on_signal(signum, frame):  # noqa: ARG001

@@ -71,7 +71,7 @@ class _VmRun:
         junit.unlink(missing_ok=True)
         args = " ".join(f"'{n}'" for n in self.nodeids)
         command = (f"cd '{REPO}' && '{sys.executable}' -P -m pytest -q -p no:cacheprovider -rfE "
-                   f"--junitxml=/tmp/out/junit.xml {args}")
+                   f"-o junit_logging=system-out --junitxml=/tmp/out/junit.xml {args}")
         env = dict(os.environ, PYTHONPATH=os.environ.get("PYTHONPATH", str(REPO)))
         precompile([REPO / "scape", HIL_DIR] + [Path(p) / "scape" for p in env["PYTHONPATH"].split(os.pathsep) if p])
         proc = subprocess.run(["sh", str(VM_RUNNER), str(self.results), command, str(VM_TIMEOUT_S)],

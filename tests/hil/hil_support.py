@@ -18,6 +18,11 @@ IN_VM = os.environ.get("SCAPE_HIL_IN_VM") == "1"
 RATE_HZ = 50 if IN_VM else 500
 SLOW = 4.0 if IN_VM else 1.0
 IFACE = "vcan0"
+# The deployments' policy clock (scape-deploy --policy-clock): sensor, the emulator's simulated time.
+# For comparisons (docs/hil.md): SCAPE_HIL_POLICY_CLOCK=wall (real-time pacing), SCAPE_HIL_PHYSICS_DT
+# (the VM's emulator physics step, default 0.005 s).
+POLICY_CLOCK = os.environ.get("SCAPE_HIL_POLICY_CLOCK", "sensor")
+VM_PHYSICS_DT = os.environ.get("SCAPE_HIL_PHYSICS_DT", "0.005")
 MOTORS = str(Path(__file__).with_name("motors_vm.yaml")) if IN_VM else None
 
 
@@ -41,7 +46,7 @@ class EmulatorServer:
     def __init__(self):
         args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin"]
         if IN_VM:
-            args += ["--motors", MOTORS, "--physics-dt", "0.005"]  # 0.01 s: contacts go unstable
+            args += ["--motors", MOTORS, "--physics-dt", VM_PHYSICS_DT]  # 0.01 s: contacts go unstable
         self.proc = subprocess.Popen(_python("scape.cli.emulate", *args), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
         self.ready = False
@@ -109,8 +114,11 @@ def emulator_server() -> EmulatorServer:
 
 
 def deploy_args(tmp: Path, policy: str, duration: float, *extra: str) -> list[str]:
+    # The policy (0.2 s steps) and the duration on the emulator's simulated clock (its joint frames,
+    # one per 1/RATE_HZ s of simulated time): in the VM the simulation runs slower than real time.
     return ["--can", IFACE, "--policy", policy, "--duration", str(duration),
-            "--rate", str(RATE_HZ), "--no-realtime", "--log-bus", str(tmp / "bus.log"),
+            "--rate", str(RATE_HZ), "--no-realtime", "--policy-clock", POLICY_CLOCK, "--sensor-rate", str(RATE_HZ),
+            "--log-bus", str(tmp / "bus.log"),
             "--log-csv", str(tmp / "run.csv"), "--status-every", "1",
             *(["--motors", MOTORS] if MOTORS else []), *extra]
 

@@ -110,6 +110,7 @@ def test_scripted_policy_reaches_the_goal_and_the_bus_log_passes_the_audit(emula
     emulator.reset()
     rc, summary, out = deploy(tmp_path, "scripted:rotate", 15.0, "--goal", "0.6")
     status = emulator.status()
+    print(f"emulator: {status}")  # its simulated clock's rate, physics lag, counters (in the report)
     assert rc == 0, out
     assert summary["result"] == "completed", out
     assert summary["state"] == "stopped"
