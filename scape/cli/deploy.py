@@ -6,10 +6,12 @@
 The policy (TorchScript: policy(observation, desired_goal) -> action) runs at the environment's
 policy rate (5 Hz), by default on this machine's clock; ``--policy-clock sensor`` paces it (and
 ``--duration``) by the sensor board's joint frames instead, one per ``1/--sensor-rate`` s of the
-robot's time (an emulated robot's simulated clock, which may run slower than real time); each action goes through the action law into a set-point (x_d, k, k_lim) for the
+robot's time (an emulated robot's simulated clock, which may run slower than real time). Each
+action goes through the action law into a set-point (x_d, k, k_lim) for the
 C++ loop, which runs the stiffness controller at the loop rate and sends one MIT command per motor.
 ``--policy scripted:rotate`` / ``scripted:hold`` / ``scripted:stiff`` are built-in scripted policies.
-Exit status: 0 run completed, 1 fault (motors were switched off), 2 bad configuration or policy.
+Exit status: 0 run completed, 1 fault or, on the sensor clock, a robot far slower than real time
+(motors were switched off), 2 bad configuration or policy.
 """
 from __future__ import annotations
 
@@ -112,7 +114,6 @@ class SensorClock:
         self.sock.setblocking(False)
         self.period = 1.0 / rate_hz
         self.frames = 0
-        self.last_frame = time.monotonic()
 
     def time(self) -> float:
         """Drain the socket; the robot's time (s) since this clock was opened."""
@@ -122,7 +123,6 @@ class SensorClock:
             except (BlockingIOError, InterruptedError):
                 break
             self.frames += 1
-            self.last_frame = time.monotonic()
         return self.frames * self.period
 
     def close(self) -> None:
@@ -132,6 +132,7 @@ class SensorClock:
 # With --policy-clock sensor a run also ends after this many times --duration of real time (an
 # emulated robot far slower than real time would otherwise keep the run going for ever).
 SENSOR_CLOCK_WALL_FACTOR = 10.0
+CLOCK_EPS = 1e-6  # s: frame counts x period against sums of POLICY_DT (rounding)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -349,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
             x_d, k, k_lim = law.apply(np.zeros(4))
             while stop["signal"] is None:
                 elapsed = run_time()
-                if elapsed >= args.duration:
+                if elapsed >= args.duration - CLOCK_EPS:
                     break
                 wall = time.monotonic() - t_run
                 if clock and wall >= wall_limit:
@@ -360,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
                 if t["state"] != "running":
                     result = f"fault: {t['fault']} (motor {t['fault_motor']}, detail {t['fault_detail']})"
                     break
-                if elapsed >= next_policy:
+                if elapsed >= next_policy - CLOCK_EPS:
                     q = np.array(t["q"])
                     obs = build_observation(np.array(t["x"]), q - q_prev, t["object_angle"], args.goal,
                                             np.array(t["force"]), t["k"], t["k_lim"], 1.0, True)
