@@ -107,6 +107,9 @@ CanBackendConfig backend_config() {
 }
 
 struct Rig {
+  Rig() = default;
+  explicit Rig(const CanBackendConfig& c) : config(c) {}
+
   std::shared_ptr<LoopbackBus> bus = LoopbackBus::create();
   CanBackendConfig config = backend_config();
   FakeRobot robot{bus, config};
@@ -351,7 +354,13 @@ TEST(CanBackend, OrderlyShutdownExitsMotorMode) {
 }
 
 TEST(CanBackend, RealtimeThreadEndToEnd) {
-  Rig rig;
+  // The stand-in robot thread has no real-time priority: on a loaded machine it can be descheduled
+  // for several cycles. This test is about the thread (cycles run, orderly stop), not the timeouts,
+  // which the synchronous tests above cover cycle by cycle.
+  CanBackendConfig patient = backend_config();
+  patient.reply_timeout_cycles = 100;
+  patient.sensor_timeout_cycles = 100;
+  Rig rig(patient);
   std::atomic<bool> stop{false};
   RealtimeLoop loop(rig.task, RealtimeOptions{500.0, false});
   std::thread robot([&] {
