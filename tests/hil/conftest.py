@@ -19,6 +19,8 @@ import pytest
 HIL_DIR = Path(__file__).resolve().parent
 REPO = HIL_DIR.parents[1]
 VM_RUNNER = HIL_DIR / "vm" / "run_in_vm.sh"
+# Import scape as installed, never from the source tree in the cwd (-P from Python 3.11 on).
+SAFE_PATH_FLAG = "-P" if sys.version_info >= (3, 11) else "-I"
 VM_TIMEOUT_S = int(os.environ.get("SCAPE_HIL_VM_TIMEOUT", "900"))
 
 
@@ -70,10 +72,13 @@ class _VmRun:
         junit = self.results / "junit.xml"
         junit.unlink(missing_ok=True)
         args = " ".join(f"'{n}'" for n in self.nodeids)
-        command = (f"cd '{REPO}' && '{sys.executable}' -P -m pytest -q -p no:cacheprovider -rfE "
+        command = (f"cd '{REPO}' && '{sys.executable}' {SAFE_PATH_FLAG} -m pytest -q -p no:cacheprovider -rfE "
                    f"-o junit_logging=system-out --junitxml=/tmp/out/junit.xml {args}")
-        env = dict(os.environ, PYTHONPATH=os.environ.get("PYTHONPATH", str(REPO)))
-        precompile([REPO / "scape", HIL_DIR] + [Path(p) / "scape" for p in env["PYTHONPATH"].split(os.pathsep) if p])
+        # scape is imported as installed (or from PYTHONPATH where the caller set one), never from
+        # the source tree, which has no built extension.
+        env = dict(os.environ)
+        extra = [Path(p) / "scape" for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+        precompile([REPO / "scape", HIL_DIR] + extra)
         proc = subprocess.run(["sh", str(VM_RUNNER), str(self.results), command, str(VM_TIMEOUT_S)],
                               capture_output=True, text=True, env=env, timeout=VM_TIMEOUT_S + 120)
         (self.results / "host.log").write_text(proc.stdout + proc.stderr)

@@ -27,8 +27,10 @@ MOTORS = str(Path(__file__).with_name("motors_vm.yaml")) if IN_VM else None
 
 
 def _python(module: str, *args: str) -> list[str]:
-    # -P: with PYTHONPATH set, import scape from there, not from the working directory
-    return [sys.executable, *(["-P"] if os.environ.get("PYTHONPATH") else []), "-m", module, *args]
+    # Import scape as installed (or from PYTHONPATH), never from the source tree in the cwd:
+    # -P where Python has it (3.11+), else isolated mode.
+    safe_path = "-P" if sys.version_info >= (3, 11) else "-I"
+    return [sys.executable, safe_path, "-m", module, *args]
 
 
 def runs_here() -> bool:

@@ -15,7 +15,14 @@ mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144,cache=loose hostroot /
 mount -t proc proc /newroot/proc
 mount -t sysfs sys /newroot/sys
 mount -o bind /dev /newroot/dev
+mkdir -p /hosttmp && mount -o bind /newroot/tmp /hosttmp
 mount -t tmpfs -o size=1g tmpfs /newroot/tmp
+# The repository (kernel argument scape_repo, passed to /init as a variable) may lie under the host's
+# /tmp, which the scratch tmpfs hides: bind it back at the same path.
+case "${scape_repo:-}" in
+  /tmp/*) mkdir -p "/newroot$scape_repo" && mount -o bind "/hosttmp${scape_repo#/tmp}" "/newroot$scape_repo" \
+            || echo "hil-vm: cannot bind the repository $scape_repo" ;;
+esac
 mkdir -p /newroot/tmp/out
 mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144 out /newroot/tmp/out || echo "hil-vm: no results share"
 chroot /newroot /bin/sh -c 'ip link set up lo; ip link add dev vcan0 type vcan && ip link set up vcan0' \

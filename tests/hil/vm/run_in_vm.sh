@@ -21,7 +21,8 @@ cat > "$results/run.sh" <<SCRIPT
 cd "$(pwd)"
 # MUJOCO_GL=disable: mujoco's __init__ then skips its GL context and renderer imports (the largest
 # part of 'import mujoco' in the emulated CPU); the tree is read-only here, .pyc come from the host.
-export SCAPE_HIL_IN_VM=1 PYTHONDONTWRITEBYTECODE=1 MUJOCO_GL=disable OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 PYTHONPATH="${PYTHONPATH:-$repo}"
+export SCAPE_HIL_IN_VM=1 PYTHONDONTWRITEBYTECODE=1 MUJOCO_GL=disable OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+${PYTHONPATH:+export PYTHONPATH="$PYTHONPATH"}
 $command
 SCRIPT
 # Two vCPUs (the emulator and the deployment run side by side; TCG runs one host thread per vCPU).
@@ -29,7 +30,7 @@ cpus=${SCAPE_HIL_VM_CPUS:-2}
 memory=${SCAPE_HIL_VM_MEMORY:-4096}
 timeout "$timeout_s" qemu-system-x86_64 -accel tcg,thread=multi -cpu max -smp "$cpus" -m "$memory" -nographic \
   -no-reboot -kernel "$build/vmlinuz" -initrd "$build/initramfs.cpio.gz" \
-  -append "console=ttyS0 quiet panic=-1 rdinit=/init" \
+  -append "console=ttyS0 quiet panic=-1 rdinit=/init scape_repo=$repo" \
   -fsdev local,id=r,path=/,security_model=none,readonly=on,multidevs=remap \
   -device virtio-9p-pci,fsdev=r,mount_tag=hostroot \
   -fsdev local,id=o,path="$results",security_model=none \
