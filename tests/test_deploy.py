@@ -82,7 +82,11 @@ def test_the_hardware_loop_runs_over_the_loopback_bus():
     tendon = np.concatenate([routing[0] @ env.home_q[0:2], routing[1] @ env.home_q[2:4]])
     motors = [m.motor_from_tendon(float(t)) for m, t in zip(config.motors, tendon)]
     rate = 200.0
-    loop = _core.HardwareLoop.loopback(backend_config(config, rate_hz=rate), nufingers_controller_config(1 / rate),
+    # The stand-in robot runs in an ordinary thread: on a shared machine it can stall for tens of
+    # ms. This test is about start-up, control and stop; the timeouts have their own C++ tests.
+    patient = dict(backend_config(config, rate_hz=rate), reply_timeout_cycles=100,
+                   sensor_timeout_cycles=100)
+    loop = _core.HardwareLoop.loopback(patient, nufingers_controller_config(1 / rate),
                                        rate_hz=rate, realtime=False, q=list(env.home_q), motor_positions=motors)
     loop.set_setpoint([0.04, 0.0, 0.04, 0.0], 1.0, 1.0)
     loop.start()
