@@ -26,6 +26,7 @@ kwargs, ``env.reset(seed=episode_seed[i])`` followed by ``actions[i]`` replays e
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,20 @@ class DemoSet:
     info: dict[str, np.ndarray]
     episode_seed: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], metadata: dict[str, Any]) -> DemoSet:
+        """A set from arrays named as in the file (``obs``, ..., ``info_<key>``)."""
+        return cls(
+            obs=arrays["obs"],
+            achieved_goal=arrays["achieved_goal"],
+            desired_goal=arrays["desired_goal"],
+            actions=arrays["actions"],
+            rewards=arrays["rewards"],
+            info={k: arrays["info_" + k] for k in INFO_KEYS},
+            episode_seed=arrays["episode_seed"],
+            metadata=metadata,
+        )
 
     def __len__(self) -> int:
         return int(self.obs.shape[0])
@@ -104,15 +119,6 @@ def load_demos(path: str | Path) -> DemoSet:
         missing = [k for k in ARRAY_KEYS + ("metadata",) if k not in data]
         if missing:
             raise ValueError(f"{path} is not a SCAPE demo file: missing {missing}")
-        demos = DemoSet(
-            obs=data["obs"],
-            achieved_goal=data["achieved_goal"],
-            desired_goal=data["desired_goal"],
-            actions=data["actions"],
-            rewards=data["rewards"],
-            info={k: data["info_" + k] for k in INFO_KEYS},
-            episode_seed=data["episode_seed"],
-            metadata=json.loads(str(data["metadata"])),
-        )
+        demos = DemoSet.from_arrays({k: data[k] for k in ARRAY_KEYS}, json.loads(str(data["metadata"])))
     demos.validate()
     return demos

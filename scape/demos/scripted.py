@@ -141,13 +141,4 @@ def record_demos(
         "successes_kept_only": not keep_failures,
         "horizon": horizon,
     }
-    return DemoSet(
-        obs=stacked["obs"],
-        achieved_goal=stacked["achieved_goal"],
-        desired_goal=stacked["desired_goal"],
-        actions=stacked["actions"],
-        rewards=stacked["rewards"],
-        info={k: stacked["info_" + k] for k in INFO_KEYS},
-        episode_seed=np.array(seeds, dtype=np.int64),
-        metadata=metadata,
-    )
+    return DemoSet.from_arrays(dict(stacked, episode_seed=np.array(seeds, dtype=np.int64)), metadata)
