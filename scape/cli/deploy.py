@@ -28,9 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-POLICY_DT = 0.2  # s, the NuFingers environment's step
-OBS_DIM = 15  # stiffness-mode observation
-ENV_ID = "scape/NuFingers-v0"
+from scape.envs.nufingers import ENV_ID
+from scape.envs.nufingers_observation import observation_size
+
+POLICY_DT = 0.2  # s, the NuFingers environment's step (policy_dt)
+OBS_DIM = observation_size(stiffness=True)
 
 
 class ScriptedPolicy:
@@ -52,7 +54,7 @@ class ScriptedPolicy:
         if name not in ("rotate", "hold", "stiff"):
             raise ValueError(f"unknown scripted policy {name!r} (rotate, hold, stiff)")
         self.name = name
-        self.metadata = {"env_id": ENV_ID, "method": f"scripted:{name}", "obs_dim": 15, "action_dim": 4,
+        self.metadata = {"env_id": ENV_ID, "method": f"scripted:{name}", "obs_dim": OBS_DIM, "action_dim": 4,
                          "k_max": 1.0}
 
     def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
