@@ -3,9 +3,15 @@
 Both learners train the same 3x256 actor and critic with batches of 256 on the same environment
 (NuFingers when it is available, else the tests' 1-D point env), with 'future' HER relabelling
 (k = 4) inside every step, on buffers filled with the same number of random-action episodes. Measured
-in the same run, one after the other, on the same torch thread count:
+in the same run, one after the other, on each torch thread count asked for; this learner with its
+hidden layers multiplied in float32 and in bfloat16 (``matmul_dtype``, see
+``scape/learner/mlp_kernels.py``; bfloat16 only where the CPU has AMX):
 
-    python bench/learner_throughput.py [--steps 400] [--threads 2] [--episodes 100]
+    python bench/learner_throughput.py [--steps 400] [--threads 1,2] [--episodes 100]
+
+The headline ratio is the best configuration of this learner over the best of SB3. Run it on a
+quiet machine: OpenMP's spinning (the default wait policy, not overridden here) is what makes two
+threads pay off, and it is also what makes them collapse when another process wants the core.
 
 SB3 is timed through ``model.train(gradient_steps, batch_size)`` after filling its buffer with
 ``learning_starts`` random steps, i.e. its HerReplayBuffer sampling and its DDPG update with the
@@ -18,8 +24,6 @@ import os
 import sys
 import time
 from pathlib import Path
-
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")   # as scape-train sets it; applies to both
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
@@ -44,7 +48,7 @@ def pick_env() -> str:
         return "toy"
 
 
-def bench_scape(env_name: str, episodes: int, steps: int, seed: int) -> float:
+def bench_scape(env_name: str, episodes: int, steps: int, seed: int, matmul_dtype: str) -> float:
     from scape.learner.ddpg_bc import AgentConfig, DDPGBC
     from scape.learner.her_replay import EpisodeBuffer
     from scape.learner.rollout import reward_info_shapes, run_episode
@@ -61,7 +65,7 @@ def bench_scape(env_name: str, episodes: int, steps: int, seed: int) -> float:
     shapes = reward_info_shapes(reward_fn, obs2["achieved_goal"], obs2["desired_goal"], info)
     od, gd, ad = obs["observation"].shape[0], obs["desired_goal"].shape[0], env.action_space.shape[0]
     buf = EpisodeBuffer(T, od, gd, ad, 1_000_000, shapes)
-    agent = DDPGBC(AgentConfig(od, gd, ad, T))
+    agent = DDPGBC(AgentConfig(od, gd, ad, T, matmul_dtype=matmul_dtype))
     for i in range(episodes):
         ep, _ = run_episode(env, lambda o, g: rng.uniform(-1, 1, ad), T, seed + i, shapes)
         buf.store(ep)
@@ -120,24 +124,39 @@ def bench_sb3(env_name: str, episodes: int, steps: int, seed: int) -> float:
 
 
 def main() -> None:
+    from scape.learner.mlp_kernels import bfloat16_matmul_is_fast
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=400)
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--threads", default="1,2", help="comma-separated torch thread counts")
     parser.add_argument("--env", choices=["auto", "nufingers", "toy"], default="auto")
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
-    torch.set_num_threads(args.threads)
     env_name = pick_env() if args.env == "auto" else args.env
-    ours, theirs = [], []
-    for r in range(args.repeats):   # interleaved, so drifting machine load hits both alike
-        ours.append(bench_scape(env_name, args.episodes, args.steps, r))
-        theirs.append(bench_sb3(env_name, args.episodes, args.steps, r))
-    o, s = max(ours), max(theirs)
-    print(f"env {env_name}, batch 256, 3x256 MLPs, HER future k=4, {args.threads} torch threads")
-    print(f"SCAPE learner : {o:8.1f} gradient steps/s  (runs: {', '.join(f'{x:.1f}' for x in ours)})")
-    print(f"SB3 DDPG+HER  : {s:8.1f} gradient steps/s  (runs: {', '.join(f'{x:.1f}' for x in theirs)})")
-    print(f"ratio         : {o / s:8.2f}x")
+    dtypes = ["float32"] + (["bfloat16"] if bfloat16_matmul_is_fast() else [])
+    results: dict[tuple[str, int], list[float]] = {}
+    for threads in (int(t) for t in args.threads.split(",")):
+        torch.set_num_threads(threads)
+        for r in range(args.repeats):   # interleaved, so drifting machine load hits all alike
+            for dtype in dtypes:
+                results.setdefault((f"SCAPE learner, {dtype}", threads), []).append(
+                    bench_scape(env_name, args.episodes, args.steps, r, dtype))
+            results.setdefault(("SB3 DDPG+HER, float32", threads), []).append(
+                bench_sb3(env_name, args.episodes, args.steps, r))
+    print(f"env {env_name}, batch 256, 3x256 MLPs, HER future k=4, "
+          f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', '(default)')}")
+    for (name, threads), runs in results.items():
+        print(f"{name:24s} {threads} thread(s): {max(runs):7.1f} gradient steps/s  "
+              f"(runs: {', '.join(f'{x:.1f}' for x in runs)})")
+    best = {}
+    for (name, threads), runs in results.items():
+        key = name.split(",")[0]
+        if max(runs) > best.get(key, (0.0, ""))[0]:
+            best[key] = (max(runs), f"{name}, {threads} thread(s)")
+    ours, theirs = best["SCAPE learner"], best["SB3 DDPG+HER"]
+    print(f"best: {ours[1]} {ours[0]:.1f}/s vs {theirs[1]} {theirs[0]:.1f}/s")
+    print(f"ratio         : {ours[0] / theirs[0]:8.2f}x")
 
 
 if __name__ == "__main__":

@@ -84,10 +84,10 @@ def test_buffer_ring_and_state_dict_roundtrip():
     assert (other.size, other.next) == (3, 2)
 
 
-def _agent(q_filter=True, q_weight=0.001, seed=0):
+def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32"):
     torch.manual_seed(seed)
-    a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=32,
-                           q_filter=q_filter, q_weight=q_weight))
+    a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
+                           q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -164,6 +164,32 @@ def test_explicit_backward_equals_autograd():
     sa, sb = a.pop_stats(), b.pop_stats()
     for key in sa:
         assert sa[key] == pytest.approx(sb[key], rel=1e-4, abs=1e-6)
+
+
+def test_bfloat16_step_has_the_float32_gradients_to_bfloat16_precision():
+    # without the Q-filter, whose yes/no per row flips where Q(s, a) and Q(s, pi) nearly tie
+    exact = _agent(hidden=256, q_filter=False)
+    fast = _agent(hidden=256, q_filter=False, matmul_dtype="bfloat16")
+    batch = _batch(n=256, seed=7)
+    exact.update(*batch, n_bc=128)
+    fast.update(*batch, n_bc=128)
+    # relative error of each gradient tensor; the actor's cloning gradient is a sum of per-row
+    # terms that largely cancel, which magnifies the rounding of the products
+    for net, tolerance in (("critic", 0.03), ("actor", 0.1)):
+        for (name, p), q in zip(getattr(exact, net).named_parameters(),
+                                getattr(fast, net).parameters()):
+            error = float((p.grad - q.grad).norm() / p.grad.norm())
+            assert error < tolerance, (net, name, error)
+    sa, sb = exact.pop_stats(), fast.pop_stats()
+    assert sb["mean_q"] == pytest.approx(sa["mean_q"], rel=0.02, abs=1e-3)
+    assert sb["critic_loss"] == pytest.approx(sa["critic_loss"], rel=0.02)
+    for p in fast.critic.parameters():
+        assert p.dtype == torch.float32 and p.grad.dtype == torch.float32   # master weights
+
+
+def test_unknown_matmul_dtype_is_refused():
+    with pytest.raises(ValueError, match="matmul_dtype"):
+        _agent(matmul_dtype="float16")
 
 
 def test_q_filter_clones_only_where_the_demo_action_is_rated_higher():

@@ -29,10 +29,12 @@ def _rows(run):
         return list(csv.DictReader(f))
 
 
-def test_rl_learns_the_toy_task_quickly(tmp_path):
+@pytest.mark.parametrize("matmul_dtype", ["float32", "bfloat16"])
+def test_rl_learns_the_toy_task_quickly(tmp_path, matmul_dtype):
     """Fails if learning is broken: DDPG + HER from scratch must reach the goals."""
     cfg = TrainConfig(env="toy", method="rl", seed=3, epochs=8, cycles=10, batches=40,
-                      test_episodes=20, hidden=64, threads=1)   # 3200 small updates: ~15 s
+                      test_episodes=20, hidden=64, threads=1,
+                      matmul_dtype=matmul_dtype)   # 3200 small updates: ~15 s
     Trainer(tmp_path / "run", cfg, progress=False).train()
     rows = _rows(tmp_path / "run")
     final = np.mean([float(r["eval_task_success"]) for r in rows[-2:]])
@@ -57,6 +59,7 @@ def test_cli_train_eval_plot_end_to_end(tmp_path, capsys):
     assert state["epoch"] == 2 and state["buffer"]["size"] == 6
     config = json.loads((run / "config.json").read_text())
     assert config["method"]["stages"][0]["q_filter"] is True
+    assert config["train"]["matmul_dtype"] in ("float32", "bfloat16")   # 'auto' resolved
 
     capsys.readouterr()
     assert eval_cli.main(["--policy", str(run / "policy.pt"), "--env", "toy",

@@ -1,7 +1,8 @@
 """``scape-train``: train a SCAPE policy (or one of the paper's baselines) into a run directory.
 
     scape-train --env nufingers [--method scape] [--seed 0] [--steps 100000] [--out runs/...]
-                [--demos demos/nufingers_position.npz] [--resume] [--device cpu]
+                [--demos demos/nufingers_position.npz] [--resume] [--device cpu] [--threads 1]
+                [--matmul auto|float32|bfloat16]
 
 The run directory gets config.json, metrics.csv, TensorBoard events, checkpoint.pt (every epoch)
 and policy.pt (TorchScript). ``--resume`` continues a stopped run from its last checkpoint with the
@@ -34,7 +35,11 @@ def _parser() -> argparse.ArgumentParser:
                    "default demos/ENV_position.npz)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--device", default="cpu", help="torch device (cpu)")
-    p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch threads (default 1: the networks are small, see docs/learner.md)")
+    p.add_argument("--matmul", default="auto", choices=["auto", "float32", "bfloat16"],
+                   help="precision of the layers' matrix products in the gradient step (default "
+                        "auto: bfloat16 on CPUs with AMX, else float32; docs/learner.md)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -68,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
             cfg = TrainConfig(env=args.env, method=args.method, seed=args.seed, steps=args.steps,
                               epochs=args.epochs, cycles=args.cycles, batches=args.batches,
                               test_episodes=args.test_episodes, demos=args.demos,
-                              threads=args.threads, device=args.device)
+                              threads=args.threads, device=args.device, matmul_dtype=args.matmul)
             if cfg.steps <= 0 or cfg.cycles <= 0 or cfg.batches < 0 or cfg.test_episodes <= 0:
                 raise TrainError("--steps, --cycles and --test-episodes must be positive")
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from scape.learner.mlp_kernels import MATMUL_DTYPES, LinearStack
 from scape.learner.networks import Actor, Critic
 from scape.learner.normalizer import Normalizer
 
@@ -51,6 +52,7 @@ class AgentConfig:
     input_clip: float = 200.0
     base_action_dim: int = 0     # >0: the first entries come from a frozen base policy (hybrid)
     base_obs_dim: int = 0        # the base policy sees observation[..., :base_obs_dim]
+    matmul_dtype: str = "float32"  # of all layers but the last in update (mlp_kernels)
 
     @property
     def gamma(self) -> float:
@@ -62,38 +64,6 @@ class AgentConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-def _forward(layers: list[nn.Linear], x: torch.Tensor) -> list[torch.Tensor]:
-    """[input, hidden activations (after ReLU)..., output (linear)] of an MLP."""
-    acts = [x]
-    for i, layer in enumerate(layers):
-        h = torch.addmm(layer.bias, acts[-1], layer.weight.t())
-        acts.append(h.relu_() if i < len(layers) - 1 else h)
-    return acts
-
-
-def _backward(layers: list[nn.Linear], acts: list[torch.Tensor], grad_out: torch.Tensor,
-              weight_rows: int | None = None, input_rows: int | None = 0):
-    """Backpropagate grad_out through the MLP of ``_forward``.
-
-    Returns (weight and bias gradients in ``parameters()`` order, computed from the first
-    ``weight_rows`` rows (all if None), and the input gradient of the last ``input_rows`` rows
-    (all if None, none if 0)).
-    """
-    grads: list[torch.Tensor] = []
-    d = grad_out
-    w = slice(None) if weight_rows is None else slice(0, weight_rows)
-    for i in range(len(layers) - 1, -1, -1):
-        layer, h_in = layers[i], acts[i]
-        grads += [d[w].sum(0), d[w].t().mm(h_in[w])]       # bias, weight (reversed below)
-        if i > 0:
-            d = torch.ops.aten.threshold_backward(d.mm(layer.weight), h_in, 0.0)
-    grads.reverse()   # -> weight0, bias0, weight1, bias1, ... as in parameters()
-    if input_rows == 0:
-        return grads, None
-    rows = d if input_rows is None else d[-input_rows:]
-    return grads, rows.mm(layers[0].weight)
 
 
 def _adam(params, lr: float) -> torch.optim.Adam:
@@ -118,8 +88,13 @@ class DDPGBC:
         self.critic_target = copy.deepcopy(self.critic)
         for p in list(self.actor_target.parameters()) + list(self.critic_target.parameters()):
             p.requires_grad_(False)
-        self._actor_layers = [m for m in self.actor.body if isinstance(m, nn.Linear)]
-        self._critic_layers = [m for m in self.critic.body if isinstance(m, nn.Linear)]
+        if c.matmul_dtype not in MATMUL_DTYPES:
+            raise ValueError(f"matmul_dtype must be one of {', '.join(MATMUL_DTYPES)}")
+        dtype = MATMUL_DTYPES[c.matmul_dtype]
+        self._stacks = {name: LinearStack([m for m in net.body if isinstance(m, nn.Linear)], dtype)
+                        for name, net in (("actor", self.actor), ("critic", self.critic),
+                                          ("actor_target", self.actor_target),
+                                          ("critic_target", self.critic_target))}
         self.actor_params = list(self.actor.parameters())
         self.critic_params = list(self.critic.parameters())
         self.actor_opt = _adam(self.actor_params, c.lr_actor)
@@ -187,6 +162,7 @@ class DDPGBC:
 
     def invalidate_cache(self) -> None:
         """Call after changing weights or normaliser statistics outside ``update``."""
+        self._refresh_stacks()
         self._np_actor = None
 
     # -- learning --------------------------------------------------------------------------
@@ -207,39 +183,42 @@ class DDPGBC:
                r: torch.Tensor, n_bc: int = 0) -> None:
         """One gradient step on both networks (the losses of the module docstring).
 
-        Written as explicit forward and backward passes over the Linear layers instead of autograd:
-        the same arithmetic (``update_autograd`` is the autograd form, the tests compare them), with
-        no graph bookkeeping, and the critic's backward for the actor term computes input
-        gradients only.
+        Written as explicit forward and backward passes over the Linear layers instead of autograd
+        (``mlp_kernels.LinearStack``): the same arithmetic (``update_autograd`` is the autograd
+        form, the tests compare them), with no graph bookkeeping, and the critic's backward for the
+        actor term computes input gradients only. With ``matmul_dtype='bfloat16'`` the layers
+        multiply in bfloat16 (float32 weights, gradients, losses and Adam).
         """
         c = self.cfg
         n = o.shape[0]
         x = self.inputs(o, g)
         x2 = self.inputs(o2, g)
-        actor_layers, critic_layers = self._actor_layers, self._critic_layers
+        actor, critic = self._stacks["actor"], self._stacks["critic"]
 
         with torch.no_grad():
             # critic target: y = clip(r + gamma Q'(s', pi'(s')), -1/(1-gamma), 0)
-            a2 = self._full_action(self.actor_target, x2, o2, g)
-            q2 = self.critic_target(x2, a2).squeeze(-1)
+            a2 = torch.tanh(self._stacks["actor_target"].output(x2))
+            if self.base_policy is not None:
+                a2 = torch.cat([self.base_policy(o2[..., : c.base_obs_dim], g), a2], dim=-1)
+            q2 = self._stacks["critic_target"].output(torch.cat([x2, a2], dim=-1))[:, 0]
             y = (r + c.gamma * q2).clamp_(-c.clip_return, 0.0)
 
             # forward passes with the current networks
-            own_acts = _forward(actor_layers, x)
-            own = torch.tanh(own_acts[-1])
+            own_pre, actor_inputs = actor.forward(x)
+            own = torch.tanh(own_pre)
             pi = own if self.base_policy is None else torch.cat(
                 [self.base_policy(o[..., : c.base_obs_dim], g), own], dim=-1)
             # Q(s, a) and Q(s, pi(s)) in one pass of 2n rows (same critic weights)
-            acts = _forward(critic_layers, torch.cat([torch.cat([x, u], dim=-1),
-                                                      torch.cat([x, pi], dim=-1)]))
-            q, q_pi = acts[-1][:n, 0], acts[-1][n:, 0]
+            q_both, critic_inputs = critic.forward(torch.cat([torch.cat([x, u], dim=-1),
+                                                              torch.cat([x, pi], dim=-1)]))
+            q, q_pi = q_both[:n, 0], q_both[n:, 0]
 
             # critic: L_Q = mean (y - Q(s, a))^2 -> weight gradients from the first n rows only;
             # actor term -w_q mean Q(s, pi) -> input gradient of the last n rows only
             critic_loss = (y - q).square().mean()
             grad_q = torch.cat([(2.0 / n) * (q - y), torch.full_like(q_pi, -c.q_weight / n)])
-            critic_grads, dq_dinput = _backward(critic_layers, acts, grad_q.unsqueeze(-1),
-                                                weight_rows=n, input_rows=n)
+            critic_grads, dq_dinput = critic.backward(critic_inputs, grad_q.unsqueeze(-1),
+                                                      weight_rows=n, input_rows=n)
 
             # actor: L_pi = -w_q mean Q(s, pi) + w_q l2 mean pi^2 + w_bc sum_clone ||pi - a||^2
             grad_own = dq_dinput[:, x.shape[1] + c.base_action_dim:].clone()
@@ -255,7 +234,7 @@ class DDPGBC:
                 n_pass = float(keep.sum())
                 self._n_bc_rows += n_bc
             grad_pre = grad_own * (1.0 - own.square())                  # through tanh
-            actor_grads, _ = _backward(actor_layers, own_acts, grad_pre)
+            actor_grads, _ = actor.backward(actor_inputs, grad_pre)
 
         for p, grad in zip(self.critic_params, critic_grads):
             p.grad = grad
@@ -263,6 +242,8 @@ class DDPGBC:
             p.grad = grad
         self.critic_opt.step()
         self.actor_opt.step()
+        actor.refresh()
+        critic.refresh()
         self._np_actor = None
         self._stats += torch.tensor([float(q_pi.mean()), float(critic_loss), float(actor_loss),
                                      n_pass, 1.0], dtype=torch.float64)
@@ -303,6 +284,7 @@ class DDPGBC:
 
         self.critic_opt.step()
         self.actor_opt.step()
+        self._refresh_stacks()
         self._np_actor = None
 
         with torch.no_grad():
@@ -328,6 +310,11 @@ class DDPGBC:
         with torch.no_grad():
             torch._foreach_lerp_(list(self.actor_target.parameters()), self.actor_params, w)
             torch._foreach_lerp_(list(self.critic_target.parameters()), self.critic_params, w)
+        self._refresh_stacks()
+
+    def _refresh_stacks(self) -> None:
+        for stack in self._stacks.values():
+            stack.refresh()
 
     # -- checkpoint ------------------------------------------------------------------------
     def state_dict(self) -> dict:
@@ -346,4 +333,5 @@ class DDPGBC:
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.o_norm.load_state_dict(state["o_norm"])
         self.g_norm.load_state_dict(state["g_norm"])
+        self._refresh_stacks()
         self._np_actor = None

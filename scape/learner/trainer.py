@@ -31,6 +31,7 @@ from scape.learner.ddpg_bc import DDPGBC, AgentConfig
 from scape.learner.demo_data import DemoError, load_for_training
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
+from scape.learner.mlp_kernels import resolve_matmul_dtype
 from scape.learner.presets import ENVS, METHODS, EnvSpec, Method, Stage
 from scape.learner.rollout import mean_metrics, reward_info_shapes, run_episode
 
@@ -66,14 +67,17 @@ class TrainConfig:
     demos: str = ""                 # demonstration file; made there when absent
     buffer_size: int = 1_000_000
     replay_k: int = 4
-    threads: int = 2
+    threads: int = 1
     device: str = "cpu"
+    matmul_dtype: str = "auto"      # auto: bfloat16 where the CPU has AMX, else float32
     hidden: int = 256               # width of the 3 hidden layers (the paper's 256; tests use less)
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
         names = {f.name for f in fields(cls)}
-        return cls(**{k: v for k, v in d.items() if k in names})
+        values = {k: v for k, v in d.items() if k in names}
+        values.setdefault("matmul_dtype", "float32")   # runs stored before the option had float32
+        return cls(**values)
 
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -127,6 +131,10 @@ class Trainer:
         if config.device != "cpu":
             raise TrainError(f"device '{config.device}' is not supported; the learner runs on the "
                              "CPU (--device cpu): its small networks are fastest there")
+        try:
+            config.matmul_dtype = resolve_matmul_dtype(config.matmul_dtype)
+        except ValueError as error:
+            raise TrainError(str(error)) from None
         self.spec: EnvSpec = ENVS[config.env]
         self.method: Method = METHODS[config.method]
         torch.set_num_threads(max(1, int(config.threads)))
@@ -198,7 +206,7 @@ class Trainer:
                            hidden=cfg.hidden,
                            q_weight=0.001 if stage.uses_demos else 1.0,
                            q_filter=stage.q_filter, base_action_dim=base_action_dim,
-                           base_obs_dim=base_obs_dim)
+                           base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype)
         self.agent = DDPGBC(acfg, base_policy=base)
         self.buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, cfg.buffer_size,
                                     self.info_shapes)
