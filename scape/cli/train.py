@@ -47,9 +47,9 @@ def _parser() -> argparse.ArgumentParser:
 def passive_openmp() -> None:
     """Let idle OpenMP threads sleep instead of spinning (before torch loads).
 
-    With spinning workers, two torch threads on a 2-core machine that is also busy elsewhere (the
-    env, another seed, a compiler) run about ten times slower than one; passive waiting keeps them
-    at least as fast as one thread. A value the user set wins.
+    Matters only with --threads > 1: spinning workers on a 2-core machine that is also busy elsewhere
+    (the env, another seed, a compiler) run about ten times slower than one thread; passive waiting
+    keeps them at least as fast as one thread. A value the user set wins.
     """
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import gymnasium as gym
@@ -44,6 +44,12 @@ TOUCH_SENSOR = "object_touch"
 # Uncertainties (paper A.3).
 ANGLE_NOISE = 0.02  # rad, U(-0.02, 0.02) on the observed object angle, every step
 VELOCITY_KICK = 0.5  # rad/s, U(-0.5, 0.5) added to the object's angular velocity, every grasped step
+TRANSMISSIONS = ("series_spring", "stiff_servo")
+# "stiff_servo": the tendon is driven by the motor's position loop directly. The authors' simulation
+# uses kp 100 at gear 1/Rm (SCAPE_SPEC B.5 item 13), the gains of the NuFingers motors' MIT loop
+# (hardware/nufingers/motors.yaml): kp / Rm^2, about 1.23e5 N/m of tendon.
+SERVO_KP = 100.0  # N m/rad
+SERVO_KD = 1.0    # N m s/rad
 GRASP_FORCE = 0.1  # N: "grasped" = filtered ground-truth force above this
 CONTROL_FAILURE_PROBABILITY = 0.1  # the previous action is applied instead of the new one
 
@@ -113,6 +119,11 @@ class NuFingersEnv(gym.Env):
         success_threshold: d in |phi - phi_goal| < d (rad); paper pi/16, authors pi/32.
         force_weight, motion_weight: alpha (per N) and beta (per rad/step) of r_safety.
         fragility_threshold: ground-truth force (N, filtered) at or above which the object breaks.
+        transmission: ``"series_spring"`` (the robot: each motor drives its tendon through a
+            1400 N/m spring, nufingers.yaml) or ``"stiff_servo"`` (a rigid tendon driven by the
+            motor's own position loop, kp 100 N m/rad and kd 1 N m s/rad, as in the authors'
+            simulation; the controller is given that stiffness, so its force estimate stays
+            right). docs/nufingers_env.md compares them.
         physics_timestep: MuJoCo timestep (s); physics_steps_per_control: physics steps per
             controller cycle; policy_dt: seconds per env step. Defaults 0.002 / 1 / 0.2 (controller
             at 500 Hz, 100 cycles per step); the authors' setting is 0.01 / 1 / 0.2 (20 steps).
@@ -131,6 +142,7 @@ class NuFingersEnv(gym.Env):
         force_weight: float = 0.4,
         motion_weight: float = 1.0,
         fragility_threshold: float = 4.5,
+        transmission: str = "series_spring",
         physics_timestep: float = 0.002,
         physics_steps_per_control: int = 1,
         policy_dt: float = 0.2,
@@ -176,6 +188,15 @@ class NuFingersEnv(gym.Env):
             self._finger_qpos = slice(first, first + 4)  # contiguous: a view, no fancy indexing
         self._actuators = np.array([self.model.actuator(n).id for n in ACTUATOR_NAMES])
         self.robot = load_nufingers()
+        if transmission not in TRANSMISSIONS:
+            raise ValueError(f"transmission must be one of {', '.join(TRANSMISSIONS)}, got "
+                             f"{transmission!r}")
+        self.transmission = transmission
+        if transmission == "stiff_servo":
+            rm2 = float(self.robot.motor_pulley_radius) ** 2
+            self.robot = replace(self.robot, tendon_stiffness=np.full(4, SERVO_KP / rm2))
+        self._set_transmission(self.robot.tendon_stiffness,
+                               SERVO_KD if transmission == "stiff_servo" else 0.0)
         self.motor_pulley_radius = float(self.robot.motor_pulley_radius)
         self.controller_config = controller_config(self.robot, dt=control_period)
         self.controller = _core.StiffnessController(self.controller_config)
@@ -221,6 +242,20 @@ class NuFingersEnv(gym.Env):
         self._has_reset = False
 
     # ----------------------------------------------------------------------------------- set-up
+    def _set_transmission(self, tendon_stiffness: np.ndarray, motor_damping: float) -> None:
+        """The position actuators are the transmission: tendon force K_T (ctrl Rm - length) with
+        gear 1/Rm means kp = K_T Rm^2 (the robot description is the one source of K_T); kv is the
+        motor loop's damping in N m s/rad. A damped stiff servo needs the implicit integrator: at
+        2 ms explicit Euler diverges with 1.2e5 N/m on these light links."""
+        rm = float(self.robot.motor_pulley_radius)
+        for name, k_t in zip(ACTUATOR_NAMES, tendon_stiffness):
+            actuator = self.model.actuator(name)
+            actuator.gainprm[0] = k_t * rm * rm
+            actuator.biasprm[1] = -k_t * rm * rm
+            actuator.biasprm[2] = -motor_damping
+        if motor_damping > 0.0:
+            self.model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+
     def _home_posture(self) -> np.ndarray:
         """Joint angles that put both tips at the action law's initial set-point (l = L0/2, theta = 0),
         so that an episode starts in equilibrium, with no contact and zero spring force."""

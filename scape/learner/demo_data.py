@@ -25,8 +25,11 @@ class DemoError(ValueError):
     """A demonstration file that cannot be used."""
 
 
-def load_for_training(path: str | os.PathLike, augment: bool) -> dict:
-    """Read demonstrations; with ``augment``, turn position-control ones into stiffness-control ones."""
+def load_for_training(path: str | os.PathLike, augment: bool, transmission: str | None = None) -> dict:
+    """Read demonstrations; with ``augment``, turn position-control ones into stiffness-control ones.
+
+    With ``transmission``, refuse demonstrations recorded on another one (files without the
+    field were recorded on the series springs)."""
     path = Path(path)
     if not path.is_file():
         raise DemoError(f"demonstration file {path} not found")
@@ -34,6 +37,12 @@ def load_for_training(path: str | os.PathLike, augment: bool) -> dict:
         demos = load_demos(path)
     except Exception as error:  # noqa: BLE001 - any unreadable file is a user error here
         raise DemoError(f"cannot read demonstrations {path}: {error}") from None
+    if transmission is not None:
+        recorded = (demos.metadata.get("env_kwargs") or {}).get("transmission", "series_spring")
+        if recorded != transmission:
+            raise DemoError(f"demonstrations {path} were recorded with the {recorded} "
+                            f"transmission, this env has the {transmission} one; pass --demos "
+                            "with a file of this env (made there when absent)")
     if augment and demos.metadata.get("control") == "position":
         demos = augment_to_stiffness(demos)  # the paper's augmentation
     return as_buffer_arrays(demos)
@@ -51,13 +60,15 @@ def as_buffer_arrays(demos: DemoSet) -> dict:
     }
 
 
-def generate_nufingers_demos(n: int, seed: int, path: str | os.PathLike) -> None:
+def generate_nufingers_demos(n: int, seed: int, path: str | os.PathLike,
+                             transmission: str = "series_spring") -> None:
     """Record n scripted position-control demonstrations of NuFingers to path.
 
-    ``scape-demos --env nufingers --n N --out FILE`` writes the same file.
+    ``scape-demos --env nufingers --n N --out FILE`` writes the same file (``--env nufingers-stiff``
+    for the stiff-servo transmission, where about a quarter of the scripted attempts succeed).
     """
     try:
-        demos = record_demos(n=n, seed=seed)
+        demos = record_demos(n=n, seed=seed, transmission=transmission, max_attempts=10 * n)
     except RuntimeError as error:
         raise DemoError(f"making demonstrations failed: {error}") from None
     save_demos(path, demos)

@@ -90,28 +90,38 @@ class EnvSpec:
     extra: dict = field(default_factory=dict)
 
 
-def _make_nufingers(control: str, force_penalty: bool = True):
-    import gymnasium
+def _nufingers_maker(gym_id: str):
+    def make(control: str, force_penalty: bool = True):
+        import gymnasium
 
-    import scape  # noqa: F401  (registers scape/NuFingers-v0)
-    from scape.envs import register_envs
+        from scape.envs import register_envs
 
-    register_envs()
-    kwargs = {"control": control, "uncertainties": True}
-    if not force_penalty:
-        kwargs["force_weight"] = 0.0  # hybrid stage 1: no force term in the reward
-    return gymnasium.make("scape/NuFingers-v0", **kwargs)
+        register_envs()
+        kwargs = {"control": control, "uncertainties": True}
+        if not force_penalty:
+            kwargs["force_weight"] = 0.0  # hybrid stage 1: no force term in the reward
+        return gymnasium.make(gym_id, **kwargs)
+    return make
 
 
-def _make_nufingers_demos(n: int, seed: int, path: str) -> None:
-    from scape.learner.demo_data import generate_nufingers_demos
+def _nufingers_demo_maker(transmission: str):
+    def make_demos(n: int, seed: int, path: str) -> None:
+        from scape.learner.demo_data import generate_nufingers_demos
 
-    generate_nufingers_demos(n=n, seed=seed, path=path)
+        generate_nufingers_demos(n=n, seed=seed, path=path, transmission=transmission)
+    return make_demos
 
 
 ENVS: dict[str, EnvSpec] = {
     "nufingers": EnvSpec("nufingers", "scape/NuFingers-v0", sr_ref=0.65, k_max=1.0,
-                         make=_make_nufingers, make_demos=_make_nufingers_demos, version="v0"),
+                         make=_nufingers_maker("scape/NuFingers-v0"),
+                         make_demos=_nufingers_demo_maker("series_spring"), version="v0",
+                         extra={"transmission": "series_spring"}),
+    # the same task on a stiff-servo transmission (the authors' simulation), for contrast
+    "nufingers-stiff": EnvSpec("nufingers-stiff", "scape/NuFingersStiffServo-v0", sr_ref=0.65,
+                               k_max=1.0, make=_nufingers_maker("scape/NuFingersStiffServo-v0"),
+                               make_demos=_nufingers_demo_maker("stiff_servo"), version="v0",
+                               extra={"transmission": "stiff_servo"}),
 }
 # The paper's SR_ref of the other tasks, for envs registered later under these names.
 SR_REF = {"nufingers": 0.65, "block": 0.65, "chip": 0.85}

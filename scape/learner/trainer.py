@@ -252,7 +252,8 @@ class Trainer:
             except DemoError as error:
                 raise TrainError(str(error)) from None
         try:
-            demos = load_for_training(path, augment=self.stage.demos == "augmented")
+            demos = load_for_training(path, augment=self.stage.demos == "augmented",
+                                      transmission=self.spec.extra.get("transmission"))
         except DemoError as error:
             raise TrainError(str(error)) from None
         if demos["observation"].shape[-1] != obs_dim or demos["action"].shape[-1] != action_dim:
