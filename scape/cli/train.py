@@ -21,7 +21,8 @@ def _parser() -> argparse.ArgumentParser:
     from scape.learner.presets import METHODS
 
     p = argparse.ArgumentParser(prog="scape-train", description="Train SCAPE (DDPG + HER + BC).")
-    p.add_argument("--env", default="nufingers", help="environment (default nufingers)")
+    p.add_argument("--env", default="nufingers",
+                   help="environment: nufingers (default) or nufingers-stiff (stiff-servo variant)")
     p.add_argument("--method", default="scape", help="preset: " + ", ".join(METHODS))
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--steps", type=int, default=100_000,
