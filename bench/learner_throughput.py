@@ -4,8 +4,9 @@ Both learners train the same 3x256 actor and critic with batches of 256 on the s
 (NuFingers when it is available, else the tests' 1-D point env), with 'future' HER relabelling
 (k = 4) inside every step, on buffers filled with the same number of random-action episodes. Measured
 in the same run, one after the other, on each torch thread count asked for; this learner with its
-hidden layers multiplied in float32 and in bfloat16 (``matmul_dtype``, see
-``scape/learner/mlp_kernels.py``; bfloat16 only where the CPU has AMX):
+layers multiplied in float32 and in bfloat16 (``matmul_dtype``, see ``scape/learner/mlp_kernels.py``;
+bfloat16 only where the CPU has AMX), each eager and compiled (``compile``; the 20 steps of warm-up
+before the clock starts include the compilation):
 
     python bench/learner_throughput.py [--steps 400] [--threads 1,2] [--episodes 100]
 
@@ -48,7 +49,8 @@ def pick_env() -> str:
         return "toy"
 
 
-def bench_scape(env_name: str, episodes: int, steps: int, seed: int, matmul_dtype: str) -> float:
+def bench_scape(env_name: str, episodes: int, steps: int, seed: int, matmul_dtype: str,
+                compile: bool) -> float:
     from scape.learner.ddpg_bc import AgentConfig, DDPGBC
     from scape.learner.her_replay import EpisodeBuffer
     from scape.learner.rollout import reward_info_shapes, run_episode
@@ -65,7 +67,7 @@ def bench_scape(env_name: str, episodes: int, steps: int, seed: int, matmul_dtyp
     shapes = reward_info_shapes(reward_fn, obs2["achieved_goal"], obs2["desired_goal"], info)
     od, gd, ad = obs["observation"].shape[0], obs["desired_goal"].shape[0], env.action_space.shape[0]
     buf = EpisodeBuffer(T, od, gd, ad, 1_000_000, shapes)
-    agent = DDPGBC(AgentConfig(od, gd, ad, T, matmul_dtype=matmul_dtype))
+    agent = DDPGBC(AgentConfig(od, gd, ad, T, matmul_dtype=matmul_dtype, compile=compile))
     for i in range(episodes):
         ep, _ = run_episode(env, lambda o, g: rng.uniform(-1, 1, ad), T, seed + i, shapes)
         buf.store(ep)
@@ -140,14 +142,16 @@ def main() -> None:
         torch.set_num_threads(threads)
         for r in range(args.repeats):   # interleaved, so drifting machine load hits all alike
             for dtype in dtypes:
-                results.setdefault((f"SCAPE learner, {dtype}", threads), []).append(
-                    bench_scape(env_name, args.episodes, args.steps, r, dtype))
+                for compiled in (False, True):
+                    name = f"SCAPE learner, {dtype}{', compiled' if compiled else ''}"
+                    results.setdefault((name, threads), []).append(
+                        bench_scape(env_name, args.episodes, args.steps, r, dtype, compiled))
             results.setdefault(("SB3 DDPG+HER, float32", threads), []).append(
                 bench_sb3(env_name, args.episodes, args.steps, r))
     print(f"env {env_name}, batch 256, 3x256 MLPs, HER future k=4, "
           f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY', '(default)')}")
     for (name, threads), runs in results.items():
-        print(f"{name:24s} {threads} thread(s): {max(runs):7.1f} gradient steps/s  "
+        print(f"{name:34s} {threads} thread(s): {max(runs):7.1f} gradient steps/s  "
               f"(runs: {', '.join(f'{x:.1f}' for x in runs)})")
     best = {}
     for (name, threads), runs in results.items():

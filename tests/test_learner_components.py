@@ -84,10 +84,11 @@ def test_buffer_ring_and_state_dict_roundtrip():
     assert (other.size, other.next) == (3, 2)
 
 
-def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32"):
+def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False):
     torch.manual_seed(seed)
     a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
-                           q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype))
+                           q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype,
+                           compile=compile))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -185,6 +186,20 @@ def test_bfloat16_step_has_the_float32_gradients_to_bfloat16_precision():
     assert sb["critic_loss"] == pytest.approx(sa["critic_loss"], rel=0.02)
     for p in fast.critic.parameters():
         assert p.dtype == torch.float32 and p.grad.dtype == torch.float32   # master weights
+
+
+def test_compiled_step_equals_the_eager_step():
+    eager, compiled = _agent(), _agent(compile=True)
+    for seed in range(3):
+        batch = _batch(seed=seed)
+        eager.update(*batch, n_bc=32)
+        compiled.update(*batch, n_bc=32)
+    for p, q in zip(list(eager.actor.parameters()) + list(eager.critic.parameters()),
+                    list(compiled.actor.parameters()) + list(compiled.critic.parameters())):
+        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
+    se, sc = eager.pop_stats(), compiled.pop_stats()
+    for key in se:
+        assert sc[key] == pytest.approx(se[key], rel=1e-5, abs=1e-7)
 
 
 def test_unknown_matmul_dtype_is_refused():

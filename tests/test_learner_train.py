@@ -21,7 +21,8 @@ register_toy()
 
 # one torch thread: the tests share the machine with other work (see docs/learner.md on threads)
 SMALL = ["--env", "toy", "--epochs", "2", "--cycles", "3", "--batches", "5", "--test-episodes", "3",
-         "--no-progress", "--threads", "1"]
+         "--no-progress", "--threads", "1", "--no-compile"]
+COMPILED = [a for a in SMALL if a != "--no-compile"]   # about 20 s of compiling: one test only
 
 
 def _rows(run):
@@ -46,7 +47,7 @@ def test_rl_learns_the_toy_task_quickly(tmp_path, matmul_dtype):
 def test_cli_train_eval_plot_end_to_end(tmp_path, capsys):
     run = tmp_path / "run"
     demos = tmp_path / "demos.npz"
-    assert train_cli.main(SMALL + ["--out", str(run), "--demos", str(demos)]) == 0
+    assert train_cli.main(COMPILED + ["--out", str(run), "--demos", str(demos)]) == 0
     assert demos.is_file()                                       # made on the fly
     for name in ("config.json", "metrics.csv", "checkpoint.pt", "policy.pt"):
         assert (run / name).is_file(), name
@@ -79,7 +80,7 @@ def test_resume_continues_exactly(tmp_path):
     demos = tmp_path / "demos.npz"
     straight = tmp_path / "straight"
     args = ["--env", "toy", "--cycles", "3", "--batches", "5", "--test-episodes", "2",
-            "--no-progress", "--threads", "1", "--demos", str(demos)]
+            "--no-progress", "--threads", "1", "--no-compile", "--demos", str(demos)]
     assert train_cli.main(args + ["--epochs", "3", "--out", str(straight)]) == 0
     # simulate a run killed after epoch 2: keep the epoch-2 state of a fresh run
     killed = tmp_path / "killed"

@@ -2,7 +2,7 @@
 
     scape-train --env nufingers [--method scape] [--seed 0] [--steps 100000] [--out runs/...]
                 [--demos demos/nufingers_position.npz] [--resume] [--device cpu] [--threads 1]
-                [--matmul auto|float32|bfloat16]
+                [--matmul auto|float32|bfloat16] [--no-compile]
 
 The run directory gets config.json, metrics.csv, TensorBoard events, checkpoint.pt (every epoch)
 and policy.pt (TorchScript). ``--resume`` continues a stopped run from its last checkpoint with the
@@ -41,6 +41,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--matmul", default="auto", choices=["auto", "float32", "bfloat16"],
                    help="precision of the layers' matrix products in the gradient step (default "
                         "auto: bfloat16 on CPUs with AMX, else float32; docs/learner.md)")
+    p.add_argument("--no-compile", action="store_true",
+                   help="run the gradient step uncompiled (default: torch.compile it, about 20 s "
+                        "at the start, 1.4x faster steps; falls back by itself where it fails)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -74,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
             cfg = TrainConfig(env=args.env, method=args.method, seed=args.seed, steps=args.steps,
                               epochs=args.epochs, cycles=args.cycles, batches=args.batches,
                               test_episodes=args.test_episodes, demos=args.demos,
-                              threads=args.threads, device=args.device, matmul_dtype=args.matmul)
+                              threads=args.threads, device=args.device, matmul_dtype=args.matmul,
+                              compile=not args.no_compile)
             if cfg.steps <= 0 or cfg.cycles <= 0 or cfg.batches < 0 or cfg.test_episodes <= 0:
                 raise TrainError("--steps, --cycles and --test-episodes must be positive")
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)

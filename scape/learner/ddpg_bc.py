@@ -21,6 +21,7 @@ the position part comes from the stage-1 policy, the actor here learns only the 
 from __future__ import annotations
 
 import copy
+import warnings
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -53,6 +54,7 @@ class AgentConfig:
     base_action_dim: int = 0     # >0: the first entries come from a frozen base policy (hybrid)
     base_obs_dim: int = 0        # the base policy sees observation[..., :base_obs_dim]
     matmul_dtype: str = "float32"  # of all layers but the last in update (mlp_kernels)
+    compile: bool = False          # torch.compile the gradient computation (falls back if it fails)
 
     @property
     def gamma(self) -> float:
@@ -64,6 +66,25 @@ class AgentConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def _compiled(fn):
+    """``torch.compile(fn)`` (one graph; the element-wise work fused into a few kernels), falling
+    back to ``fn`` with a warning where compiling fails, e.g. on a machine without a C++ compiler."""
+    compiled = torch.compile(fn, dynamic=False)
+    current = [compiled]
+
+    def call(*args):
+        try:
+            return current[0](*args)
+        except Exception as error:  # noqa: BLE001 - any compiler failure: run uncompiled
+            if current[0] is fn:
+                raise
+            warnings.warn(f"torch.compile failed ({type(error).__name__}: {error}); the gradient "
+                          "step runs uncompiled", RuntimeWarning, stacklevel=2)
+            current[0] = fn
+            return fn(*args)
+    return call
 
 
 def _adam(params, lr: float) -> torch.optim.Adam:
@@ -99,6 +120,7 @@ class DDPGBC:
         self.critic_params = list(self.critic.parameters())
         self.actor_opt = _adam(self.actor_params, c.lr_actor)
         self.critic_opt = _adam(self.critic_params, c.lr_critic)
+        self._gradient_fn = _compiled(self.gradients) if c.compile else self.gradients
         self.o_norm = Normalizer(c.obs_dim, c.norm_clip, c.norm_std_floor, c.input_clip)
         self.g_norm = Normalizer(c.goal_dim, c.norm_clip, c.norm_std_floor, c.input_clip)
         self._np_actor = None
@@ -181,13 +203,33 @@ class DDPGBC:
 
     def update(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
                r: torch.Tensor, n_bc: int = 0) -> None:
-        """One gradient step on both networks (the losses of the module docstring).
+        """One gradient step on both networks (the losses of the module docstring): the gradients
+        (``gradients``, compiled with ``compile=True``), then both Adam steps."""
+        with torch.no_grad():
+            critic_grads, actor_grads, stats = self._gradient_fn(o, g, o2, u, r, n_bc)
+        for p, grad in zip(self.critic_params, critic_grads):
+            p.grad = grad
+        for p, grad in zip(self.actor_params, actor_grads):
+            p.grad = grad
+        self.critic_opt.step()
+        self.actor_opt.step()
+        self._stacks["actor"].refresh()
+        self._stacks["critic"].refresh()
+        self._np_actor = None
+        self._n_bc_rows += n_bc
+        self._stats[:4] += stats.double()
+        self._stats[4] += 1.0
+
+    def gradients(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
+                  r: torch.Tensor, n_bc: int = 0):
+        """(critic gradients, actor gradients, [mean Q(s, pi), critic loss, actor loss, rows
+        cloned]) of one batch whose last ``n_bc`` rows are the cloning half.
 
         Written as explicit forward and backward passes over the Linear layers instead of autograd
         (``mlp_kernels.LinearStack``): the same arithmetic (``update_autograd`` is the autograd
         form, the tests compare them), with no graph bookkeeping, and the critic's backward for the
         actor term computes input gradients only. With ``matmul_dtype='bfloat16'`` the layers
-        multiply in bfloat16 (float32 weights, gradients, losses and Adam).
+        multiply in bfloat16 (float32 weights, gradients, losses and Adam). Call under no_grad.
         """
         c = self.cfg
         n = o.shape[0]
@@ -195,58 +237,46 @@ class DDPGBC:
         x2 = self.inputs(o2, g)
         actor, critic = self._stacks["actor"], self._stacks["critic"]
 
-        with torch.no_grad():
-            # critic target: y = clip(r + gamma Q'(s', pi'(s')), -1/(1-gamma), 0)
-            a2 = torch.tanh(self._stacks["actor_target"].output(x2))
-            if self.base_policy is not None:
-                a2 = torch.cat([self.base_policy(o2[..., : c.base_obs_dim], g), a2], dim=-1)
-            q2 = self._stacks["critic_target"].output(torch.cat([x2, a2], dim=-1))[:, 0]
-            y = (r + c.gamma * q2).clamp_(-c.clip_return, 0.0)
+        # critic target: y = clip(r + gamma Q'(s', pi'(s')), -1/(1-gamma), 0)
+        a2 = torch.tanh(self._stacks["actor_target"].output(x2))
+        if self.base_policy is not None:
+            a2 = torch.cat([self.base_policy(o2[..., : c.base_obs_dim], g), a2], dim=-1)
+        q2 = self._stacks["critic_target"].output(torch.cat([x2, a2], dim=-1))[:, 0]
+        y = (r + c.gamma * q2).clamp_(-c.clip_return, 0.0)
 
-            # forward passes with the current networks
-            own_pre, actor_inputs = actor.forward(x)
-            own = torch.tanh(own_pre)
-            pi = own if self.base_policy is None else torch.cat(
-                [self.base_policy(o[..., : c.base_obs_dim], g), own], dim=-1)
-            # Q(s, a) and Q(s, pi(s)) in one pass of 2n rows (same critic weights)
-            q_both, critic_inputs = critic.forward(torch.cat([torch.cat([x, u], dim=-1),
-                                                              torch.cat([x, pi], dim=-1)]))
-            q, q_pi = q_both[:n, 0], q_both[n:, 0]
+        # forward passes with the current networks
+        own_pre, actor_inputs = actor.forward(x)
+        own = torch.tanh(own_pre)
+        pi = own if self.base_policy is None else torch.cat(
+            [self.base_policy(o[..., : c.base_obs_dim], g), own], dim=-1)
+        # Q(s, a) and Q(s, pi(s)) in one pass of 2n rows (same critic weights)
+        q_both, critic_inputs = critic.forward(torch.cat([torch.cat([x, u], dim=-1),
+                                                          torch.cat([x, pi], dim=-1)]))
+        q, q_pi = q_both[:n, 0], q_both[n:, 0]
 
-            # critic: L_Q = mean (y - Q(s, a))^2 -> weight gradients from the first n rows only;
-            # actor term -w_q mean Q(s, pi) -> input gradient of the last n rows only
-            critic_loss = (y - q).square().mean()
-            grad_q = torch.cat([(2.0 / n) * (q - y), torch.full_like(q_pi, -c.q_weight / n)])
-            critic_grads, dq_dinput = critic.backward(critic_inputs, grad_q.unsqueeze(-1),
-                                                      weight_rows=n, input_rows=n)
+        # critic: L_Q = mean (y - Q(s, a))^2 -> weight gradients from the first n rows only;
+        # actor term -w_q mean Q(s, pi) -> input gradient of the last n rows only
+        critic_loss = (y - q).square().mean()
+        grad_q = torch.cat([(2.0 / n) * (q - y), torch.full_like(q_pi, -c.q_weight / n)])
+        critic_grads, dq_dinput = critic.backward(critic_inputs, grad_q.unsqueeze(-1),
+                                                  weight_rows=n, input_rows=n)
 
-            # actor: L_pi = -w_q mean Q(s, pi) + w_q l2 mean pi^2 + w_bc sum_clone ||pi - a||^2
-            grad_own = dq_dinput[:, x.shape[1] + c.base_action_dim:].clone()
-            grad_own += (2.0 * c.q_weight * c.action_l2 / own.numel()) * own
-            actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
-            n_pass = 0.0
-            if n_bc > 0:
-                keep = self.clone_mask(q[-n_bc:], q_pi[-n_bc:])        # the Q-filter
-                diff = pi[-n_bc:, c.base_action_dim:] - u[-n_bc:, c.base_action_dim:]
-                actor_loss = actor_loss + c.bc_weight * self.cloning_loss(
-                    pi[-n_bc:], u[-n_bc:], q[-n_bc:], q_pi[-n_bc:])
-                grad_own[-n_bc:] += (2.0 * c.bc_weight) * keep.unsqueeze(-1) * diff
-                n_pass = float(keep.sum())
-                self._n_bc_rows += n_bc
-            grad_pre = grad_own * (1.0 - own.square())                  # through tanh
-            actor_grads, _ = actor.backward(actor_inputs, grad_pre)
+        # actor: L_pi = -w_q mean Q(s, pi) + w_q l2 mean pi^2 + w_bc sum_clone ||pi - a||^2
+        grad_own = dq_dinput[:, x.shape[1] + c.base_action_dim:].clone()
+        grad_own += (2.0 * c.q_weight * c.action_l2 / own.numel()) * own
+        actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
+        n_pass = torch.zeros((), dtype=q.dtype)
+        if n_bc > 0:
+            keep = self.clone_mask(q[-n_bc:], q_pi[-n_bc:])        # the Q-filter
+            diff = pi[-n_bc:, c.base_action_dim:] - u[-n_bc:, c.base_action_dim:]
+            actor_loss = actor_loss + c.bc_weight * self.cloning_loss(
+                pi[-n_bc:], u[-n_bc:], q[-n_bc:], q_pi[-n_bc:])
+            grad_own[-n_bc:] += (2.0 * c.bc_weight) * keep.unsqueeze(-1) * diff
+            n_pass = keep.sum()
+        grad_pre = grad_own * (1.0 - own.square())                  # through tanh
+        actor_grads, _ = actor.backward(actor_inputs, grad_pre)
 
-        for p, grad in zip(self.critic_params, critic_grads):
-            p.grad = grad
-        for p, grad in zip(self.actor_params, actor_grads):
-            p.grad = grad
-        self.critic_opt.step()
-        self.actor_opt.step()
-        actor.refresh()
-        critic.refresh()
-        self._np_actor = None
-        self._stats += torch.tensor([float(q_pi.mean()), float(critic_loss), float(actor_loss),
-                                     n_pass, 1.0], dtype=torch.float64)
+        return critic_grads, actor_grads, torch.stack([q_pi.mean(), critic_loss, actor_loss, n_pass])
 
     def update_autograd(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
                r: torch.Tensor, n_bc: int = 0) -> None:
@@ -276,7 +306,7 @@ class DDPGBC:
         if n_bc > 0:
             actor_loss = actor_loss + c.bc_weight * self.cloning_loss(
                 pi[-n_bc:], u[-n_bc:], q[-n_bc:].detach(), q_pi[-n_bc:].detach())
-            n_pass = float(self._last_pass)
+            n_pass = float(self.clone_mask(q[-n_bc:].detach(), q_pi[-n_bc:].detach()).sum())
             self._n_bc_rows += n_bc
         grads = torch.autograd.grad(actor_loss, self.actor_params)
         for p, grad in zip(self.actor_params, grads):
@@ -296,7 +326,6 @@ class DDPGBC:
         """Summed squared cloning error; with the Q-filter only where Q(s, a_demo) > Q(s, pi(s))."""
         error = (pi - a_demo).square().sum(dim=-1)
         keep = self.clone_mask(q_demo.detach(), q_pi.detach())
-        self._last_pass = keep.sum()
         return (error * keep).sum()
 
     def clone_mask(self, q_demo: torch.Tensor, q_pi: torch.Tensor) -> torch.Tensor:

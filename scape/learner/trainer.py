@@ -70,6 +70,7 @@ class TrainConfig:
     threads: int = 1
     device: str = "cpu"
     matmul_dtype: str = "auto"      # auto: bfloat16 where the CPU has AMX, else float32
+    compile: bool = False           # torch.compile the gradient step (scape-train turns it on)
     hidden: int = 256               # width of the 3 hidden layers (the paper's 256; tests use less)
 
     @classmethod
@@ -206,7 +207,8 @@ class Trainer:
                            hidden=cfg.hidden,
                            q_weight=0.001 if stage.uses_demos else 1.0,
                            q_filter=stage.q_filter, base_action_dim=base_action_dim,
-                           base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype)
+                           base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype,
+                           compile=cfg.compile and base is None)
         self.agent = DDPGBC(acfg, base_policy=base)
         self.buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, cfg.buffer_size,
                                     self.info_shapes)
