@@ -202,6 +202,23 @@ def test_compiled_step_equals_the_eager_step():
         assert sc[key] == pytest.approx(se[key], rel=1e-5, abs=1e-7)
 
 
+def test_a_failing_compiler_falls_back_to_the_eager_step(monkeypatch):
+    def no_compiler(fn, **kwargs):
+        def call(*args):
+            raise RuntimeError("no C++ compiler")
+        return call
+    monkeypatch.setattr(torch, "compile", no_compiler)
+    eager, fallback = _agent(), _agent(compile=True)
+    batch = _batch(seed=3)
+    eager.update(*batch, n_bc=32)
+    with pytest.warns(RuntimeWarning, match="runs uncompiled"):
+        fallback.update(*batch, n_bc=32)
+    fallback.update(*batch, n_bc=32)       # warned once, then eager
+    eager.update(*batch, n_bc=32)
+    for p, q in zip(eager.critic.parameters(), fallback.critic.parameters()):
+        torch.testing.assert_close(p, q)
+
+
 def test_unknown_matmul_dtype_is_refused():
     with pytest.raises(ValueError, match="matmul_dtype"):
         _agent(matmul_dtype="float16")
