@@ -43,7 +43,8 @@ def _parser() -> argparse.ArgumentParser:
                         "auto: bfloat16 on CPUs with AMX, else float32; docs/learner.md)")
     p.add_argument("--no-compile", action="store_true",
                    help="run the gradient step uncompiled (default: torch.compile it, about 20 s "
-                        "at the start, 1.4x faster steps; falls back by itself where it fails)")
+                        "at the start, then 1.2-1.6x faster steps; falls back by itself where it "
+                        "fails)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
