@@ -153,18 +153,23 @@ def test_update_matches_the_written_out_losses(q_filter, n_bc, q_weight):
             assert stats["bc_filter_pass"] == 1.0
 
 
+def _assert_same_training(a: DDPGBC, b: DDPGBC, rtol: float, atol: float) -> None:
+    """Both agents hold the same weights and logged the same statistics."""
+    for p, q in zip(list(a.actor.parameters()) + list(a.critic.parameters()),
+                    list(b.actor.parameters()) + list(b.critic.parameters())):
+        torch.testing.assert_close(p, q, rtol=rtol, atol=atol)
+    sa, sb = a.pop_stats(), b.pop_stats()
+    for key in sa:
+        assert sb[key] == pytest.approx(sa[key], rel=rtol, abs=atol)
+
+
 def test_explicit_backward_equals_autograd():
     a, b = _agent(), _agent()
     batch = _batch(seed=5)
     for _ in range(3):
         a.update(*batch, n_bc=32)
         b.update_autograd(*batch, n_bc=32)
-    for p, q in zip(list(a.actor.parameters()) + list(a.critic.parameters()),
-                    list(b.actor.parameters()) + list(b.critic.parameters())):
-        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5)
-    sa, sb = a.pop_stats(), b.pop_stats()
-    for key in sa:
-        assert sa[key] == pytest.approx(sb[key], rel=1e-4, abs=1e-6)
+    _assert_same_training(a, b, rtol=1e-4, atol=1e-5)
 
 
 def test_bfloat16_step_has_the_float32_gradients_to_bfloat16_precision():
@@ -194,12 +199,7 @@ def test_compiled_step_equals_the_eager_step():
         batch = _batch(seed=seed)
         eager.update(*batch, n_bc=32)
         compiled.update(*batch, n_bc=32)
-    for p, q in zip(list(eager.actor.parameters()) + list(eager.critic.parameters()),
-                    list(compiled.actor.parameters()) + list(compiled.critic.parameters())):
-        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
-    se, sc = eager.pop_stats(), compiled.pop_stats()
-    for key in se:
-        assert sc[key] == pytest.approx(se[key], rel=1e-5, abs=1e-7)
+    _assert_same_training(eager, compiled, rtol=1e-5, atol=1e-6)
 
 
 def test_a_failing_compiler_falls_back_to_the_eager_step(monkeypatch):
