@@ -110,8 +110,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from scape import _core
     from scape.can.motor_config import backend_config, load_motor_config
-    from scape.envs.nufingers import NuFingersEnv
-    from scape.robot import nufingers_controller_config
+    from scape.tasks.nufingers.env import NuFingersEnv
+    from scape.tasks.nufingers.robot import nufingers_controller_config
 
     config = load_motor_config(args.motors)
     vcan_ok = _core.socketcan_available() and Path("/sys/class/net", args.can).exists()

@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from scape import _core
-from scape import robot as scape_robot
+from scape.tasks.nufingers import robot as scape_robot
 
 L1, L2 = 0.100, 0.075
 J1 = np.array([[0.0873, -0.0635], [0.0873, 0.0635]])

@@ -35,8 +35,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 def make_env(name: str):
     if name == "nufingers":
-        from scape.learner.presets import ENVS
-        return ENVS["nufingers"].make("stiffness", True)
+        from scape.tasks import get_task
+        return get_task("nufingers").make("stiffness", True)
     from learner_toy_env import make_toy
     return make_toy("stiffness")
 
@@ -55,11 +55,9 @@ def bench_scape(env_name: str, episodes: int, steps: int, seed: int, matmul_dtyp
     from scape.learner.her_replay import EpisodeBuffer
     from scape.learner.rollout import reward_info_shapes, run_episode
     from scape.learner.trainer import _episode_length
-    from scape.learner.presets import ENVS, EnvSpec
 
     env = make_env(env_name)
-    spec = ENVS.get(env_name) or EnvSpec("toy", "", 0.65, 1.0, make_env)
-    T = _episode_length(env, spec)
+    T = _episode_length(env, env_name)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     obs2, _, _, _, info = env.step(env.action_space.sample())
@@ -110,8 +108,7 @@ def bench_sb3(env_name: str, episodes: int, steps: int, seed: int) -> float:
     _, _, _, _, info = env.step(env.action_space.sample())
     env._keys = list(info_shapes(info))
     from scape.learner.trainer import _episode_length
-    from scape.learner.presets import EnvSpec
-    T = _episode_length(base, EnvSpec("x", "", 0.65, 1.0, make_env))
+    T = _episode_length(base, env_name)
     model = DDPG("MultiInputPolicy", env, learning_rate=1e-3, buffer_size=1_000_000,
                  learning_starts=episodes * T, batch_size=256, gamma=1 - 1 / T, tau=0.05,
                  replay_buffer_class=HerReplayBuffer,

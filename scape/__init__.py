@@ -24,6 +24,6 @@ if _core.MUJOCO_BUILD_VERSION != _mujoco.__version__:
 
 __version__ = "0.1.0"
 
-from scape.envs import register_envs as _register_envs  # noqa: E402
+from scape.tasks import register_envs as _register_envs  # noqa: E402
 
 _register_envs()

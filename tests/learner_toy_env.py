@@ -13,8 +13,8 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from scape.demos import DemoSet, save_demos
-from scape.learner.presets import EnvSpec, register_env
+from scape.demos import DemoSet
+from scape.tasks import Task, register_task
 
 T_TOY = 15
 GOAL_TOL = 0.1
@@ -83,7 +83,7 @@ def make_toy(control: str, force_penalty: bool = True):
     return gymnasium.wrappers.TimeLimit(PointPushEnv(control, force_penalty), T_TOY)
 
 
-def make_toy_demos(n: int, seed: int, path: str) -> None:
+def record_toy_demos(n: int, seed: int, uncertainties: bool = False) -> DemoSet:
     """Scripted position-control demos: push at full speed, ignoring the force (like the paper's)."""
     env = make_toy("position")
     keys = ("force_est", "joint_motion", "is_safe", "is_success")
@@ -110,14 +110,14 @@ def make_toy_demos(n: int, seed: int, path: str) -> None:
     def stack(key):
         return np.stack([np.asarray(ep[key]) for ep in episodes])
 
-    save_demos(path, DemoSet(
+    return DemoSet(
         obs=stack("obs"), achieved_goal=stack("ag"), desired_goal=stack("g"), actions=stack("u"),
         rewards=stack("r"), info={k: stack(k) for k in keys}, episode_seed=np.asarray(seeds),
-        metadata={"env": "toy", "control": "position", "seed": seed}))
+        metadata={"env": "toy", "control": "position", "seed": seed, "attempts": len(seeds)})
 
 
-def register_toy() -> EnvSpec:
-    spec = EnvSpec("toy", "tests/PointPush-v0", sr_ref=0.65, k_max=1.0, make=make_toy,
-                   make_demos=make_toy_demos, version="v0")
-    register_env(spec)
-    return spec
+def register_toy() -> Task:
+    task = Task(name="toy", gym_id="tests/PointPush-v0", version="v0", sr_ref=0.65, k_max=1.0,
+                steps=10 * T_TOY, make=make_toy, record_demos=record_toy_demos)
+    register_task(task, entry_point=None, max_episode_steps=T_TOY)
+    return task

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from scape import _core
-from scape import robot as scape_robot
+from scape.tasks.nufingers import robot as scape_robot
 
 Q0 = np.array([0.537, -1.72, -0.537, -1.72])
 

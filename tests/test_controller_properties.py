@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from scape import _core
-from scape import robot as scape_robot
+from scape.tasks.nufingers import robot as scape_robot
 
 CONFIG = scape_robot.nufingers_controller_config()
 LOWER = np.asarray(CONFIG.actuator_lower)

@@ -73,8 +73,8 @@ def test_the_hardware_loop_runs_over_the_loopback_bus():
 
     from scape import _core
     from scape.can.motor_config import backend_config, load_motor_config
-    from scape.envs.nufingers import NuFingersEnv
-    from scape.robot import nufingers_controller_config
+    from scape.tasks.nufingers.env import NuFingersEnv
+    from scape.tasks.nufingers.robot import nufingers_controller_config
 
     config = load_motor_config()
     env = NuFingersEnv(uncertainties=False, domain_randomisation=False)

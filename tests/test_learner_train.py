@@ -192,7 +192,7 @@ def test_hybrid_runs_both_stages(tmp_path):
 
 def test_nufingers_cli_short_training(tmp_path):
     """CI: two short epochs on NuFingers through the installed entry point."""
-    pytest.importorskip("scape.envs.nufingers")
+    pytest.importorskip("scape.tasks.nufingers.env")
     run = tmp_path / "run"
     scripts = Path(sys.executable).parent
     cmd = [str(scripts / "scape-train"), "--env", "nufingers", "--epochs", "2",

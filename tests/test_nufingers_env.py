@@ -10,8 +10,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import scape  # noqa: F401
-from scape.envs.nufingers import CONTROL_FAILURE_PROBABILITY, NuFingersEnv
-from scape.envs.randomisation import DEFAULT_RANGES
+from scape.tasks.nufingers.env import CONTROL_FAILURE_PROBABILITY, NuFingersEnv
+from scape.tasks.nufingers.randomisation import DEFAULT_RANGES
 
 OFF = {"observation_noise": False, "velocity_perturbation": False, "control_failure": False}
 

@@ -10,10 +10,10 @@ import pytest
 
 import scape  # noqa: F401
 from scape import _core
-from scape.envs.nufingers import ACTUATOR_NAMES, JOINT_NAMES
-from scape.envs.randomisation import ObjectModelEditor, ObjectParameters
+from scape.tasks.nufingers.env import ACTUATOR_NAMES, JOINT_NAMES
+from scape.tasks.nufingers.randomisation import ObjectModelEditor, ObjectParameters
 from scape.paths import sim_dir
-from scape.robot import controller_config, load_nufingers
+from scape.tasks.nufingers.robot import controller_config, load_nufingers
 
 TIPS = ("left_fingertip", "right_fingertip")
 

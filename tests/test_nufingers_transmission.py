@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 
 import scape  # noqa: F401
-from scape.envs.nufingers import ACTUATOR_NAMES, SERVO_KD, SERVO_KP, NuFingersEnv
+from scape.tasks.nufingers.env import ACTUATOR_NAMES, SERVO_KD, SERVO_KP, NuFingersEnv
 from scape.learner.demo_data import DemoError, load_for_training
-from scape.demos import record_demos, save_demos
+from scape.demos import save_demos
+from scape.tasks import get_task
+from scape.tasks.nufingers.demos import record_demos
 
 RM = 0.0285
 
@@ -65,6 +67,8 @@ def test_registered_id_and_bad_transmission():
 
 def test_demos_of_the_other_transmission_are_refused(tmp_path):
     path = save_demos(tmp_path / "spring.npz", record_demos(n=1, seed=0))
-    load_for_training(path, augment=True, transmission="series_spring")
-    with pytest.raises(DemoError, match="series_spring transmission"):
-        load_for_training(path, augment=True, transmission="stiff_servo")
+    spring = get_task("nufingers").demo_env_kwargs
+    load_for_training(path, augment=True, required_env_kwargs=spring)
+    with pytest.raises(DemoError, match="transmission='series_spring'"):
+        load_for_training(path, augment=True,
+                          required_env_kwargs=get_task("nufingers-stiff").demo_env_kwargs)

@@ -185,7 +185,7 @@ class Emulator:
                  physics_dt: float = 0.002, seed: int = 0, object_angle: float = 0.0, max_lag: float = 0.02):
         import mujoco
 
-        from scape.envs.nufingers import NuFingersEnv
+        from scape.tasks.nufingers.env import NuFingersEnv
 
         self.link = bus if isinstance(bus, SocketCanLink) else PythonCanLink(bus)
         self.max_lag = max_lag

@@ -1,7 +1,7 @@
-"""``scape-demos``: write scripted position-control demonstrations to an ``.npz`` file.
+"""``scape-demos``: write scripted position-control demonstrations of a task to an ``.npz`` file.
 
     scape-demos --env nufingers --n 25 --out demos/nufingers_position.npz [--augment]
-    scape-demos --env nufingers-stiff --n 25 --out demos/nufingers-stiff_position.npz
+    scape-demos --env block --n 25 --out demos/block_position.npz
 """
 from __future__ import annotations
 
@@ -10,14 +10,24 @@ import sys
 
 import numpy as np
 
-TRANSMISSION_OF_ENV = {"nufingers": "series_spring", "nufingers-stiff": "stiff_servo"}
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {value}")
+    return value
 
 
 def main(argv: list[str] | None = None) -> int:
+    from scape.tasks import get_task, task_names
+
     parser = argparse.ArgumentParser(prog="scape-demos", description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="nufingers", choices=sorted(TRANSMISSION_OF_ENV),
-                        help="nufingers (series springs) or nufingers-stiff (stiff servo)")
-    parser.add_argument("--n", type=int, default=25, help="number of successful demos (default 25)")
+    parser.add_argument("--env", default="nufingers", choices=task_names(), help="task (default nufingers)")
+    parser.add_argument("--n", type=_positive_int, default=25,
+                        help="number of successful demos (default 25)")
     parser.add_argument("--out", required=True, help="output .npz file")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first attempt (default 0)")
     parser.add_argument("--uncertainties", action="store_true",
@@ -26,21 +36,24 @@ def main(argv: list[str] | None = None) -> int:
                         help="write the stiffness-control augmentation (k = k_lim = k_max) instead")
     args = parser.parse_args(argv)
 
-    import scape  # noqa: F401  (registers the environment)
-    from scape.demos import augment_to_stiffness, record_demos, save_demos
+    from scape.demos import augment_to_stiffness, save_demos
 
+    task = get_task(args.env)
     try:
-        demos = record_demos(n=args.n, seed=args.seed, uncertainties=args.uncertainties,
-                             transmission=TRANSMISSION_OF_ENV[args.env], max_attempts=10 * args.n)
-    except RuntimeError as error:
+        demos = task.record_demos(args.n, args.seed, args.uncertainties)
+    except (RuntimeError, ValueError) as error:
         print(f"scape-demos: error: {error}", file=sys.stderr)
         return 2
     if args.augment:
         demos = augment_to_stiffness(demos)
-    path = save_demos(args.out, demos)
+    try:
+        path = save_demos(args.out, demos)
+    except OSError as error:
+        print(f"scape-demos: error: cannot write {args.out}: {error.strerror}", file=sys.stderr)
+        return 2
     attempts = demos.metadata["attempts"]
     safe = float(np.mean(demos.info["is_safe"]))
-    print(f"wrote {len(demos)} {demos.metadata['control']}-control demos to {path} "
+    print(f"wrote {len(demos)} {demos.metadata['control']}-control demos of {task.gym_id} to {path} "
           f"({len(demos)}/{attempts} scripted attempts succeeded; safe steps {safe:.0%})")
     return 0
 

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from scape.envs.nufingers import ENV_ID
-from scape.envs.nufingers_observation import observation_size
+from scape.tasks.nufingers.env import ENV_ID
+from scape.tasks.nufingers.observation import observation_size
 
 POLICY_DT = 0.2  # s, the NuFingers environment's step (policy_dt)
 OBS_DIM = observation_size(stiffness=True)
@@ -38,7 +38,7 @@ OBS_DIM = observation_size(stiffness=True)
 class ScriptedPolicy:
     """Small hand-written test policies (for tests and bring-up, not learned). Same call as an
     exported policy: ``policy(observation, desired_goal) -> action`` on the observation vector of
-    ``scape.envs.nufingers_observation``.
+    ``scape.tasks.nufingers.observation``.
 
     ``rotate``: close in until both radial force estimates show a light squeeze (GRIP_LOW..GRIP_HIGH N),
     then turn the grasp towards the goal in proportion to the error, holding the squeeze; full
@@ -238,8 +238,8 @@ def dry_run(args, config, policy) -> int:
 def run_sim(args, policy) -> int:
     """The same policy path against the MuJoCo model (nominal object, no uncertainties): the env's
     observation builder, the goal given to the policy as desired_goal, one action per policy step."""
-    from scape.envs.nufingers import NuFingersEnv
-    from scape.envs.nufingers_observation import build_observation
+    from scape.tasks.nufingers.env import NuFingersEnv
+    from scape.tasks.nufingers.observation import build_observation
 
     env = NuFingersEnv(control="stiffness", uncertainties=False, domain_randomisation=False,
                        success_threshold=args.success_threshold)
@@ -276,8 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     from scape import _core
     from scape.can.bus_log import BusLogger
     from scape.can.motor_config import MotorConfigError, backend_config, load_motor_config
-    from scape.envs.nufingers_observation import build_observation
-    from scape.robot import nufingers_controller_config
+    from scape.tasks.nufingers.observation import build_observation
+    from scape.tasks.nufingers.robot import nufingers_controller_config
 
     try:
         config = load_motor_config(args.motors)

@@ -22,12 +22,14 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0) -> d
     import numpy as np
     import torch
 
-    from scape.learner.presets import ENVS
     from scape.learner.rollout import run_episode, wilson_interval
     from scape.learner.trainer import _episode_length
+    from scape.tasks import UnknownTaskError, get_task
 
-    if env_name not in ENVS:
-        raise EvalError(f"unknown env '{env_name}'; choose one of: {', '.join(sorted(ENVS))}")
+    try:
+        spec = get_task(env_name)
+    except UnknownTaskError as error:
+        raise EvalError(str(error)) from None
     path = Path(policy_path)
     if not path.is_file():
         raise EvalError(f"policy {path} not found (train one with scape-train)")
@@ -37,7 +39,6 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0) -> d
     except Exception:  # noqa: BLE001 - not a TorchScript policy of ours
         raise EvalError(f"{path} is not a SCAPE policy (expected the policy.pt that scape-train "
                         "writes)") from None
-    spec = ENVS[env_name]
     if meta.get("env") != spec.name or meta.get("env_id") != spec.gym_id:
         raise EvalError(f"{path} is a policy for env '{meta.get('env')}', not '{env_name}'")
     try:
@@ -48,7 +49,7 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0) -> d
     if obs_dim != meta.get("obs_dim") or env.action_space.shape[-1] != meta.get("action_dim"):
         raise EvalError(f"{path} expects obs/action dims {meta.get('obs_dim')}/"
                         f"{meta.get('action_dim')}, the env has {obs_dim}/{env.action_space.shape[-1]}")
-    T = _episode_length(env, spec)
+    T = _episode_length(env, spec.name)
 
     def act(o, g):
         with torch.no_grad():
@@ -64,6 +65,7 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0) -> d
             "safety": (safe_steps / (episodes * T), wilson_interval(safe_steps, episodes * T)),
             "overall": (overall / episodes, wilson_interval(overall, episodes)),
             "mean_force_true": float(np.nanmean([r["mean_force_true"] for r in rows])),
+            "mean_force_est": float(np.nanmean([r["mean_force_est"] for r in rows])),
             "mean_k": float(np.nanmean([r["mean_k"] for r in rows]))}
 
 

@@ -1,7 +1,7 @@
 """``scape-train``: train a SCAPE policy (or one of the paper's baselines) into a run directory.
 
-    scape-train --env nufingers [--method scape] [--seed 0] [--steps 100000] [--out runs/...]
-                [--demos demos/nufingers_position.npz] [--resume] [--device cpu] [--threads 1]
+    scape-train --env nufingers|nufingers-stiff|block [--method scape] [--seed 0] [--steps N]
+                [--out runs/...] [--demos demos/ENV_position.npz] [--resume] [--threads 1]
                 [--matmul auto|float32|bfloat16] [--no-compile]
 
 The run directory gets config.json, metrics.csv, TensorBoard events, checkpoint.pt (every epoch)
@@ -14,31 +14,51 @@ import argparse
 import json
 import os
 import sys
+from dataclasses import asdict
 from pathlib import Path
+
+
+# Options that configure a run, with their TrainConfig field; --resume refuses them when they
+# differ from the stored run.
+_RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "steps",
+                "epochs": "epochs", "cycles": "cycles", "batches": "batches",
+                "test_episodes": "test_episodes", "demos": "demos", "threads": "threads",
+                "device": "device", "matmul": "matmul_dtype"}
 
 
 def _parser() -> argparse.ArgumentParser:
     from scape.learner.presets import METHODS
+    from scape.learner.trainer import TrainConfig
+    from scape.tasks import TASKS, task_names
 
+    d = TrainConfig()
+    names = task_names()
     p = argparse.ArgumentParser(prog="scape-train", description="Train SCAPE (DDPG + HER + BC).")
-    p.add_argument("--env", default="nufingers",
-                   help="environment: nufingers (default) or nufingers-stiff (stiff-servo variant)")
-    p.add_argument("--method", default="scape", help="preset: " + ", ".join(METHODS))
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--steps", type=int, default=100_000,
-                   help="exploration env steps per stage (default 1e5; epochs = steps // (cycles*T))")
-    p.add_argument("--epochs", type=int, default=0, help="number of epochs (overrides --steps)")
-    p.add_argument("--cycles", type=int, default=20, help="cycles per epoch (default 20)")
-    p.add_argument("--batches", type=int, default=40, help="gradient steps per cycle (default 40)")
-    p.add_argument("--test-episodes", type=int, default=10, help="evaluation episodes per epoch")
+    # Run options default to None so that --resume can tell what the user gave; the defaults
+    # shown are TrainConfig's.
+    p.add_argument("--env", default=None,
+                   help="task (default %s): " % d.env + "; ".join(
+                       f"{n} ({TASKS[n].description})" for n in names))
+    p.add_argument("--method", default=None, help=f"preset (default {d.method}): " + ", ".join(METHODS))
+    p.add_argument("--seed", type=int, default=None, help=f"seed (default {d.seed})")
+    p.add_argument("--steps", type=int, default=None,
+                   help="exploration env steps per stage (default: the task's, the authors' budget: "
+                        + ", ".join(f"{n} {TASKS[n].steps:g}" for n in names)
+                        + "; epochs = steps // (cycles*T))")
+    p.add_argument("--epochs", type=int, default=None, help="number of epochs (overrides --steps)")
+    p.add_argument("--cycles", type=int, default=None, help=f"cycles per epoch (default {d.cycles})")
+    p.add_argument("--batches", type=int, default=None,
+                   help=f"gradient steps per cycle (default {d.batches})")
+    p.add_argument("--test-episodes", type=int, default=None,
+                   help=f"evaluation episodes per epoch (default {d.test_episodes})")
     p.add_argument("--out", default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
-    p.add_argument("--demos", default="", help="demonstration file (made there when absent; "
+    p.add_argument("--demos", default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
-    p.add_argument("--device", default="cpu", help="torch device (cpu)")
-    p.add_argument("--threads", type=int, default=1,
-                   help="torch threads (default 1: the networks are small, see docs/learner.md)")
-    p.add_argument("--matmul", default="auto", choices=["auto", "float32", "bfloat16"],
+    p.add_argument("--device", default=None, help="torch device (cpu)")
+    p.add_argument("--threads", type=int, default=None,
+                   help=f"torch threads (default {d.threads}: the networks are small, see docs/learner.md)")
+    p.add_argument("--matmul", default=None, choices=["auto", "float32", "bfloat16"],
                    help="precision of the layers' matrix products in the gradient step (default "
                         "auto: bfloat16 on CPUs with AMX, else float32; docs/learner.md)")
     p.add_argument("--no-compile", action="store_true",
@@ -47,6 +67,48 @@ def _parser() -> argparse.ArgumentParser:
                         "fails)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def _check_numbers(cfg) -> None:
+    """One-line errors that name the option."""
+    from scape.learner.trainer import TrainError
+
+    rules = (("--steps", cfg.steps, 0, "0 (the task's default) or more"),
+             ("--epochs", cfg.epochs, 0, "0 (use --steps) or more"),
+             ("--cycles", cfg.cycles, 1, "at least 1"),
+             ("--batches", cfg.batches, 0, "0 or more"),
+             ("--test-episodes", cfg.test_episodes, 1, "at least 1"),
+             ("--threads", cfg.threads, 1, "at least 1"))
+    for option, value, lowest, what in rules:
+        if value < lowest:
+            raise TrainError(f"{option} must be {what}, got {value}")
+
+
+def _given(args: argparse.Namespace) -> dict:
+    """The run options the user gave, as TrainConfig fields."""
+    return {field: getattr(args, option) for option, field in _RUN_OPTIONS.items()
+            if getattr(args, option) is not None}
+
+
+def _resumed_config(out: Path, args: argparse.Namespace):
+    from scape.learner.trainer import TrainConfig, TrainError
+
+    cfg_file = out / "config.json"
+    if not cfg_file.is_file():
+        raise TrainError(f"{out} holds no run to resume (no config.json)")
+    try:
+        cfg = TrainConfig.from_dict(json.loads(cfg_file.read_text())["train"])
+    except (ValueError, KeyError, TypeError):
+        raise TrainError(f"{cfg_file} is damaged; start a new run") from None
+    stored = asdict(cfg)
+    for field, value in _given(args).items():
+        if field == "matmul_dtype" and value == "auto":
+            continue
+        if stored[field] != value:
+            option = next(o for o, f in _RUN_OPTIONS.items() if f == field).replace("_", "-")
+            raise TrainError(f"--{option} {value} differs from the run in {out} ({stored[field]}); "
+                             "--resume continues a run with its stored configuration")
+    return cfg
 
 
 def passive_openmp() -> None:
@@ -64,24 +126,16 @@ def main(argv: list[str] | None = None) -> int:
     from scape.learner.trainer import TrainConfig, Trainer, TrainError
 
     args = _parser().parse_args(argv)
-    out = Path(args.out or f"runs/{args.env}_{args.method}_s{args.seed}")
+    given = _given(args)
+    d = TrainConfig()
+    out = Path(args.out or f"runs/{given.get('env', d.env)}_{given.get('method', d.method)}"
+               f"_s{given.get('seed', d.seed)}")
     try:
         if args.resume:
-            cfg_file = out / "config.json"
-            if not cfg_file.is_file():
-                raise TrainError(f"{out} holds no run to resume (no config.json)")
-            try:
-                cfg = TrainConfig.from_dict(json.loads(cfg_file.read_text())["train"])
-            except (ValueError, KeyError, TypeError):
-                raise TrainError(f"{cfg_file} is damaged; start a new run") from None
+            cfg = _resumed_config(out, args)
         else:
-            cfg = TrainConfig(env=args.env, method=args.method, seed=args.seed, steps=args.steps,
-                              epochs=args.epochs, cycles=args.cycles, batches=args.batches,
-                              test_episodes=args.test_episodes, demos=args.demos,
-                              threads=args.threads, device=args.device, matmul_dtype=args.matmul,
-                              compile=not args.no_compile)
-            if cfg.steps <= 0 or cfg.cycles <= 0 or cfg.batches < 0 or cfg.test_episodes <= 0:
-                raise TrainError("--steps, --cycles and --test-episodes must be positive")
+            cfg = TrainConfig(**given, compile=not args.no_compile)
+            _check_numbers(cfg)
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)
         row = trainer.train()
     except TrainError as error:
@@ -96,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{row['wall_time_s']:.0f} s; eval task {row['eval_task_success']:.2f}, "
               f"safety {row['eval_safety_success']:.2f}, overall {row['eval_overall_success']:.2f}; "
               f"policy: {out / 'policy.pt'}")
+    else:
+        print(f"nothing to do: the run in {out} is complete; policy: {out / 'policy.pt'}")
     return 0
 
 

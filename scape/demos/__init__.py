@@ -1,12 +1,13 @@
-"""Scripted position-control demonstrations, their augmentation to stiffness control, and the
-``.npz`` file format they are stored in."""
+"""Demonstrations: the ``.npz`` file format, recording a task's scripted position-control
+episodes, and the paper's augmentation of them to stiffness control. The scripts themselves belong
+to the tasks (``scape.tasks.<task>.demos``)."""
 from scape.demos.augmentation import augment_to_stiffness
+from scape.demos.recording import DemoScript, record_demos, record_episode
 from scape.demos.schema import DemoSet, load_demos, save_demos
-from scape.demos.scripted import NuFingersDemoScript, record_demos, record_episode
 
 __all__ = [
+    "DemoScript",
     "DemoSet",
-    "NuFingersDemoScript",
     "augment_to_stiffness",
     "load_demos",
     "record_demos",

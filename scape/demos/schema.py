@@ -1,17 +1,19 @@
 """The demonstration file format (``.npz``).
 
-A file holds n episodes of T steps (T = 75 for NuFingers) as arrays:
+A file holds n episodes of T steps of one task as arrays (dimensions and info entries are the
+task's; the examples are NuFingers'):
 
 =====================  ===============  ==========================================================
 key                    shape            content
 =====================  ===============  ==========================================================
 ``obs``                (n, T+1, d_obs)  observation vectors, the first from reset
-``achieved_goal``      (n, T+1, 1)      object angle phi as observed (rad)
-``desired_goal``       (n, T+1, 1)      goal angle (rad)
+``achieved_goal``      (n, T+1, d_goal) achieved goal as observed (NuFingers: object angle, rad)
+``desired_goal``       (n, T+1, d_goal) desired goal
 ``actions``            (n, T, d_act)    actions as given to ``env.step`` (before failures)
 ``rewards``            (n, T)           rewards returned by ``env.step``
-``info_force_est``     (n, T, 2)        estimated radial forces [F_L, F_R] (N)
-``info_joint_motion``  (n, T, 4)        joint motion per step [L1, L2, R1, R2] (rad)
+``info_<key>``         (n, T, ...)      what the task's reward reads (the env's
+                                        ``reward_info_keys``; NuFingers: ``force_est`` (n, T, 2),
+                                        ``joint_motion`` (n, T, 4))
 ``info_is_safe``       (n, T)           ground-truth force below the fragility threshold
 ``info_is_success``    (n, T)           kinematic goal reached
 ``episode_seed``       (n,)             seed of ``env.reset(seed=...)`` that replays the episode
@@ -33,10 +35,10 @@ from typing import Any
 
 import numpy as np
 
-INFO_KEYS = ("force_est", "joint_motion", "is_safe", "is_success")
-ARRAY_KEYS = ("obs", "achieved_goal", "desired_goal", "actions", "rewards", "episode_seed") + tuple(
-    "info_" + k for k in INFO_KEYS
-)
+# Every file holds these per-step info entries; a task adds those its compute_reward reads
+# (the env's ``reward_info_keys``), e.g. NuFingers ``force_est`` and ``joint_motion``.
+REQUIRED_INFO_KEYS = ("is_safe", "is_success")
+ARRAY_KEYS = ("obs", "achieved_goal", "desired_goal", "actions", "rewards", "episode_seed")
 FORMAT_VERSION = 1
 
 
@@ -62,7 +64,7 @@ class DemoSet:
             desired_goal=arrays["desired_goal"],
             actions=arrays["actions"],
             rewards=arrays["rewards"],
-            info={k: arrays["info_" + k] for k in INFO_KEYS},
+            info={k[len("info_"):]: v for k, v in arrays.items() if k.startswith("info_")},
             episode_seed=arrays["episode_seed"],
             metadata=metadata,
         )
@@ -87,9 +89,10 @@ class DemoSet:
             shape = getattr(self, key).shape
             if shape[: len(lead)] != lead:
                 raise ValueError(f"demo array '{key}' has shape {shape}, expected leading {lead}")
-        for key in INFO_KEYS:
+        for key in REQUIRED_INFO_KEYS:
             if key not in self.info:
                 raise ValueError(f"demo info lacks '{key}'")
+        for key in self.info:
             if self.info[key].shape[:2] != (n, t):
                 raise ValueError(f"demo info '{key}' has shape {self.info[key].shape}, expected ({n}, {t}, ...)")
 
@@ -107,7 +110,7 @@ def save_demos(path: str | Path, demos: DemoSet) -> Path:
         "actions": demos.actions,
         "rewards": demos.rewards,
         "episode_seed": demos.episode_seed,
-        **{"info_" + k: demos.info[k] for k in INFO_KEYS},
+        **{"info_" + k: v for k, v in demos.info.items()},
     }
     with path.open("wb") as f:
         np.savez_compressed(f, metadata=np.array(json.dumps(metadata, sort_keys=True)), **arrays)
@@ -115,10 +118,20 @@ def save_demos(path: str | Path, demos: DemoSet) -> Path:
 
 
 def load_demos(path: str | Path) -> DemoSet:
-    with np.load(Path(path), allow_pickle=False) as data:
+    """Read a file written by :func:`save_demos`; ValueError (one line) for anything else."""
+    path = Path(path)
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError) as error:
+        raise ValueError(f"{path} is not a SCAPE demonstration file (an .npz written by "
+                         f"scape-demos): {type(error).__name__}") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise ValueError(f"{path} is not a SCAPE demonstration file (an .npz written by scape-demos)")
+    with data:
         missing = [k for k in ARRAY_KEYS + ("metadata",) if k not in data]
         if missing:
             raise ValueError(f"{path} is not a SCAPE demo file: missing {missing}")
-        demos = DemoSet.from_arrays({k: data[k] for k in ARRAY_KEYS}, json.loads(str(data["metadata"])))
+        arrays = {k: data[k] for k in data.files if k in ARRAY_KEYS or k.startswith("info_")}
+        demos = DemoSet.from_arrays(arrays, json.loads(str(data["metadata"])))
     demos.validate()
     return demos

@@ -15,21 +15,24 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from scape.demos import DemoSet, augment_to_stiffness, load_demos, record_demos, save_demos
+from scape.demos import DemoSet, augment_to_stiffness, load_demos, save_demos
 
 
 class DemoError(ValueError):
     """A demonstration file that cannot be used."""
 
 
-def load_for_training(path: str | os.PathLike, augment: bool, transmission: str | None = None) -> dict:
+def load_for_training(path: str | os.PathLike, augment: bool,
+                      required_env_kwargs: dict[str, Any] | None = None) -> dict:
     """Read demonstrations; with ``augment``, turn position-control ones into stiffness-control ones.
 
-    With ``transmission``, refuse demonstrations recorded on another one (files without the
-    field were recorded on the series springs)."""
+    ``required_env_kwargs`` (the task's ``demo_env_kwargs``): refuse demonstrations recorded with
+    another value of one of these env kwargs (a file without the kwarg was recorded with the
+    value the task expects)."""
     path = Path(path)
     if not path.is_file():
         raise DemoError(f"demonstration file {path} not found")
@@ -37,12 +40,13 @@ def load_for_training(path: str | os.PathLike, augment: bool, transmission: str 
         demos = load_demos(path)
     except Exception as error:  # noqa: BLE001 - any unreadable file is a user error here
         raise DemoError(f"cannot read demonstrations {path}: {error}") from None
-    if transmission is not None:
-        recorded = (demos.metadata.get("env_kwargs") or {}).get("transmission", "series_spring")
-        if recorded != transmission:
-            raise DemoError(f"demonstrations {path} were recorded with the {recorded} "
-                            f"transmission, this env has the {transmission} one; pass --demos "
-                            "with a file of this env (made there when absent)")
+    recorded_kwargs = demos.metadata.get("env_kwargs") or {}
+    for key, value in (required_env_kwargs or {}).items():
+        recorded = recorded_kwargs.get(key, value)
+        if recorded != value:
+            raise DemoError(f"demonstrations {path} were recorded with {key}={recorded!r}, this env "
+                            f"has {key}={value!r}; pass --demos with a file of this env (made "
+                            "there when absent)")
     if augment and demos.metadata.get("control") == "position":
         demos = augment_to_stiffness(demos)  # the paper's augmentation
     return as_buffer_arrays(demos)
@@ -60,15 +64,11 @@ def as_buffer_arrays(demos: DemoSet) -> dict:
     }
 
 
-def generate_nufingers_demos(n: int, seed: int, path: str | os.PathLike,
-                             transmission: str = "series_spring") -> None:
-    """Record n scripted position-control demonstrations of NuFingers to path.
-
-    ``scape-demos --env nufingers --n N --out FILE`` writes the same file (``--env nufingers-stiff``
-    for the stiff-servo transmission, where about a quarter of the scripted attempts succeed).
-    """
+def make_demo_file(task, n: int, seed: int, path: str | os.PathLike) -> None:
+    """Record n scripted position-control demonstrations of ``task`` (a ``scape.tasks.Task``) to
+    path, as ``scape-demos --env NAME --n N --out FILE`` does."""
     try:
-        demos = record_demos(n=n, seed=seed, transmission=transmission, max_attempts=10 * n)
-    except RuntimeError as error:
+        demos = task.record_demos(n, seed)
+    except (RuntimeError, ValueError) as error:
         raise DemoError(f"making demonstrations failed: {error}") from None
     save_demos(path, demos)

@@ -1,4 +1,4 @@
-"""The paper's conditions as presets, and the environments the learner knows.
+"""The paper's conditions as presets (the tasks they run on are ``scape.tasks``).
 
 | preset    | paper                           | control   | demos                  | Q-filter | regulator |
 |-----------|---------------------------------|-----------|------------------------|----------|-----------|
@@ -15,8 +15,7 @@ demonstrations, 0.2 and 30 % without.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
-from typing import Callable
+from dataclasses import asdict, dataclass, replace
 
 
 @dataclass(frozen=True)
@@ -71,61 +70,3 @@ METHODS: dict[str, Method] = {
         Stage(demos=None, q_filter=False, regulator=False, frozen_base=True)),
         "stage 1 position IL+RL without force penalty, stage 2 RL of the stiffness on top"),
 }
-
-
-@dataclass
-class EnvSpec:
-    """How the learner makes an environment and its demonstrations.
-
-    make(control, force_penalty) -> gymnasium env (TimeLimit-wrapped, goal-conditioned dict obs).
-    make_demos(n, seed, path) writes n position-control demonstrations to ``path`` (.npz).
-    """
-    name: str
-    gym_id: str
-    sr_ref: float
-    k_max: float
-    make: Callable
-    make_demos: Callable | None = None
-    version: str = ""
-    extra: dict = field(default_factory=dict)
-
-
-def _nufingers_maker(gym_id: str):
-    def make(control: str, force_penalty: bool = True):
-        import gymnasium
-
-        from scape.envs import register_envs
-
-        register_envs()
-        kwargs = {"control": control, "uncertainties": True}
-        if not force_penalty:
-            kwargs["force_weight"] = 0.0  # hybrid stage 1: no force term in the reward
-        return gymnasium.make(gym_id, **kwargs)
-    return make
-
-
-def _nufingers_demo_maker(transmission: str):
-    def make_demos(n: int, seed: int, path: str) -> None:
-        from scape.learner.demo_data import generate_nufingers_demos
-
-        generate_nufingers_demos(n=n, seed=seed, path=path, transmission=transmission)
-    return make_demos
-
-
-ENVS: dict[str, EnvSpec] = {
-    "nufingers": EnvSpec("nufingers", "scape/NuFingers-v0", sr_ref=0.65, k_max=1.0,
-                         make=_nufingers_maker("scape/NuFingers-v0"),
-                         make_demos=_nufingers_demo_maker("series_spring"), version="v0",
-                         extra={"transmission": "series_spring"}),
-    # the same task on a stiff-servo transmission (the authors' simulation), for contrast
-    "nufingers-stiff": EnvSpec("nufingers-stiff", "scape/NuFingersStiffServo-v0", sr_ref=0.65,
-                               k_max=1.0, make=_nufingers_maker("scape/NuFingersStiffServo-v0"),
-                               make_demos=_nufingers_demo_maker("stiff_servo"), version="v0",
-                               extra={"transmission": "stiff_servo"}),
-}
-# The paper's SR_ref of the other tasks, for envs registered later under these names.
-SR_REF = {"nufingers": 0.65, "block": 0.65, "chip": 0.85}
-
-
-def register_env(spec: EnvSpec) -> None:
-    ENVS[spec.name] = spec

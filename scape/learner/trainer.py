@@ -28,12 +28,13 @@ import numpy as np
 import torch
 
 from scape.learner.ddpg_bc import DDPGBC, AgentConfig
-from scape.learner.demo_data import DemoError, load_for_training
+from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
 from scape.learner.mlp_kernels import resolve_matmul_dtype
-from scape.learner.presets import ENVS, METHODS, EnvSpec, Method, Stage
+from scape.learner.presets import METHODS, Method, Stage
 from scape.learner.rollout import mean_metrics, reward_info_shapes, run_episode
+from scape.tasks import Task, UnknownTaskError, get_task
 
 CHECKPOINT_FORMAT = "scape-learner-checkpoint-1"
 
@@ -56,7 +57,8 @@ class TrainConfig:
     env: str = "nufingers"
     method: str = "scape"
     seed: int = 0
-    steps: int = 100_000            # exploration env steps per stage (epochs = steps // (cycles*T))
+    steps: int = 0                  # exploration env steps per stage (epochs = steps // (cycles*T));
+                                    # 0: the task's default (the authors' per-worker budget)
     epochs: int = 0                 # > 0 overrides steps
     cycles: int = 20
     batches: int = 40
@@ -104,7 +106,7 @@ def load_checkpoint(path: str | os.PathLike) -> dict:
     return state
 
 
-def _episode_length(env, spec: EnvSpec) -> int:
+def _episode_length(env, task_name: str) -> int:
     if env.spec is not None and env.spec.max_episode_steps:
         return int(env.spec.max_episode_steps)
     wrapper = env
@@ -113,9 +115,7 @@ def _episode_length(env, spec: EnvSpec) -> int:
         if steps:
             return int(steps)
         wrapper = getattr(wrapper, "env", None)
-    if "T" in spec.extra:
-        return int(spec.extra["T"])
-    raise TrainError(f"env '{spec.name}' has no time limit; the learner needs fixed-length episodes")
+    raise TrainError(f"env '{task_name}' has no time limit; the learner needs fixed-length episodes")
 
 
 class Trainer:
@@ -124,8 +124,10 @@ class Trainer:
         self.run_dir = Path(run_dir)
         self.cfg = config
         self.progress = progress
-        if config.env not in ENVS:
-            raise TrainError(f"unknown env '{config.env}'; choose one of: {', '.join(sorted(ENVS))}")
+        try:
+            self.spec: Task = get_task(config.env)
+        except UnknownTaskError as error:
+            raise TrainError(str(error)) from None
         if config.method not in METHODS:
             raise TrainError(f"unknown method '{config.method}'; choose one of: "
                              f"{', '.join(METHODS)}")
@@ -136,7 +138,6 @@ class Trainer:
             config.matmul_dtype = resolve_matmul_dtype(config.matmul_dtype)
         except ValueError as error:
             raise TrainError(str(error)) from None
-        self.spec: EnvSpec = ENVS[config.env]
         self.method: Method = METHODS[config.method]
         torch.set_num_threads(max(1, int(config.threads)))
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -181,7 +182,7 @@ class Trainer:
         except NotImplementedError as error:
             raise TrainError(str(error)) from None
         self.reward_fn = self.env.unwrapped.compute_reward
-        self.T = _episode_length(self.env, self.spec)
+        self.T = _episode_length(self.env, self.spec.name)
         obs, _ = self.env.reset(seed=cfg.seed)
         obs2, _, _, _, info = self.env.step(np.zeros(self.env.action_space.shape, np.float32))
         self.info_shapes = reward_info_shapes(self.reward_fn, obs2["achieved_goal"],
@@ -192,7 +193,7 @@ class Trainer:
         action_dim = self.env.action_space.shape[-1]
         self.future_p = 1.0 - 1.0 / (1.0 + cfg.replay_k)
         self.epochs_per_stage = cfg.epochs if cfg.epochs > 0 else max(
-            1, cfg.steps // (cfg.cycles * self.T))
+            1, (cfg.steps or self.spec.steps) // (cfg.cycles * self.T))
 
         base = None
         base_action_dim = base_obs_dim = 0
@@ -244,18 +245,14 @@ class Trainer:
     def _load_demos(self, obs_dim: int, action_dim: int) -> None:
         path = self._demo_path()
         if not path.exists():
-            if self.spec.make_demos is None:
-                raise TrainError(f"demonstrations {path} not found and env '{self.spec.name}' "
-                                 "cannot make them")
             self._say(f"making {self.cfg.n_demos} demonstrations into {path}")
-            path.parent.mkdir(parents=True, exist_ok=True)
             try:
-                self.spec.make_demos(self.cfg.n_demos, self.cfg.seed, str(path))
+                make_demo_file(self.spec, self.cfg.n_demos, self.cfg.seed, path)
             except DemoError as error:
                 raise TrainError(str(error)) from None
         try:
             demos = load_for_training(path, augment=self.stage.demos == "augmented",
-                                      transmission=self.spec.extra.get("transmission"))
+                                      required_env_kwargs=self.spec.demo_env_kwargs)
         except DemoError as error:
             raise TrainError(str(error)) from None
         if demos["observation"].shape[-1] != obs_dim or demos["action"].shape[-1] != action_dim:
@@ -285,37 +282,20 @@ class Trainer:
 
         env = self.env.unwrapped
 
-        def layout(*names, default):
-            for name in names:
-                value = getattr(env, name, None)
-                if value is not None and len(value) == len(default):
-                    return list(value)
-            return default
-
-        obs_default = [f"obs[{i}]" for i in range(obs_dim)]
-        try:   # NuFingers publishes its observation labels beside the env
-            from scape.envs.nufingers_observation import POSITION_LABELS, STIFFNESS_LABELS
-            if self.spec.name == "nufingers":
-                obs_default = list(STIFFNESS_LABELS if self.stage.control == "stiffness"
-                                   else POSITION_LABELS)[:obs_dim] or obs_default
-        except ImportError:
-            pass
-        act_default = [f"action[{i}]" for i in range(action_dim)]
-        goal_default = [f"goal[{i}]" for i in range(goal_dim)]
-        if self.spec.name == "nufingers":
-            goal_default = ["phi_goal"][:goal_dim] or goal_default
-        if self.spec.name == "nufingers":
-            act_default = ["a_l", "a_theta", "a_k", "a_klim"][:action_dim]
+        def layout(attribute: str, prefix: str, size: int) -> list[str]:
+            """The env's labels (``observation_labels``, ...) or ``prefix[i]``."""
+            value = getattr(env, attribute, None)
+            if value is not None and len(value) == size:
+                return list(value)
+            return [f"{prefix}[{i}]" for i in range(size)]
 
         return {"env": self.spec.name, "env_id": self.spec.gym_id, "env_version": self.spec.version,
                 "scape_version": getattr(scape, "__version__", ""), "control": self.stage.control,
                 "method": self.method.name, "stage": self.stage_index + 1,
                 "obs_dim": obs_dim, "goal_dim": goal_dim, "action_dim": action_dim,
-                "obs_layout": layout("observation_layout", "obs_layout", "observation_labels",
-                                     "observation_names", default=obs_default),
-                "goal_layout": layout("goal_layout", "goal_names", default=goal_default),
-                "action_layout": layout("action_layout", "action_labels", "action_names",
-                                        default=act_default),
+                "obs_layout": layout("observation_labels", "obs", obs_dim),
+                "goal_layout": layout("goal_labels", "goal", goal_dim),
+                "action_layout": layout("action_labels", "action", action_dim),
                 "k_max": self.k_max, "T": self.T, "dt": float(getattr(env, "dt", float("nan"))),
                 "seed": self.cfg.seed, "uncertainties": True}
 

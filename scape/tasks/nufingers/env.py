@@ -4,7 +4,7 @@ The MuJoCo model (``sim/nufingers/nufingers.xml``) is stepped by the C++ control
 (``scape._core.NuFingersSimulation``): per policy step (``dt`` = 0.2 s) it runs the C++
 ``StiffnessController`` and ``mj_step`` at every physics step (0.002 s, 500 Hz like the robot's
 loop), the GIL released. Python only turns the policy action into a set-point (the C++ ``ActionLaw``),
-draws the uncertainties and builds the observation (``scape.envs.nufingers_observation``).
+draws the uncertainties and builds the observation (``scape.tasks.nufingers.observation``).
 
 See docs/nufingers_env.md for the model, the observation table, the reward and every deviation from
 the paper and from the authors' code.
@@ -22,8 +22,13 @@ import numpy as np
 from gymnasium import spaces
 
 from scape import _core
-from scape.envs.nufingers_observation import NuFingersObserver, observation_size
-from scape.envs.randomisation import (
+from scape.tasks.nufingers.observation import (
+    POSITION_LABELS,
+    STIFFNESS_LABELS,
+    NuFingersObserver,
+    observation_size,
+)
+from scape.tasks.nufingers.randomisation import (
     DEFAULT_RANGES,
     ObjectModelEditor,
     ObjectParameters,
@@ -31,7 +36,8 @@ from scape.envs.randomisation import (
     sample_parameters,
 )
 from scape.paths import sim_dir
-from scape.robot import controller_config, load_nufingers
+from scape.tasks.nufingers.robot import controller_config, load_nufingers
+from scape.tasks.reward_info import reward_info_arrays
 
 ENV_ID = "scape/NuFingers-v0"
 ENV_VERSION = 0
@@ -131,6 +137,9 @@ class NuFingersEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+    # The per-step info entries compute_reward reads (stored with every transition and demo).
+    reward_info_keys = ("force_est", "joint_motion")
+    goal_labels = ("phi",)
 
     def __init__(
         self,
@@ -226,6 +235,8 @@ class NuFingersEnv(gym.Env):
         self.home_q = self._home_posture()
 
         n_action = 4 if self.stiffness else 2
+        self.action_labels = ("a_l", "a_theta", "a_k", "a_klim")[:n_action]
+        self.observation_labels = STIFFNESS_LABELS if self.stiffness else POSITION_LABELS
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
         n_obs = observation_size(self.stiffness)
         self.observation_space = spaces.Dict(
@@ -347,13 +358,10 @@ class NuFingersEnv(gym.Env):
         self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Mapping[str, Any] | Any
     ) -> np.ndarray | float:
         """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 2),
-        ``joint_motion`` (..., 4)), or a sequence of per-step info dicts."""
-        if isinstance(info, Mapping):
-            force, motion = np.asarray(info["force_est"]), np.asarray(info["joint_motion"])
-        else:
-            infos = list(np.asarray(info, dtype=object).reshape(-1))
-            force = np.stack([np.asarray(i["force_est"]) for i in infos]).reshape(*np.shape(info), 2)
-            motion = np.stack([np.asarray(i["joint_motion"]) for i in infos]).reshape(*np.shape(info), 4)
+        ``joint_motion`` (..., 4)), or a sequence of per-step info dicts (as Stable-Baselines3's
+        HerReplayBuffer passes them; it needs ``copy_info_dict=True``)."""
+        force, motion = reward_info_arrays(info, {"force_est": (2,), "joint_motion": (4,)},
+                                           np.shape(desired_goal)[:-1])
         reward = nufingers_reward(
             achieved_goal, desired_goal, force, motion, self.success_threshold, self.force_weight,
             self.motion_weight,

@@ -7,8 +7,9 @@ import pytest
 
 import scape  # noqa: F401
 from scape.cli.demos import main as demos_main
-from scape.demos import augment_to_stiffness, load_demos, record_demos, save_demos
-from scape.envs.nufingers import ENV_ID
+from scape.demos import augment_to_stiffness, load_demos, save_demos
+from scape.tasks.nufingers.demos import record_demos
+from scape.tasks.nufingers.env import ENV_ID
 
 
 @pytest.fixture(scope="module")

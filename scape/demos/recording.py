@@ -1,0 +1,108 @@
+"""Recording scripted position-control demonstrations of any task.
+
+A task supplies a *script*: an object whose ``start()`` returns a fresh policy
+``act(obs, info) -> action`` for one episode (it may keep state, e.g. a stage machine), and whose
+constants are a dataclass (stored in the file's metadata). This module runs it on the task's env in
+position control and keeps the successful episodes.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import asdict, is_dataclass
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+
+from scape.demos.schema import REQUIRED_INFO_KEYS, DemoSet
+
+Policy = Callable[[dict[str, np.ndarray], dict[str, Any]], np.ndarray]
+
+
+class DemoScript(Protocol):
+    def start(self) -> Policy: ...
+
+
+def recorded_info_keys(env: gym.Env) -> tuple[str, ...]:
+    """The info entries a demonstration keeps: what the reward reads, and the success flags."""
+    return tuple(getattr(env.unwrapped, "reward_info_keys", ())) + REQUIRED_INFO_KEYS
+
+
+def record_episode(env: gym.Env, seed: int, script: DemoScript, horizon: int
+                   ) -> tuple[dict[str, np.ndarray], bool]:
+    """Runs the script for ``horizon`` steps from ``env.reset(seed=seed)``; returns the episode
+    arrays (named as in the file) and whether it ended at the goal."""
+    keys = recorded_info_keys(env)
+    act = script.start()
+    obs, info = env.reset(seed=seed)
+    observations, achieved, desired = [obs["observation"]], [obs["achieved_goal"]], [obs["desired_goal"]]
+    actions, rewards = [], []
+    infos: dict[str, list[Any]] = {k: [] for k in keys}
+    for _ in range(horizon):
+        action = np.asarray(act(obs, info), dtype=np.float64)
+        obs, reward, terminated, _, info = env.step(action)
+        observations.append(obs["observation"])
+        achieved.append(obs["achieved_goal"])
+        desired.append(obs["desired_goal"])
+        actions.append(action)
+        rewards.append(reward)
+        for k in keys:
+            infos[k].append(info[k])
+        if terminated:
+            break
+    episode = {
+        "obs": np.array(observations),
+        "achieved_goal": np.array(achieved),
+        "desired_goal": np.array(desired),
+        "actions": np.array(actions),
+        "rewards": np.array(rewards),
+        **{"info_" + k: np.array(v) for k, v in infos.items()},
+    }
+    return episode, bool(info["is_success"])
+
+
+def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int = 25, seed: int = 0,
+                 uncertainties: bool | dict[str, bool] = False, max_attempts: int | None = None,
+                 keep_failures: bool = False, **env_kwargs: Any) -> DemoSet:
+    """Records ``n`` scripted position-control episodes of the env ``gym_id``.
+
+    Attempt j resets with seed ``seed + j``. Only successful episodes are kept unless
+    ``keep_failures``. Uncertainties are off by default, as in the authors' demos. Raises
+    ValueError for n < 1 and RuntimeError when ``max_attempts`` (default 4 n) run out.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"the number of demonstrations must be an integer >= 1, got {n!r}")
+    max_attempts = max_attempts or 4 * n
+    kwargs = dict(env_kwargs, control="position", uncertainties=uncertainties)
+    env = gym.make(gym_id, **kwargs)
+    horizon = int(env.spec.max_episode_steps)
+    episodes, seeds = [], []
+    attempts = 0
+    try:
+        while len(episodes) < n:
+            if attempts >= max_attempts:
+                raise RuntimeError(
+                    f"only {len(episodes)} of {n} scripted demos succeeded in {attempts} attempts")
+            episode, success = record_episode(env, seed + attempts, script, horizon)
+            if success or keep_failures:
+                episodes.append(episode)
+                seeds.append(seed + attempts)
+            attempts += 1
+        unc = env.unwrapped.uncertainties.as_dict()
+    finally:
+        env.close()
+    stacked = {k: np.stack([e[k] for e in episodes]) for k in episodes[0]}
+    metadata = {
+        "env_id": gym_id,
+        "env_version": env_version,
+        "control": "position",
+        "seed": seed,
+        "uncertainties": unc,
+        "env_kwargs": {k: asdict(v) if is_dataclass(v) else v
+                       for k, v in kwargs.items() if k not in ("control", "uncertainties")},
+        "script": asdict(script) if is_dataclass(script) else {},
+        "attempts": attempts,
+        "successes_kept_only": not keep_failures,
+        "horizon": horizon,
+    }
+    return DemoSet.from_arrays(dict(stacked, episode_seed=np.array(seeds, dtype=np.int64)), metadata)

@@ -1,0 +1,34 @@
+"""NuFingers: two tendon-driven planar fingers rotate a sprung object to a goal angle (paper A.4).
+
+Two tasks share the env: ``nufingers`` (``scape/NuFingers-v0``, the robot's series springs) and
+``nufingers-stiff`` (``scape/NuFingersStiffServo-v0``, a stiff-servo transmission as in the authors'
+simulation). docs/nufingers_env.md describes the model, observation, reward and demonstrations.
+"""
+from __future__ import annotations
+
+from scape.tasks import Task, gym_maker, register_task
+
+_ENTRY_POINT = "scape.tasks.nufingers.env:NuFingersEnv"
+_T = 75  # 15 s at 0.2 s per step
+
+
+def _demo_recorder(transmission: str):
+    def record(n: int, seed: int, uncertainties: bool = False):
+        from scape.tasks.nufingers.demos import record_demos
+
+        return record_demos(n=n, seed=seed, uncertainties=uncertainties, transmission=transmission,
+                            max_attempts=10 * n)
+    return record
+
+
+for _name, _gym_id, _transmission, _description in (
+    ("nufingers", "scape/NuFingers-v0", "series_spring", "NuFingers, series-elastic tendons"),
+    ("nufingers-stiff", "scape/NuFingersStiffServo-v0", "stiff_servo",
+     "NuFingers on a stiff-servo transmission (the authors' simulation)"),
+):
+    register_task(
+        Task(name=_name, gym_id=_gym_id, version="v0", sr_ref=0.65, k_max=1.0, steps=100_000,
+             make=gym_maker(_gym_id), record_demos=_demo_recorder(_transmission),
+             description=_description, demo_env_kwargs={"transmission": _transmission}),
+        entry_point=_ENTRY_POINT, max_episode_steps=_T,
+        gym_kwargs={} if _transmission == "series_spring" else {"transmission": _transmission})
