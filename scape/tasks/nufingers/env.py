@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
@@ -38,6 +38,7 @@ from scape.tasks.nufingers.randomisation import (
 from scape.paths import sim_dir
 from scape.tasks.nufingers.robot import controller_config, load_nufingers
 from scape.tasks.reward_info import reward_info_arrays
+from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/NuFingers-v0"
 ENV_VERSION = 0
@@ -57,37 +58,10 @@ TRANSMISSIONS = ("series_spring", "stiff_servo")
 SERVO_KP = 100.0  # N m/rad
 SERVO_KD = 1.0    # N m s/rad
 GRASP_FORCE = 0.1  # N: "grasped" = filtered ground-truth force above this
-CONTROL_FAILURE_PROBABILITY = 0.1  # the previous action is applied instead of the new one
 
 # Goal: phi_goal = +-(7 pi/32 + U(-pi/32, pi/32)), sign equiprobable.
 GOAL_CENTRE = 7.0 * math.pi / 32.0
 GOAL_SPREAD = math.pi / 32.0
-
-
-@dataclass(frozen=True)
-class Uncertainties:
-    """Which of the paper's uncertainties are on (A.3); all by default."""
-
-    observation_noise: bool = True
-    velocity_perturbation: bool = True
-    control_failure: bool = True
-
-    @classmethod
-    def from_arg(cls, value: bool | Mapping[str, bool] | Uncertainties) -> Uncertainties:
-        if isinstance(value, Uncertainties):
-            return value
-        if isinstance(value, bool):
-            return cls(value, value, value)
-        if isinstance(value, Mapping):
-            known = {f.name for f in fields(cls)}
-            unknown = set(value) - known
-            if unknown:
-                raise ValueError(f"unknown uncertainties {sorted(unknown)}; known: {sorted(known)}")
-            return cls(**{k: bool(v) for k, v in value.items()})
-        raise ValueError(f"uncertainties must be a bool, a mapping or Uncertainties, got {value!r}")
-
-    def as_dict(self) -> dict[str, bool]:
-        return asdict(self)
 
 
 def nufingers_reward(
@@ -333,7 +307,7 @@ class NuFingersEnv(gym.Env):
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
-        action = self._check_action(action)
+        action = checked_action(action, self.action_space.shape[0], self.control)
         u = self.np_random.random(3)  # U(0, 1): [control failure, angle noise, velocity kick]
         failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
         applied = self._previous_action if failed else action
@@ -383,18 +357,6 @@ class NuFingersEnv(gym.Env):
             self._renderer = None
 
     # ---------------------------------------------------------------------------- internals
-    def _check_action(self, action: Any) -> np.ndarray:
-        n = self.action_space.shape[0]
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as error:
-            raise ValueError(f"action must be an array of {n} numbers, got {action!r}") from error
-        if a.shape != (n,):
-            raise ValueError(f"action must have shape ({n},) in control={self.control!r}, got {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action must be finite, got {a}")
-        return np.minimum(np.maximum(a, -1.0), 1.0)
-
     @property
     def object_angle(self) -> float:
         return float(self.data.qpos[self._object_qpos])

@@ -1,0 +1,330 @@
+"""``scape/Block-v0``: a Fetch gripper picks a fragile 2 kg block and carries it to a goal in the air.
+
+The model is gymnasium-robotics' Fetch pick-and-place, modified as the paper's appendix says
+(``scape.tasks.block.model``). Per policy step (dt = 0.04 s) Python moves the arm's mocap target
+and sets the fingers' set-point; the C++ loop (``scape._core.MujocoSimulation``) then runs the
+C++ ``StiffnessController`` and ``mj_step`` 20 times (500 Hz), the GIL released. The controller's
+task map for Block is the two finger slide joints (both in the grasp direction), so the same
+stiffness law, limits, force estimate and 0.05 s filter serve Block and NuFingers.
+
+docs/block_env.md holds the observation table, the reward, the uncertainties and the deviations.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from scape import _core
+from scape.tasks.block import model as block_model
+from scape.tasks.reward_info import reward_info_arrays
+from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
+
+ENV_ID = "scape/Block-v0"
+ENV_VERSION = 0
+
+K_MAX = block_model.FINGER_KP    # N/m: the passive stiffness of the finger servos
+K_LIM_MIN = K_MAX / 25.0         # the paper's lower bound of k_lim (the authors' code: 10, the same)
+FORCE_SCALE = 4.0 * K_MAX        # observation: F / (4 k_max), the authors' F / 1000
+MOCAP_STEP = 0.05                # m of arm motion per unit action
+PHYSICS_STEPS = 20               # per policy step: 20 x 0.002 s = 0.04 s
+POSITION_NOISE = 0.01            # m, U(-1, 1) cm on each coordinate of the observed object
+KICK_SPEED = 0.5                 # m/s, U(-0.5, 0.5) added to the object's velocity
+KICK_DISTANCE = 0.03             # m: kicked while the (observed) object is this close to the grip
+GOAL_RANGE = 0.15                # m: object and goal xy within +-0.15 of the initial grip
+OBJECT_MIN_DISTANCE = 0.1        # m: the object starts at least this far from the grip (xy)
+GOAL_HEIGHT = 0.45               # m: goal z = table height + U(0, 0.45): always in the air
+GRIPPER_QUAT = np.array([1.0, 0.0, 1.0, 0.0]) / math.sqrt(2.0)  # gripper pointing down
+KICK_AXES = {"x": 0, "y": 1}
+
+OBSERVATION_LABELS: tuple[str, ...] = (
+    "grip_x", "grip_y", "grip_z", "obj-grip_x", "obj-grip_y", "obj-grip_z", "q_l", "q_r",
+    "goal-obj_x", "goal-obj_y", "goal-obj_z", "F_l/(4k_max)", "F_r/(4k_max)", "k/k_max",
+    "k_lim/k_max",
+)
+
+
+def block_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray, force_est: np.ndarray,
+                 distance_threshold: float, force_weight: float) -> np.ndarray:
+    """R = r_task + r_safety (paper A.2), vectorised: r_task = 0 where the object is within
+    ``distance_threshold`` of the goal, else -1; r_safety = -force_weight ||F_est|| (N)."""
+    distance = np.linalg.norm(np.asarray(achieved_goal)[..., :3] - np.asarray(desired_goal)[..., :3],
+                              axis=-1)
+    r_task = -(distance >= distance_threshold).astype(np.float64)
+    return r_task - force_weight * np.linalg.norm(force_est, axis=-1)
+
+
+def authors_block_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray,
+                         distance_threshold: float) -> np.ndarray:
+    """The authors' reward with the forces inside the goal (SCAPE_SPEC B.1.4): the goal's last two
+    entries (zero) are relabelled by HER like the rest, and only squeezing counts."""
+    ag, g = np.asarray(achieved_goal), np.asarray(desired_goal)
+    distance = np.linalg.norm(ag[..., :3] - g[..., :3], axis=-1)
+    fragile = np.linalg.norm(np.minimum(ag[..., 3:5] - g[..., 3:5], 0.0), axis=-1)
+    return -(distance >= distance_threshold).astype(np.float64) - 2.0 * fragile
+
+
+class BlockEnv(gym.Env):
+    """Goal-conditioned fragile pick-and-place with the Fetch gripper.
+
+    Args:
+        control: ``"stiffness"`` (action ``[dx, dy, dz, g, a_k, a_klim]``) or ``"position"``
+            (``[dx, dy, dz, g]``, k = k_lim = k_max).
+        uncertainties: True/False for all, or a mapping / ``Uncertainties`` per kind (paper A.3:
+            object position noise, velocity kick near the gripper, control failure).
+        distance_threshold: goal distance d (m), paper 5 cm.
+        force_weight: alpha of r_safety (per N), paper 2e-3.
+        fragility_threshold: the block breaks when the estimated finger forces squeeze it with
+            more than this (N, on their sum; paper 300 N).
+        kick_axis: world axis of the velocity kick, ``"x"`` (paper A.3) or ``"y"`` (authors' code).
+        goal_includes_force: False (paper): the goal is the object position and the penalty reads
+            the force estimate from ``info``, so HER never relabels force. True (authors' code,
+            SCAPE_SPEC B.5 item 6): achieved goal = [object, F_l, F_r scaled], desired goal =
+            [goal, 0, 0], reward = the authors' formula.
+        render_mode: None or ``"rgb_array"``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+    reward_info_keys = ("force_est",)
+    action_names = ("dx", "dy", "dz", "g", "a_k", "a_klim")
+
+    def __init__(self, control: str = "stiffness",
+                 uncertainties: bool | Mapping[str, bool] | Uncertainties = True,
+                 distance_threshold: float = 0.05, force_weight: float = 2e-3,
+                 fragility_threshold: float = 300.0, kick_axis: str = "x",
+                 goal_includes_force: bool = False, render_mode: str | None = None,
+                 render_size: tuple[int, int] = (480, 640)) -> None:
+        super().__init__()
+        if control not in ("stiffness", "position"):
+            raise ValueError(f"control must be 'stiffness' or 'position', got {control!r}")
+        if kick_axis not in KICK_AXES:
+            raise ValueError(f"kick_axis must be one of {sorted(KICK_AXES)}, got {kick_axis!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        for name, value in (("distance_threshold", distance_threshold),
+                            ("fragility_threshold", fragility_threshold)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not (math.isfinite(force_weight) and force_weight >= 0):
+            raise ValueError(f"force_weight must be a finite number >= 0, got {force_weight!r}")
+        self.control = control
+        self.stiffness = control == "stiffness"
+        self.uncertainties = Uncertainties.from_arg(uncertainties)
+        self.distance_threshold = float(distance_threshold)
+        self.force_weight = float(force_weight)
+        self.fragility_threshold = float(fragility_threshold)
+        self.kick_axis = kick_axis
+        self.goal_includes_force = bool(goal_includes_force)
+        self.render_mode = render_mode
+        self._render_size = render_size
+        self._renderer: mujoco.Renderer | None = None
+
+        self.model = block_model.build_block_model()
+        self.data = mujoco.MjData(self.model)
+        self.dt = PHYSICS_STEPS * float(self.model.opt.timestep)
+        self._ids()
+        self.controller = _core.StiffnessController(self._controller_config())
+        self.k_max = float(self.controller.k_max)
+        self.stiffness_command = _core.StiffnessCommand(k_max=K_MAX, k_lim_min=K_LIM_MIN)
+        self.simulation = _core.MujocoSimulation(
+            self.model, self.data, self.controller, joint_names=list(block_model.FINGER_JOINTS),
+            actuator_names=list(block_model.FINGER_ACTUATORS), actuator_scale=1.0,
+            physics_steps_per_cycle=1, force_sensor=block_model.TOUCH_SENSOR,
+            force_filter_tau=0.05, forward_after_step=True)
+        self._settle()
+
+        n_action = 6 if self.stiffness else 4
+        self.action_labels = self.action_names[:n_action]
+        self.observation_labels = OBSERVATION_LABELS if self.stiffness else OBSERVATION_LABELS[:13]
+        self.goal_labels = ("x", "y", "z") + (("F_l", "F_r") if self.goal_includes_force else ())
+        box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
+        n_goal = len(self.goal_labels)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
+        self.observation_space = spaces.Dict({"observation": box(len(self.observation_labels)),
+                                              "achieved_goal": box(n_goal),
+                                              "desired_goal": box(n_goal)})
+        self.goal = np.zeros(3)
+        self._previous_finger = (0.0, K_MAX, K_MAX)   # (g, k, k_lim) last applied
+        self._has_reset = False
+
+    # ----------------------------------------------------------------------------------- set-up
+    def _ids(self) -> None:
+        m = self.model
+        self._object_qpos = int(m.jnt_qposadr[m.joint(block_model.OBJECT_JOINT).id])
+        self._object_dof = int(m.jnt_dofadr[m.joint(block_model.OBJECT_JOINT).id])
+        self._finger_qpos = np.array([m.jnt_qposadr[m.joint(n).id] for n in block_model.FINGER_JOINTS])
+        self._grip_site = m.site(block_model.GRIP_SITE).id
+        self._object_site = m.site(block_model.OBJECT_SITE).id
+        self._target_site = m.site(block_model.TARGET_SITE).id
+        self._gripper_body = m.body(block_model.GRIPPER_BODY).id
+        self._mocap = int(m.body_mocapid[m.body(block_model.MOCAP_BODY).id])
+
+    def _controller_config(self):
+        m = self.model
+        joints = [m.joint(n) for n in block_model.FINGER_JOINTS]
+        actuators = [m.actuator(n) for n in block_model.FINGER_ACTUATORS]
+        return _core.ControllerConfig.joint_space(
+            series_stiffness=[float(a.gainprm[0]) for a in actuators],
+            joint_lower=[float(j.range[0]) for j in joints],
+            joint_upper=[float(j.range[1]) for j in joints],
+            actuator_lower=[float(a.ctrlrange[0]) for a in actuators],
+            actuator_upper=[float(a.ctrlrange[1]) for a in actuators],
+            k_max=K_MAX, k_lim_min=K_LIM_MIN, dt=float(m.opt.timestep), force_filter_tau=0.05)
+
+    def _settle(self) -> None:
+        """Fetch's set-up: arm joints at their initial values, the gripper 0.2 m above its working
+        height pointing down, 10 policy steps to settle; remembers that state for every reset."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        for name, value in (("robot0:slide0", 0.405), ("robot0:slide1", 0.48), ("robot0:slide2", 0.0)):
+            d.qpos[m.jnt_qposadr[m.joint(name).id]] = value
+        d.qpos[self._object_qpos:self._object_qpos + 7] = [1.25, 0.53, 0.4, 1.0, 0.0, 0.0, 0.0]
+        mujoco.mj_forward(m, d)
+        d.mocap_pos[self._mocap] = d.site_xpos[self._grip_site] + np.array([-0.498, 0.005, -0.431 + 0.2])
+        d.mocap_quat[self._mocap] = GRIPPER_QUAT
+        self._reset_controller()
+        for _ in range(10):
+            self.simulation.step(self._finger_q(), K_MAX, K_MAX, PHYSICS_STEPS)
+        self.initial_grip = d.site_xpos[self._grip_site].copy()
+        self.table_height = float(d.site_xpos[self._object_site][2])
+        self._initial_state = self._get_state()
+
+    def _get_state(self) -> np.ndarray:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, state, spec)
+        return state
+
+    def _reset_controller(self) -> None:
+        self.controller.reset()
+        self.stiffness_command.reset()
+        self.simulation.reset_force_filter(0.0)
+        self.simulation.reset_stats()
+
+    def _finger_q(self) -> np.ndarray:
+        return self.data.qpos[self._finger_qpos].copy()
+
+    # ------------------------------------------------------------------------------- Gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        rng = self.np_random
+        mujoco.mj_setState(self.model, self.data, self._initial_state,
+                           mujoco.mjtState.mjSTATE_INTEGRATION)
+        grip_xy = self.initial_grip[:2]
+        object_xy = grip_xy.copy()
+        while np.linalg.norm(object_xy - grip_xy) < OBJECT_MIN_DISTANCE:
+            object_xy = grip_xy + rng.uniform(-GOAL_RANGE, GOAL_RANGE, size=2)
+        self.data.qpos[self._object_qpos:self._object_qpos + 2] = object_xy
+        self.goal = np.concatenate([grip_xy + rng.uniform(-GOAL_RANGE, GOAL_RANGE, size=2),
+                                    [self.table_height + rng.uniform(0.0, GOAL_HEIGHT)]])
+        self.model.site_pos[self._target_site] = self.goal - self.data.xpos[
+            self.model.site_bodyid[self._target_site]]
+        mujoco.mj_forward(self.model, self.data)
+        self._reset_controller()
+        self.controller.set_setpoint(self._finger_q(), K_MAX, K_MAX)
+        self._previous_finger = (0.0, K_MAX, K_MAX)
+        self._has_reset = True
+        return self._observe(rng.uniform(-1.0, 1.0, size=3), control_failure=False)
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if not self._has_reset:
+            raise RuntimeError("call reset() before step()")
+        a = checked_action(action, self.action_space.shape[0], self.control)
+        u = self.np_random.uniform(size=5)  # [control failure, noise x, y, z, kick], fixed count
+        if self.stiffness:
+            k, k_lim = self.stiffness_command.apply(float(a[4]), float(a[5]))
+        else:
+            k, k_lim = K_MAX, K_MAX
+        failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
+        if failed:   # the finger part repeats; the arm motion and the stiffness integrators go on
+            g, k, k_lim = self._previous_finger
+        else:
+            g = float(a[3])
+            self._previous_finger = (g, k, k_lim)
+        self._move_arm(a[:3])
+        x_d = np.clip(self._finger_q() + g, -1.0, 1.0)
+        self.simulation.step(x_d, k, k_lim, PHYSICS_STEPS)
+        obs, info = self._observe(2.0 * u[1:4] - 1.0, control_failure=failed)
+        if self.uncertainties.velocity_perturbation and info["object_grip_distance"] < KICK_DISTANCE:
+            # takes effect in the next step, like the authors' kick applied while observing
+            self.data.qvel[self._object_dof + KICK_AXES[self.kick_axis]] += KICK_SPEED * (2.0 * u[4] - 1.0)
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"],
+                                           {"force_est": info["force_est"]}))
+        return obs, reward, False, False, info
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
+                       info: Mapping[str, Any] | Any) -> np.ndarray | float:
+        """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 2), N) or a
+        sequence of per-step info dicts (Stable-Baselines3's HerReplayBuffer: it needs
+        ``copy_info_dict=True``). With ``goal_includes_force`` the info is not read."""
+        if self.goal_includes_force:
+            reward = authors_block_reward(achieved_goal, desired_goal, self.distance_threshold)
+        else:
+            (force,) = reward_info_arrays(info, {"force_est": (2,)}, np.shape(desired_goal)[:-1])
+            reward = block_reward(achieved_goal, desired_goal, force, self.distance_threshold,
+                                  self.force_weight)
+        return float(reward) if np.ndim(reward) == 0 else reward
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            height, width = self._render_size
+            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+            self._camera = mujoco.MjvCamera()
+            self._camera.lookat[:] = (1.3, 0.75, 0.55)
+            self._camera.distance, self._camera.azimuth, self._camera.elevation = 1.0, 150.0, -20.0
+        self._renderer.update_scene(self.data, camera=self._camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ---------------------------------------------------------------------------- internals
+    def _move_arm(self, delta: np.ndarray) -> None:
+        """The mocap target re-centred on the gripper, moved by 0.05 m per unit action, pointing
+        down (Fetch's mocap control)."""
+        d = self.data
+        d.mocap_pos[self._mocap] = d.xpos[self._gripper_body] + MOCAP_STEP * delta
+        quat = d.xquat[self._gripper_body] + np.array([1.0, 0.0, 1.0, 0.0])
+        d.mocap_quat[self._mocap] = quat / np.linalg.norm(quat)
+
+    def _observe(self, noise: np.ndarray, control_failure: bool
+                 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        d = self.data
+        grip = d.site_xpos[self._grip_site].copy()
+        object_true = d.xpos[self.model.site_bodyid[self._object_site]].copy()
+        observed = object_true + (POSITION_NOISE * noise if self.uncertainties.observation_noise else 0.0)
+        force = np.asarray(self.controller.force_estimate, dtype=np.float64).copy()   # [F_l, F_r] N
+        k, k_lim = float(self.controller.k), float(self.controller.k_lim)
+        parts = [grip, observed - grip, self._finger_q(), self.goal - observed, force / FORCE_SCALE]
+        if self.stiffness:
+            parts.append([k / self.k_max, k_lim / self.k_max])
+        achieved, desired = observed, self.goal.copy()
+        if self.goal_includes_force:
+            achieved = np.concatenate([observed, force / FORCE_SCALE])
+            desired = np.concatenate([desired, [0.0, 0.0]])
+        obs = {"observation": np.concatenate(parts), "achieved_goal": achieved, "desired_goal": desired}
+        squeeze = -float(force.sum())
+        force_true = float(self.simulation.force_true)
+        info = {
+            "is_success": bool(np.linalg.norm(observed - self.goal) < self.distance_threshold),
+            "is_safe": bool(squeeze < self.fragility_threshold),
+            "force_est": force,
+            "squeeze_force_est": squeeze,
+            "force_true": force_true,
+            "force_true_peak": max(float(self.simulation.force_true_peak), force_true),
+            "object_grip_distance": float(np.linalg.norm(observed - grip)),
+            "object_position": object_true,
+            "k": k, "k_lim": k_lim, "k_max": self.k_max,
+            "control_failure": bool(control_failure),
+        }
+        return obs, info
