@@ -2,85 +2,75 @@
 // numpy in, numpy out; shapes are checked and reported as ValueError.
 #include <chrono>
 #include <cmath>
-#include <sstream>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "arrays.hpp"
 #include "scape/action_law.hpp"
 #include "scape/finger_kinematics.hpp"
 #include "scape/stiffness_controller.hpp"
+#include "scape/stiffness_limits.hpp"
 
 namespace py = pybind11;
 
 namespace scape::bindings {
 namespace {
 
-using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
-
-std::string shape_of(const py::array& a) {
-  std::ostringstream out;
-  out << "(";
-  for (py::ssize_t i = 0; i < a.ndim(); ++i) out << (i ? ", " : "") << a.shape(i);
-  if (a.ndim() == 1) out << ",";
-  out << ")";
-  return out.str();
-}
-
-template <int N>
-Eigen::Matrix<double, N, 1> to_vec(const py::handle& obj, const char* name) {
-  Array a = Array::ensure(obj);
-  if (!a) {
-    PyErr_Clear();
-    throw py::value_error(std::string(name) + " must be an array of numbers with shape (" +
-                          std::to_string(N) + ",)");
-  }
-  if (a.ndim() != 1 || a.shape(0) != N)
-    throw py::value_error(std::string(name) + " must have shape (" + std::to_string(N) + ",), got " +
-                          shape_of(a));
-  Eigen::Matrix<double, N, 1> v;
-  for (int i = 0; i < N; ++i) v[i] = a.at(i);
-  return v;
-}
-
-template <int N>
-py::array_t<double> from_vec(const Eigen::Matrix<double, N, 1>& v) {
-  py::array_t<double> out(N);
-  auto m = out.mutable_unchecked<1>();
-  for (int i = 0; i < N; ++i) m(i) = v[i];
-  return out;
-}
-
-py::array_t<double> from_mat2_pair(const std::array<Mat2, kFingers>& m) {
-  py::array_t<double> out({kFingers, 2, 2});
+// Per-block matrices as one array (blocks, s, s) when all blocks have the size s, else (n, n).
+py::array_t<double> from_blocks(const std::vector<DofMat>& blocks) {
+  const py::ssize_t count = static_cast<py::ssize_t>(blocks.size());
+  const py::ssize_t s = count ? blocks[0].rows() : 0;
+  py::array_t<double> out({count, s, s});
   auto o = out.mutable_unchecked<3>();
-  for (int f = 0; f < kFingers; ++f)
-    for (int i = 0; i < 2; ++i)
-      for (int j = 0; j < 2; ++j) o(f, i, j) = m[f](i, j);
+  for (py::ssize_t b = 0; b < count; ++b)
+    for (py::ssize_t i = 0; i < s; ++i)
+      for (py::ssize_t j = 0; j < s; ++j) o(b, i, j) = blocks[b](i, j);
   return out;
 }
 
-std::array<Mat2, kFingers> to_mat2_pair(const py::handle& obj, const char* name) {
-  Array a = Array::ensure(obj);
-  if (!a) {
-    PyErr_Clear();
-    throw py::value_error(std::string(name) + " must be an array of numbers with shape (2, 2, 2)");
-  }
-  if (a.ndim() != 3 || a.shape(0) != 2 || a.shape(1) != 2 || a.shape(2) != 2)
-    throw py::value_error(std::string(name) + " must have shape (2, 2, 2), got " + shape_of(a));
-  std::array<Mat2, kFingers> m;
-  for (int f = 0; f < kFingers; ++f)
-    for (int i = 0; i < 2; ++i)
-      for (int j = 0; j < 2; ++j) m[f](i, j) = a.at(f, i, j);
+std::string blocks_shape(const std::vector<DofMat>& blocks) {
+  const auto s = std::to_string(blocks.empty() ? 0 : blocks[0].rows());
+  return "(" + std::to_string(blocks.size()) + ", " + s + ", " + s + ")";
+}
+
+// Replaces the blocks by an array of the same shape (blocks, s, s).
+std::vector<DofMat> to_blocks(const py::handle& obj, const char* name, const std::vector<DofMat>& like) {
+  const std::string want = blocks_shape(like);
+  Array a = numeric(obj, name, want);
+  const py::ssize_t s = like.empty() ? 0 : like[0].rows();
+  if (a.ndim() != 3 || a.shape(0) != static_cast<py::ssize_t>(like.size()) || a.shape(1) != s || a.shape(2) != s)
+    throw py::value_error(std::string(name) + " must have shape " + want + ", got " + shape_of(a));
+  std::vector<DofMat> m(like.size(), DofMat::Zero(s, s));
+  for (std::size_t b = 0; b < like.size(); ++b)
+    for (py::ssize_t i = 0; i < s; ++i)
+      for (py::ssize_t j = 0; j < s; ++j) m[b](i, j) = a.at(b, i, j);
   return m;
 }
 
-#define SCAPE_VEC4_FIELD(cls, field, doc)                                                          \
+std::vector<DofMat> jacobian_blocks(const StiffnessController& c) {
+  std::vector<DofMat> blocks;
+  for (int b = 0; b < c.layout().blocks(); ++b) blocks.push_back(c.task_jacobian(b));
+  return blocks;
+}
+
+bool uniform_blocks(const TaskLayout& layout) {
+  for (const int s : layout.block_sizes)
+    if (s != layout.block_sizes[0]) return false;
+  return true;
+}
+
+#define SCAPE_DOF_FIELD(cls, field, doc)                                                           \
   cls.def_property(                                                                                \
-      #field, [](const ControllerConfig& c) { return from_vec<4>(c.field); },                      \
-      [](ControllerConfig& c, const py::object& v) { c.field = to_vec<4>(v, #field); }, doc)
+      #field, [](const ControllerConfig& c) { return from_vec(c.field); },                         \
+      [](ControllerConfig& c, const py::object& v) {                                               \
+        c.field = to_dof(v, #field, static_cast<int>(c.field.size()));                             \
+      },                                                                                           \
+      doc)
 
 void bind_config(py::module_& m) {
   py::class_<ControllerConfig> cls(m, "ControllerConfig", R"doc(
@@ -93,18 +83,19 @@ _core.nufingers_config(urdf_path). Validated when a StiffnessController is built
   cls.def_readwrite("tip_frames", &ControllerConfig::tip_frames, "Fingertip frame names [left, right].");
   cls.def_readwrite("joint_names", &ControllerConfig::joint_names, "URDF joint names [L1, L2, R1, R2].");
   cls.def_property(
-      "routing", [](const ControllerConfig& c) { return from_mat2_pair(c.routing); },
-      [](ControllerConfig& c, const py::object& v) { c.routing = to_mat2_pair(v, "routing"); },
-      "Tendon routing R per finger, shape (2, 2, 2) [finger, tendon, joint]: a_f = R_f q_f (m/rad).");
-  SCAPE_VEC4_FIELD(cls, series_stiffness, "Series (tendon) stiffness K_a per actuator, shape (4,) (N/m).");
-  SCAPE_VEC4_FIELD(cls, joint_lower, "Lower joint limits, shape (4,) (rad).");
-  SCAPE_VEC4_FIELD(cls, joint_upper, "Upper joint limits, shape (4,) (rad).");
-  SCAPE_VEC4_FIELD(cls, actuator_lower, "Lower actuator (tendon) limits, shape (4,) (m).");
-  SCAPE_VEC4_FIELD(cls, actuator_upper, "Upper actuator (tendon) limits, shape (4,) (m).");
-  SCAPE_VEC4_FIELD(cls, task_damping,
+      "routing", [](const ControllerConfig& c) { return from_blocks(c.routing); },
+      [](ControllerConfig& c, const py::object& v) { c.routing = to_blocks(v, "routing", c.routing); },
+      "Routing R per task-map block, shape (blocks, s, s) [block, actuator, joint]: a_b = R_b q_b. "
+      "NuFingers: (2, 2, 2) tendon routing in m/rad; joint space: identity (n, 1, 1).");
+  SCAPE_DOF_FIELD(cls, series_stiffness, "Series (tendon) stiffness K_a per actuator, shape (4,) (N/m).");
+  SCAPE_DOF_FIELD(cls, joint_lower, "Lower joint limits, shape (4,) (rad).");
+  SCAPE_DOF_FIELD(cls, joint_upper, "Upper joint limits, shape (4,) (rad).");
+  SCAPE_DOF_FIELD(cls, actuator_lower, "Lower actuator (tendon) limits, shape (4,) (m).");
+  SCAPE_DOF_FIELD(cls, actuator_upper, "Upper actuator (tendon) limits, shape (4,) (m).");
+  SCAPE_DOF_FIELD(cls, task_damping,
                    "Task damping D, shape (4,) (N s/m radial, N m s/rad tangential); default 0 (off).");
   cls.def_property(
-      "object_centre", [](const ControllerConfig& c) { return from_vec<2>(c.object_centre); },
+      "object_centre", [](const ControllerConfig& c) { return from_vec(c.object_centre); },
       [](ControllerConfig& c, const py::object& v) { c.object_centre = to_vec<2>(v, "object_centre"); },
       "Object centre in the world xy-plane, shape (2,) (m).");
   cls.def_property(
@@ -126,6 +117,39 @@ _core.nufingers_config(urdf_path). Validated when a StiffnessController is built
       },
       "Unit grasp axis u per finger (world xy, from the object centre towards the finger), shape (2, 2).");
   cls.def_readwrite("k_max", &ControllerConfig::k_max, "Stiffness unit; k = k_max is the passive stiffness.");
+  cls.def_readwrite("k_lim_min", &ControllerConfig::k_lim_min,
+                    "Floor of k_lim, in (0, k_max]; None = k_max / 25.");
+  cls.def_readwrite("grasp", &ControllerConfig::grasp,
+                    "Joint-space map: grasp-direction entries (scaled by k/k_max), list of bool; empty = all.");
+  cls.def_property_readonly(
+      "task_map",
+      [](const ControllerConfig& c) {
+        return std::string(c.task_map == TaskMapKind::kPolarFingertips ? "polar_fingertips" : "joint_identity");
+      },
+      "The task map: 'polar_fingertips' (NuFingers) or 'joint_identity' (x = q).");
+  cls.def_property_readonly("size", &ControllerConfig::size, "Task size n.");
+  cls.def_static(
+      "joint_space",
+      [](const py::object& series_stiffness, const py::object& joint_lower, const py::object& joint_upper,
+         const py::object& actuator_lower, const py::object& actuator_upper, double k_max,
+         std::optional<double> k_lim_min, double dt, double force_filter_tau, const py::object& grasp) {
+        const DofVec ka = to_dof(series_stiffness, "series_stiffness");
+        const int n = static_cast<int>(ka.size());
+        std::vector<bool> mask;
+        if (!grasp.is_none()) mask = grasp.cast<std::vector<bool>>();
+        if (!mask.empty() && static_cast<int>(mask.size()) != n)
+          throw py::value_error("grasp must have " + std::to_string(n) + " entries");
+        return joint_space_config(ka, to_dof(joint_lower, "joint_lower", n), to_dof(joint_upper, "joint_upper", n),
+                                  to_dof(actuator_lower, "actuator_lower", n),
+                                  to_dof(actuator_upper, "actuator_upper", n), k_max, k_lim_min, dt,
+                                  force_filter_tau, mask);
+      },
+      py::arg("series_stiffness"), py::arg("joint_lower"), py::arg("joint_upper"), py::arg("actuator_lower"),
+      py::arg("actuator_upper"), py::arg("k_max"), py::arg("k_lim_min") = py::none(), py::arg("dt") = 0.002,
+      py::arg("force_filter_tau") = 0.05, py::arg("grasp") = py::none(),
+      "A joint-space config: identity task map and routing (x = q), n = len(series_stiffness) <= 8 joints, "
+      "each driven by a position servo of stiffness K_a (N/m or N m/rad). grasp: which entries k/k_max "
+      "scales (default all). k_lim_min: floor of k_lim (default k_max / 25).");
   cls.def_readwrite("dt", &ControllerConfig::dt, "Control period (s).");
   cls.def_readwrite("force_filter_tau", &ControllerConfig::force_filter_tau,
                     "Force-estimate low-pass time constant (s); 0 disables the filter.");
@@ -194,7 +218,7 @@ update() then returns the last good command until reset().)doc")
       .def(
           "set_setpoint",
           [](StiffnessController& c, const py::object& x_d, double k, double k_lim) {
-            const Vec4 target = to_vec<4>(x_d, "x_d");
+            const DofVec target = to_dof(x_d, "x_d", c.size());
             const bool was_faulted = c.faulted();
             const bool ok = c.set_setpoint(target, k, k_lim);
             if (!ok && !was_faulted) {
@@ -210,38 +234,41 @@ update() then returns the last good command until reset().)doc")
       .def(
           "update",
           [](StiffnessController& c, const py::object& q, const py::object& a) {
-            Vec4 cmd;
-            c.update(to_vec<4>(q, "q"), to_vec<4>(a, "actuator_pos"), cmd);
-            return from_vec<4>(cmd);
+            DofVec cmd;
+            c.update(to_dof(q, "q", c.size()), to_dof(a, "actuator_pos", c.size()), cmd);
+            return from_vec(cmd);
           },
           py::arg("q"), py::arg("actuator_pos"),
           "One control cycle: q (4,) rad, measured actuator positions (4,) m -> actuator command (4,) m. "
           "When faulted it returns the last good command (check .faulted).")
-      .def_property_readonly("task_position", [](const StiffnessController& c) { return from_vec<4>(c.task_position()); },
+      .def_property_readonly("task_position", [](const StiffnessController& c) { return from_vec(c.task_position()); },
                              "x = [l_L, theta_L, l_R, theta_R] (m, rad), shape (4,).")
-      .def_property_readonly("force_estimate", [](const StiffnessController& c) { return from_vec<4>(c.force_estimate()); },
+      .def_property_readonly("force_estimate", [](const StiffnessController& c) { return from_vec(c.force_estimate()); },
                              "Filtered series-elastic force estimate [F_l_L, F_t_L, F_l_R, F_t_R], shape (4,): "
                              "radial N (+ away from the object), tangential N m (torque about the object centre).")
-      .def_property_readonly("force_estimate_raw", [](const StiffnessController& c) { return from_vec<4>(c.force_estimate_raw()); },
+      .def_property_readonly("force_estimate_raw", [](const StiffnessController& c) { return from_vec(c.force_estimate_raw()); },
                              "Unfiltered force estimate, shape (4,), same units.")
-      .def_property_readonly("task_stiffness", [](const StiffnessController& c) { return from_vec<4>(c.task_stiffness()); },
+      .def_property_readonly("task_stiffness", [](const StiffnessController& c) { return from_vec(c.task_stiffness()); },
                              "Commanded diagonal task stiffness, shape (4,) (N/m, N m/rad); radial scaled by k/k_max.")
       .def_property_readonly("passive_task_stiffness",
-                             [](const StiffnessController& c) { return from_vec<4>(c.passive_task_stiffness()); },
+                             [](const StiffnessController& c) { return from_vec(c.passive_task_stiffness()); },
                              "Diagonal of the passive task stiffness J^-T R^T K_a R J^-1, shape (4,).")
-      .def_property_readonly("desired_force", [](const StiffnessController& c) { return from_vec<4>(c.desired_force()); },
+      .def_property_readonly("desired_force", [](const StiffnessController& c) { return from_vec(c.desired_force()); },
                              "F_d = K (x_d - x) - D xdot, shape (4,) (N, N m).")
-      .def_property_readonly("joint_torque", [](const StiffnessController& c) { return from_vec<4>(c.joint_torque()); },
+      .def_property_readonly("joint_torque", [](const StiffnessController& c) { return from_vec(c.joint_torque()); },
                              "tau = J^T F_d after the joint-limit rule, shape (4,) (N m).")
-      .def_property_readonly("actuator_command", [](const StiffnessController& c) { return from_vec<4>(c.actuator_command()); },
+      .def_property_readonly("actuator_command", [](const StiffnessController& c) { return from_vec(c.actuator_command()); },
                              "Last good actuator command, shape (4,) (m).")
-      .def_property_readonly("setpoint", [](const StiffnessController& c) { return from_vec<4>(c.setpoint()); },
+      .def_property_readonly("setpoint", [](const StiffnessController& c) { return from_vec(c.setpoint()); },
                              "Current x_d, shape (4,) (m, rad).")
       .def_property_readonly("task_jacobian",
                              [](const StiffnessController& c) {
-                               return from_mat2_pair({c.task_jacobian(0), c.task_jacobian(1)});
+                               if (uniform_blocks(c.layout())) return from_blocks(jacobian_blocks(c));
+                               return from_blocks({c.task_jacobian()});  // (1, n, n)
                              },
-                             "Task Jacobians d x_f / d q_f, shape (2, 2, 2) [finger, (l, theta), joint] (m/rad, 1).")
+                             "Task Jacobian blocks d x_b / d q_b, shape (blocks, s, s) [block, task entry, joint]; NuFingers "
+                             "(2, 2, 2) [finger, (l, theta), joint] (m/rad, 1).")
+      .def_property_readonly("size", &StiffnessController::size, "Task size n (joints = actuators = task entries).")
       .def_property_readonly("k", &StiffnessController::k)
       .def_property_readonly("k_lim", &StiffnessController::k_lim)
       .def_property_readonly("k_max", &StiffnessController::k_max)
@@ -259,9 +286,9 @@ update() then returns the last good command until reset().)doc")
       "time_controller_update",
       [](StiffnessController& c, const py::object& q, const py::object& a, long n_cycles) {
         if (n_cycles < 1) throw py::value_error("n_cycles must be >= 1");
-        const Vec4 qv = to_vec<4>(q, "q");
-        const Vec4 av = to_vec<4>(a, "actuator_pos");
-        Vec4 cmd = Vec4::Zero();
+        const DofVec qv = to_dof(q, "q", c.size());
+        const DofVec av = to_dof(a, "actuator_pos", c.size());
+        DofVec cmd = DofVec::Zero(c.size());
         double sink = 0.0;
         std::chrono::steady_clock::duration elapsed{};
         {
@@ -278,6 +305,42 @@ update() then returns the last good command until reset().)doc")
       },
       py::arg("controller"), py::arg("q"), py::arg("actuator_pos"), py::arg("n_cycles") = 100000,
       "Run controller.update(q, actuator_pos) n_cycles times inside C++; returns seconds per update.");
+}
+
+py::tuple stiffness_tuple(const Stiffness& s) { return py::make_tuple(s.k, s.k_lim); }
+
+void bind_stiffness_rules(py::module_& m) {
+  py::class_<StiffnessLimits>(m, "StiffnessLimits", R"doc(
+The stiffness clamp every task shares: k_lim to [k_lim_min, k_max], then k to [0, k_lim].
+k_lim_min defaults to k_max / 25.)doc")
+      .def(py::init<double, std::optional<double>>(), py::arg("k_max") = 1.0, py::arg("k_lim_min") = py::none())
+      .def("clamp", [](const StiffnessLimits& l, double k, double k_lim) { return stiffness_tuple(l.clamp(k, k_lim)); },
+           py::arg("k"), py::arg("k_lim"), "Returns the clamped (k, k_lim).")
+      .def_property_readonly("k_max", &StiffnessLimits::k_max)
+      .def_property_readonly("k_lim_min", &StiffnessLimits::k_lim_min);
+
+  py::class_<StiffnessCommand>(m, "StiffnessCommand", R"doc(
+Incremental stiffness command: per action (a_k, a_klim), each clipped to [-1, 1],
+k_lim += 0.2 k_max a_klim (clamped to [k_lim_min, k_max]), then k += 0.2 k_max a_k (clamped to [0, k_lim]).
+Starts (and resets) at k = k_lim = k_max.)doc")
+      .def(py::init([](double k_max, std::optional<double> k_lim_min) {
+             return StiffnessCommand(StiffnessLimits(k_max, k_lim_min));
+           }),
+           py::arg("k_max") = 1.0, py::arg("k_lim_min") = py::none())
+      .def("reset", &StiffnessCommand::reset, "k = k_lim = k_max.")
+      .def(
+          "apply",
+          [](StiffnessCommand& c, double a_k, double a_klim) {
+            if (!c.apply(a_k, a_klim)) throw py::value_error("StiffnessCommand.apply: a_k and a_klim must be finite");
+            return stiffness_tuple(c.stiffness());
+          },
+          py::arg("a_k"), py::arg("a_klim"), "Apply one action; returns the new (k, k_lim).")
+      .def_property_readonly("k", &StiffnessCommand::k)
+      .def_property_readonly("k_lim", &StiffnessCommand::k_lim)
+      .def_property_readonly("k_max", [](const StiffnessCommand& c) { return c.limits().k_max(); })
+      .def_property_readonly("k_lim_min", [](const StiffnessCommand& c) { return c.limits().k_lim_min(); })
+      .def_property_readonly("rate", [](const StiffnessCommand&) { return StiffnessCommand::kRate; },
+                             "Change per unit action, in units of k_max (0.2).");
 }
 
 void bind_action_law(py::module_& m) {
@@ -300,7 +363,7 @@ NuFingers incremental action rule: action (2,) [a_l, a_theta] or (4,) [a_l, a_th
             double k = 0.0, k_lim = 0.0;
             if (!law.apply(a.data(), static_cast<int>(a.shape(0)), x_d, k, k_lim))
               throw py::value_error("action must be finite, got " + std::string(py::str(action)));
-            return py::make_tuple(from_vec<4>(x_d), k, k_lim);
+            return py::make_tuple(from_vec(x_d), k, k_lim);
           },
           py::arg("action"), "Apply one action; returns (x_d (4,) [m, rad, m, rad], k, k_lim).")
       .def_property_readonly("L", &ActionLaw::L, "Accumulated grasp length L (m), in [-0.16, 0.16].")
@@ -309,7 +372,7 @@ NuFingers incremental action rule: action (2,) [a_l, a_theta] or (4,) [a_l, a_th
       .def_property_readonly("k_lim", &ActionLaw::k_lim)
       .def_property_readonly("k_max", &ActionLaw::k_max)
       .def_property_readonly("k_lim_min", &ActionLaw::k_lim_min)
-      .def_property_readonly("setpoint", [](const ActionLaw& law) { return from_vec<4>(law.setpoint()); },
+      .def_property_readonly("setpoint", [](const ActionLaw& law) { return from_vec(law.setpoint()); },
                              "x_d = [L/2, Theta, L/2, Theta], shape (4,).");
 }
 
@@ -319,6 +382,7 @@ void bind_controller(py::module_& m) {
   bind_config(m);
   bind_kinematics(m);
   bind_stiffness_controller(m);
+  bind_stiffness_rules(m);
   bind_action_law(m);
 }
 

@@ -6,17 +6,22 @@
 #include <stdexcept>
 
 namespace scape {
+namespace {
 
-ActionLaw::ActionLaw(double k_max) : k_max_(k_max) {
+StiffnessLimits action_limits(double k_max) {
   if (!std::isfinite(k_max) || !(k_max > 0.0))
     throw std::invalid_argument("ActionLaw: k_max must be finite and > 0");
-  reset();
+  return StiffnessLimits(k_max);
 }
+
+}  // namespace
+
+ActionLaw::ActionLaw(double k_max) : stiffness_(action_limits(k_max)) { reset(); }
 
 void ActionLaw::reset() noexcept {
   L_ = kInitialL;
   theta_ = 0.0;
-  k_ = k_lim_ = k_max_;
+  stiffness_.reset();
 }
 
 bool ActionLaw::apply(const double* action, int n, Vec4& x_d, double& k, double& k_lim) noexcept {
@@ -31,14 +36,13 @@ bool ActionLaw::apply(const double* action, int n, Vec4& x_d, double& k, double&
   L_ = std::clamp(L_ + dl, -kLimitL, kLimitL);
   theta_ = std::clamp(theta_ + dtheta, -kLimitTheta, kLimitTheta);
   if (n == 4) {
-    k_lim_ = std::clamp(k_lim_ + kStiffnessRate * k_max_ * a[3], k_lim_min(), k_max_);
-    k_ = std::clamp(k_ + kStiffnessRate * k_max_ * a[2], 0.0, k_lim_);
+    stiffness_.apply(a[2], a[3]);
   } else {
-    k_ = k_lim_ = k_max_;
+    stiffness_.reset();  // k = k_lim = k_max
   }
   x_d = setpoint();
-  k = k_;
-  k_lim = k_lim_;
+  k = stiffness_.k();
+  k_lim = stiffness_.k_lim();
   return true;
 }
 

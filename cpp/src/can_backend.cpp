@@ -245,6 +245,8 @@ void CanBackend::poll(int64_t cycle) noexcept {
 
 bool CanBackend::read(JointSample& sample) noexcept {
   if (state_ != BackendState::kRunning) return false;
+  sample.q.resize(kJoints);
+  sample.actuator_pos.resize(kJoints);
   for (int i = 0; i < kJoints; ++i) {
     sample.q[i] = joints_.q[i];
     actuator_pos_[i] = tendon_from_motor(i, motors_[i].position);
@@ -254,8 +256,8 @@ bool CanBackend::read(JointSample& sample) noexcept {
   return true;
 }
 
-bool CanBackend::write(const Vec4& actuator_cmd) noexcept {
-  if (state_ != BackendState::kRunning) return false;
+bool CanBackend::write(const DofVec& actuator_cmd) noexcept {
+  if (state_ != BackendState::kRunning || actuator_cmd.size() != kJoints) return false;
   CanFrame f;
   bool ok = true;
   const int64_t now = frame_clock_ns();

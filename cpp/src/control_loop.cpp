@@ -3,7 +3,7 @@
 namespace scape {
 
 ControlCycle::ControlCycle(ControlBackend& backend, StiffnessController& controller) noexcept
-    : backend_(backend), controller_(controller) {}
+    : backend_(backend), controller_(controller), command_(DofVec::Zero(controller.size())) {}
 
 bool ControlCycle::run() noexcept {
   ++stats_.cycles;

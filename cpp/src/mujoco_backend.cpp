@@ -15,26 +15,28 @@ namespace {
 }  // namespace
 
 MujocoBackend::MujocoBackend(const mjModel* model, mjData* data, const MujocoBackendConfig& config)
-    : model_(model), data_(data), config_(config) {
+    : model_(model), data_(data), config_(config), size_(static_cast<int>(config.joint_ids.size())) {
   if (model_ == nullptr || data_ == nullptr) bad("model and data must not be null");
-  for (int i = 0; i < kJoints; ++i) {
+  if (size_ < 1 || size_ > kMaxDof) bad("joint_ids must have 1 to " + std::to_string(kMaxDof) + " entries");
+  if (static_cast<int>(config_.actuator_ids.size()) != size_) bad("actuator_ids must have one id per joint");
+  if (static_cast<int>(config_.actuator_scale.size()) != size_) bad("actuator_scale must have one per actuator");
+  for (int i = 0; i < size_; ++i) {
+    const std::string index = "[" + std::to_string(i) + "]";
     const int j = config_.joint_ids[i];
-    if (j < 0 || j >= model_->njnt) bad("joint_ids[" + std::to_string(i) + "] is not a joint of the model");
+    if (j < 0 || j >= model_->njnt) bad("joint_ids" + index + " is not a joint of the model");
     if (model_->jnt_type[j] != mjJNT_HINGE && model_->jnt_type[j] != mjJNT_SLIDE)
-      bad("joint_ids[" + std::to_string(i) + "] is not a hinge or slide joint");
+      bad("joint_ids" + index + " is not a hinge or slide joint");
     qpos_adr_[i] = model_->jnt_qposadr[j];
     const int a = config_.actuator_ids[i];
-    if (a < 0 || a >= model_->nu) bad("actuator_ids[" + std::to_string(i) + "] is not an actuator of the model");
-    if (model_->actuator_ctrllimited[a]) {
-      ctrl_lo_[i] = model_->actuator_ctrlrange[2 * a];
-      ctrl_hi_[i] = model_->actuator_ctrlrange[2 * a + 1];
-    } else {
-      ctrl_lo_[i] = -std::numeric_limits<double>::infinity();
-      ctrl_hi_[i] = std::numeric_limits<double>::infinity();
-    }
+    if (a < 0 || a >= model_->nu) bad("actuator_ids" + index + " is not an actuator of the model");
+    actuator_id_[i] = a;
+    if (!(config_.actuator_scale[i] > 0.0) || !std::isfinite(config_.actuator_scale[i]))
+      bad("actuator_scale" + index + " must be finite and > 0");
+    scale_[i] = config_.actuator_scale[i];
+    const bool limited = model_->actuator_ctrllimited[a];
+    ctrl_lo_[i] = limited ? model_->actuator_ctrlrange[2 * a] : -std::numeric_limits<double>::infinity();
+    ctrl_hi_[i] = limited ? model_->actuator_ctrlrange[2 * a + 1] : std::numeric_limits<double>::infinity();
   }
-  if (!(config_.motor_pulley_radius > 0.0) || !std::isfinite(config_.motor_pulley_radius))
-    bad("motor_pulley_radius must be finite and > 0");
   if (config_.physics_steps_per_cycle < 1) bad("physics_steps_per_cycle must be >= 1");
   if (config_.force_sensor_id >= 0) {
     if (config_.force_sensor_id >= model_->nsensor) bad("force_sensor_id is not a sensor of the model");
@@ -45,21 +47,21 @@ MujocoBackend::MujocoBackend(const mjModel* model, mjData* data, const MujocoBac
 }
 
 bool MujocoBackend::read(JointSample& sample) noexcept {
-  const double rm = config_.motor_pulley_radius;
-  for (int i = 0; i < kJoints; ++i) {
+  sample.q.resize(size_);
+  sample.actuator_pos.resize(size_);
+  for (int i = 0; i < size_; ++i) {
     sample.q[i] = data_->qpos[qpos_adr_[i]];
-    const double ctrl = data_->ctrl[config_.actuator_ids[i]];
-    sample.actuator_pos[i] = std::clamp(ctrl, ctrl_lo_[i], ctrl_hi_[i]) * rm;
+    const double ctrl = data_->ctrl[actuator_id_[i]];
+    sample.actuator_pos[i] = std::clamp(ctrl, ctrl_lo_[i], ctrl_hi_[i]) * scale_[i];
   }
   sample.time = data_->time;
   return sample.q.allFinite() && sample.actuator_pos.allFinite();
 }
 
-bool MujocoBackend::write(const Vec4& actuator_cmd) noexcept {
-  if (!actuator_cmd.allFinite()) return false;
-  const double rm = config_.motor_pulley_radius;
-  for (int i = 0; i < kJoints; ++i)
-    data_->ctrl[config_.actuator_ids[i]] = std::clamp(actuator_cmd[i] / rm, ctrl_lo_[i], ctrl_hi_[i]);
+bool MujocoBackend::write(const DofVec& actuator_cmd) noexcept {
+  if (actuator_cmd.size() != size_ || !actuator_cmd.allFinite()) return false;
+  for (int i = 0; i < size_; ++i)
+    data_->ctrl[actuator_id_[i]] = std::clamp(actuator_cmd[i] / scale_[i], ctrl_lo_[i], ctrl_hi_[i]);
   return true;
 }
 

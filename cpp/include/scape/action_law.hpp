@@ -1,8 +1,9 @@
 // The paper's incremental action rule for NuFingers (SCAPE_SPEC B.3.3 steps 1-3): a policy action in
 // [-1, 1]^n (n = 2: [a_l, a_theta]; n = 4: [a_l, a_theta, a_k, a_klim]) moves clipped accumulators
-// (L, Theta) and the stiffness pair (k, k_lim); the result is the controller set-point.
+// (L, Theta) and the stiffness pair (k, k_lim) (StiffnessCommand); the result is the controller set-point.
 #pragma once
 
+#include "scape/stiffness_limits.hpp"
 #include "scape/types.hpp"
 
 namespace scape {
@@ -16,7 +17,7 @@ class ActionLaw {
   static constexpr double kStepTheta = 0.05235987755982988;  // |dtheta| <= pi/60 rad per action
   static constexpr double kScaleL = 50.0;             // dl = a_l / 50
   static constexpr double kScaleTheta = 20.0;         // dtheta = a_theta / 20
-  static constexpr double kStiffnessRate = 0.2;       // dk = 0.2 k_max a (per action)
+  static constexpr double kStiffnessRate = StiffnessCommand::kRate;  // dk = 0.2 k_max a (per action)
 
   // Throws std::invalid_argument unless k_max is finite and > 0.
   explicit ActionLaw(double k_max = 1.0);
@@ -32,14 +33,14 @@ class ActionLaw {
   Vec4 setpoint() const noexcept;
   double L() const noexcept { return L_; }
   double theta() const noexcept { return theta_; }
-  double k() const noexcept { return k_; }
-  double k_lim() const noexcept { return k_lim_; }
-  double k_max() const noexcept { return k_max_; }
-  double k_lim_min() const noexcept { return k_max_ / 25.0; }
+  double k() const noexcept { return stiffness_.k(); }
+  double k_lim() const noexcept { return stiffness_.k_lim(); }
+  double k_max() const noexcept { return stiffness_.limits().k_max(); }
+  double k_lim_min() const noexcept { return stiffness_.limits().k_lim_min(); }
 
  private:
-  double k_max_;
-  double L_ = kInitialL, theta_ = 0.0, k_ = 1.0, k_lim_ = 1.0;
+  StiffnessCommand stiffness_;  // the (k, k_lim) rule shared with every task
+  double L_ = kInitialL, theta_ = 0.0;
 };
 
 }  // namespace scape

@@ -1,6 +1,6 @@
 // The boundary between the control loop and a robot: a backend reads joint samples and writes
 // actuator commands. Two implementations: MujocoBackend (simulation, mujoco_backend.hpp) and the CAN
-// backend (hardware). Units and orders as in types.hpp.
+// backend (hardware). Sizes, units and orders are the task's (types.hpp); NuFingers: 4 joints.
 #pragma once
 
 #include "scape/types.hpp"
@@ -9,8 +9,8 @@ namespace scape {
 
 // One measurement of the robot, taken at the start of a control cycle.
 struct JointSample {
-  Vec4 q = Vec4::Zero();             // joint angles [L1, L2, R1, R2] (rad)
-  Vec4 actuator_pos = Vec4::Zero();  // actuator (tendon) positions [T1_L, T2_L, T1_R, T2_R] (m)
+  DofVec q = Vec4::Zero();             // joint positions, size n (NuFingers [L1, L2, R1, R2], rad)
+  DofVec actuator_pos = Vec4::Zero();  // actuator positions, size n (NuFingers tendons, m)
   double time = 0.0;                 // backend clock (s)
 };
 
@@ -21,8 +21,9 @@ class ControlBackend {
   virtual ~ControlBackend() = default;
   // Fills sample; returns false when no valid sample is available (the loop then holds its command).
   virtual bool read(JointSample& sample) noexcept = 0;
-  // Sends actuator targets (tendon displacement, m); returns false when they could not be applied.
-  virtual bool write(const Vec4& actuator_cmd) noexcept = 0;
+  // Sends actuator targets (size n; NuFingers tendon displacement, m); returns false when they could
+  // not be applied (e.g. a wrong size).
+  virtual bool write(const DofVec& actuator_cmd) noexcept = 0;
 };
 
 // A backend whose time the loop advances itself (simulation): after each cycle the loop calls

@@ -33,12 +33,12 @@ class ControlCycle {
   bool run() noexcept;
 
   const JointSample& sample() const noexcept { return sample_; }   // last sample read
-  const Vec4& command() const noexcept { return command_; }        // last command written (m)
+  const DofVec& command() const noexcept { return command_; }      // last command written
   const CycleStats& stats() const noexcept { return stats_; }
   CycleStats& mutable_stats() noexcept { return stats_; }
   void reset_stats() noexcept { stats_ = CycleStats{}; }
   // Sets the command held when no sample could be read before the first good cycle.
-  void set_held_command(const Vec4& command) noexcept { command_ = command; }
+  void set_held_command(const DofVec& command) noexcept { command_ = command; }
 
   ControlBackend& backend() noexcept { return backend_; }
   StiffnessController& controller() noexcept { return controller_; }
@@ -47,7 +47,7 @@ class ControlCycle {
   ControlBackend& backend_;
   StiffnessController& controller_;
   JointSample sample_;
-  Vec4 command_ = Vec4::Zero();
+  DofVec command_;  // sized by the controller
   CycleStats stats_;
 };
 

@@ -1,17 +1,19 @@
-// MuJoCo backend of the control loop: reads the finger joints and the actuator (motor) positions
-// from mjData, writes the actuator targets to mjData::ctrl and steps the physics itself (mj_step).
+// MuJoCo backend of the control loop: reads the task's joints and the actuator positions from mjData,
+// writes the actuator targets to mjData::ctrl and steps the physics itself (mj_step).
 //
 // The model and data are owned by the caller (in Python: mujoco.MjModel / MjData, passed through
 // their _address), so rendering and inspection see the very state the loop steps.
 //
-// NuFingers models its series elasticity as a position actuator on each tendon: ctrl is the motor
-// angle (rad), the actuator's gear is 1/Rm and its kp the series stiffness times Rm^2. The motor is
-// an ideal position source, so the measured actuator position of a cycle is the commanded motor
-// angle in effect (clamped to ctrlrange) times Rm.
+// Each actuator is a MuJoCo position actuator whose ctrl is scaled: actuator position (controller
+// units, m or rad) = ctrl * actuator_scale. NuFingers models its series elasticity as a position
+// actuator on each tendon: ctrl is the motor angle (rad) and the scale the motor pulley radius Rm (m).
+// A direct servo (gripper slide, wrist hinge) has scale 1: ctrl is the servo target itself. The servo
+// is an ideal position source, so the measured actuator position of a cycle is the commanded ctrl in
+// effect (clamped to ctrlrange) times the scale.
 #pragma once
 
 #include <array>
-#include <cstdint>
+#include <vector>
 
 #include <mujoco/mujoco.h>
 
@@ -21,10 +23,10 @@
 namespace scape {
 
 struct MujocoBackendConfig {
-  std::array<int, kJoints> joint_ids{-1, -1, -1, -1};        // mjModel joint ids, order [L1, L2, R1, R2]
-  std::array<int, kJoints> actuator_ids{-1, -1, -1, -1};     // mjModel actuator ids, [T1_L .. T2_R]
-  double motor_pulley_radius = 0.0285;   // Rm (m): ctrl (motor rad) = actuator command (m) / Rm
-  int physics_steps_per_cycle = 1;       // mj_step calls per control cycle
+  std::vector<int> joint_ids;          // mjModel joint ids (hinge or slide), in the task's joint order
+  std::vector<int> actuator_ids;       // mjModel actuator ids, in the task's actuator order (same count)
+  std::vector<double> actuator_scale;  // per actuator: actuator position per ctrl unit (> 0)
+  int physics_steps_per_cycle = 1;     // mj_step calls per control cycle
   // Ground truth for evaluation: a sensor (e.g. the object's touch sensor) low-pass filtered at
   // every physics step with time constant force_filter_tau (s). -1 = none.
   int force_sensor_id = -1;
@@ -33,12 +35,15 @@ struct MujocoBackendConfig {
 
 class MujocoBackend : public SteppedBackend {
  public:
-  // Checks the ids against the model; throws std::invalid_argument naming the bad field.
+  // Checks the ids, counts (1..kMaxDof) and scales against the model; throws std::invalid_argument
+  // naming the bad field.
   MujocoBackend(const mjModel* model, mjData* data, const MujocoBackendConfig& config);
 
+  int size() const noexcept { return size_; }
   bool read(JointSample& sample) noexcept override;
-  // ctrl = clamp(cmd / Rm, ctrlrange). Returns false (ctrl unchanged) on a non-finite command.
-  bool write(const Vec4& actuator_cmd) noexcept override;
+  // ctrl = clamp(cmd / scale, ctrlrange). Returns false (ctrl unchanged) on a non-finite command or a
+  // wrong size.
+  bool write(const DofVec& actuator_cmd) noexcept override;
   // physics_steps_per_cycle x (mj_step, then the ground-truth filter). Returns false when the
   // physics diverged (MuJoCo's bad-acceleration warning fired, or the state is not finite).
   bool advance() noexcept override;
@@ -63,8 +68,9 @@ class MujocoBackend : public SteppedBackend {
   const mjModel* model_;
   mjData* data_;
   MujocoBackendConfig config_;
-  std::array<int, kJoints> qpos_adr_{};
-  std::array<double, kJoints> ctrl_lo_{}, ctrl_hi_{};
+  int size_ = 0;
+  std::array<int, kMaxDof> qpos_adr_{}, actuator_id_{};
+  std::array<double, kMaxDof> scale_{}, ctrl_lo_{}, ctrl_hi_{};
   int sensor_adr_ = -1;
   double sensor_alpha_ = 1.0;
   double sensor_filtered_ = 0.0;

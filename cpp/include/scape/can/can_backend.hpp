@@ -87,7 +87,8 @@ class CanBackend : public ControlBackend {
   // Drains the bus and runs the per-cycle checks; call once per cycle before read()/write().
   void poll(int64_t cycle) noexcept;
   bool read(JointSample& sample) noexcept override;
-  bool write(const Vec4& actuator_cmd) noexcept override;
+  // actuator_cmd: tendon displacements (4,) in m; any other size is refused.
+  bool write(const DofVec& actuator_cmd) noexcept override;
   // Orderly stop: exit motor mode on every motor.
   void shutdown() noexcept;
   // Fault: exit motor mode on every motor now and for exit_repeats - 1 more cycles (see poll()).
