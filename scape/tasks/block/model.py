@@ -103,5 +103,11 @@ def block_spec() -> mujoco.MjSpec:
 
 
 def build_block_model() -> mujoco.MjModel:
-    """The compiled Block model."""
-    return block_spec().compile()
+    """The compiled Block model. The mocap weld holds the gripper at the mocap pose itself (zero
+    relative pose; the compiler would keep the offset between their initial poses)."""
+    model = block_spec().compile()
+    for i in range(model.neq):
+        if model.eq_type[i] == mujoco.mjtEq.mjEQ_WELD:
+            model.eq_data[i, :7] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)  # anchor, relpos, quat w
+            model.eq_data[i, 7:10] = 0.0
+    return model

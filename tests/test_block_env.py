@@ -1,0 +1,236 @@
+"""scape/Block-v0: the modified Fetch model, the env contract, uncertainties, demos and the reward."""
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import scape  # noqa: F401  (registers the environments)
+from scape.demos import augment_to_stiffness, load_demos
+from scape.tasks.block import model as block_model
+from scape.tasks.block.demos import record_demos
+from scape.tasks.block.env import ENV_ID, K_MAX, block_reward
+from scape.tasks.reward_info import MissingRewardInfo
+
+OFF = {"observation_noise": False, "velocity_perturbation": False, "control_failure": False}
+
+
+def make(**kwargs):
+    return gym.make(ENV_ID, **kwargs)
+
+
+def test_the_paper_modifications_are_applied_to_the_package_model():
+    m = block_model.build_block_model()
+    for name in block_model.FINGER_ACTUATORS:
+        actuator = m.actuator(name)
+        assert actuator.gainprm[0] == 250.0 and actuator.biasprm[1] == -250.0
+        np.testing.assert_array_equal(actuator.ctrlrange, [-1.0, 1.0])
+    for name in block_model.FINGER_JOINTS:
+        assert m.joint(name).armature[0] == 1.0 and m.joint(name).damping[0] == 20.0
+    for name in block_model.FINGER_BODIES:
+        assert m.body(name).mass[0] == pytest.approx(0.4)
+    assert m.body(block_model.OBJECT_BODY).mass[0] == pytest.approx(2.0)
+    pairs = {frozenset((m.geom(int(a)).name, m.geom(int(b)).name)): int(c)
+             for a, b, c in zip(m.pair_geom1, m.pair_geom2, m.pair_dim)}
+    assert pairs == {frozenset(("object0", g)): 6 for g in block_model.FINGER_GEOMS}
+
+
+@pytest.mark.parametrize("control", ["stiffness", "position"])
+def test_check_env_passes(control):
+    env = make(control=control)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("control,n_obs,n_act", [("stiffness", 15, 6), ("position", 13, 4)])
+def test_spaces_labels_and_episode_length(control, n_obs, n_act):
+    env = make(control=control)
+    obs, _ = env.reset(seed=0)
+    assert obs["observation"].shape == (n_obs,) and env.action_space.shape == (n_act,)
+    assert len(env.unwrapped.observation_labels) == n_obs
+    assert obs["achieved_goal"].shape == obs["desired_goal"].shape == (3,)
+    for t in range(50):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        assert not terminated and truncated == (t == 49)
+
+
+def test_goals_in_the_air_and_the_object_away_from_the_gripper():
+    env = make(uncertainties=False).unwrapped
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        assert env.goal[2] > env.table_height
+        offset = obs["observation"][3:5]
+        assert np.linalg.norm(offset) >= 0.1 - 1e-9 and np.all(np.abs(offset) <= 0.15 + 1e-9)
+
+
+def test_same_seed_same_episode():
+    def run(seed):
+        env = make()
+        env.action_space.seed(1)
+        obs, _ = env.reset(seed=seed)
+        out = [obs["observation"]]
+        for _ in range(10):
+            out.append(env.step(env.action_space.sample())[0]["observation"])
+        return np.array(out)
+    np.testing.assert_array_equal(run(3), run(3))
+    assert not np.array_equal(run(3), run(4))
+
+
+def test_stiffness_is_limited_by_the_cxx_rules():
+    env = make(control="stiffness", uncertainties=False)
+    env.reset(seed=0)
+    k_seen = []
+    for a_k, a_lim in [(1, 1)] * 3 + [(1, -1)] * 8 + [(-1, 1)] * 8:
+        _, _, _, _, info = env.step(np.array([0, 0, 0, -1, a_k, a_lim], np.float32))
+        assert 0.0 <= info["k"] <= info["k_lim"] + 1e-12 <= K_MAX + 1e-12
+        assert info["k_lim"] >= K_MAX / 25 - 1e-12
+        k_seen.append(info["k"])
+    assert min(k_seen) == 0.0 and max(k_seen) == K_MAX
+
+
+def test_a_soft_grasp_squeezes_k_per_finger():
+    """Closing fully (g = -1) on the block is a force command of k per finger: 2 k_max = 500 N in
+    position control (the block breaks), 2 x 100 N after lowering k to 0.4 k_max (safe)."""
+    from scape.tasks.block.demos import BlockDemoScript
+
+    def final_squeeze(lower_k_steps: int) -> float:
+        env = make(control="stiffness", uncertainties=False)
+        obs, info = env.reset(seed=0)
+        act = BlockDemoScript().start()
+        for t in range(50):
+            a_k = -1.0 if t < lower_k_steps else 0.0
+            obs, _, _, _, info = env.step(np.append(act(obs, info), [a_k, 0.0]))
+        assert info["is_success"] and info["is_safe"] == (lower_k_steps > 0)
+        return -float(info["force_est"].sum())
+    assert final_squeeze(0) == pytest.approx(2 * K_MAX, rel=0.01)
+    assert final_squeeze(3) == pytest.approx(2 * 0.4 * K_MAX, rel=0.01)
+
+
+def test_control_failure_repeats_the_finger_command_and_keeps_moving_the_arm():
+    env = make(control="position", uncertainties=dict(OFF, control_failure=True)).unwrapped
+    env.reset(seed=5)
+    failures, applied = 0, 0.0
+    for t in range(200):
+        g = 0.01 if t % 2 else -0.01
+        q_before = env.data.qpos[env._finger_qpos].copy()
+        mocap_before = env.data.mocap_pos.copy()
+        _, _, _, _, info = env.step(np.array([0.2, 0, 0, g], np.float32))
+        failures += info["control_failure"]
+        applied = applied if info["control_failure"] else float(np.float32(g))
+        np.testing.assert_allclose(env.controller.setpoint, q_before + applied, atol=1e-12)
+        assert not np.allclose(env.data.mocap_pos, mocap_before)  # the arm always moves
+    assert 8 <= failures <= 35   # p = 0.1 over 200 steps
+
+
+def test_observation_noise_enters_the_observation_and_the_achieved_goal():
+    env = make(uncertainties=dict(OFF, observation_noise=True)).unwrapped
+    obs, info = env.reset(seed=0)
+    errors = []
+    for _ in range(30):
+        obs, _, _, _, info = env.step(np.zeros(6, np.float32))
+        errors.append(obs["achieved_goal"] - info["object_position"])
+    errors = np.array(errors)
+    assert np.all(np.abs(errors) <= 0.01 + 1e-12) and np.abs(errors).max() > 0.005
+
+
+def test_velocity_kick_only_near_the_gripper():
+    env = make(uncertainties=dict(OFF, velocity_perturbation=True)).unwrapped
+    env.reset(seed=0)  # the object starts >= 10 cm from the gripper: never kicked there
+    before = env.data.qvel[env._object_dof:env._object_dof + 3].copy()
+    for _ in range(3):
+        env.step(np.zeros(6, np.float32))
+    assert np.abs(env.data.qvel[env._object_dof:env._object_dof + 3] - before).max() < 0.05
+
+
+def test_compute_reward_is_vectorised_and_matches_step():
+    env = make(uncertainties=False)
+    obs, _ = env.reset(seed=1)
+    ags, gs, forces, rewards = [], [], [], []
+    for _ in range(8):
+        obs, reward, _, _, info = env.step(env.action_space.sample())
+        ags.append(obs["achieved_goal"]); gs.append(obs["desired_goal"])
+        forces.append(info["force_est"]); rewards.append(reward)
+    batch = env.unwrapped.compute_reward(np.array(ags), np.array(gs), {"force_est": np.array(forces)})
+    np.testing.assert_allclose(batch, rewards, rtol=1e-12)
+    np.testing.assert_allclose(
+        batch, block_reward(np.array(ags), np.array(gs), np.array(forces), 0.05, 2e-3))
+    listed = env.unwrapped.compute_reward(np.array(ags), np.array(gs),
+                                          np.array([{"force_est": f} for f in forces]))
+    np.testing.assert_allclose(listed, rewards, rtol=1e-12)
+
+
+def test_empty_info_is_refused_with_the_setting_to_change():
+    """Stable-Baselines3's HerReplayBuffer passes empty info dicts by default."""
+    env = make()
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(MissingRewardInfo, match="copy_info_dict=True"):
+        env.unwrapped.compute_reward(obs["achieved_goal"][None], obs["desired_goal"][None],
+                                     np.array([{}]))
+
+
+def test_goal_with_force_option_follows_the_authors_layout():
+    env = make(goal_includes_force=True, uncertainties=False)
+    obs, _ = env.reset(seed=0)
+    assert obs["achieved_goal"].shape == (5,) and np.all(obs["desired_goal"][3:] == 0)
+    obs, reward, _, _, _ = env.step(env.action_space.sample())
+    assert reward == env.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})
+
+
+def test_bad_arguments_and_actions_raise_one_line_errors():
+    with pytest.raises(ValueError, match="kick_axis"):
+        make(kick_axis="z")
+    with pytest.raises(ValueError, match="fragility_threshold"):
+        make(fragility_threshold=-1)
+    env = make()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        env.step(np.array([0, 0, 0, np.nan, 0, 0]))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(4))
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return record_demos(n=3, seed=0)
+
+
+def test_scripted_demos_succeed_and_break_the_block(demos):
+    assert len(demos) == 3 and demos.actions.shape == (3, 50, 4) and demos.obs.shape == (3, 51, 13)
+    assert demos.info["is_success"][:, -1].all()
+    assert not demos.info["is_safe"].all()        # closing fully at k_max squeezes > 300 N
+    assert demos.info["force_est"].shape == (3, 50, 2)
+
+
+def test_augmented_demos_replay_to_the_same_states(demos):
+    aug = augment_to_stiffness(demos)
+    for i in range(len(aug)):
+        env = make(control="stiffness", uncertainties=False)
+        obs, _ = env.reset(seed=int(aug.episode_seed[i]))
+        states = [obs["observation"]]
+        for a in aug.actions[i]:
+            states.append(env.step(a)[0]["observation"])
+        np.testing.assert_array_equal(np.array(states), aug.obs[i])
+
+
+def test_demos_cli(tmp_path, capsys):
+    from scape.cli.demos import main
+
+    out = tmp_path / "block.npz"
+    assert main(["--env", "block", "--n", "1", "--out", str(out)]) == 0
+    assert load_demos(out).metadata["env_id"] == ENV_ID
+    for bad in ("0", "-3", "x"):
+        with pytest.raises(SystemExit) as exit_info:
+            main(["--env", "block", "--n", bad, "--out", str(out)])
+        assert exit_info.value.code == 2
+    assert "--n: must be a whole number >= 1" in capsys.readouterr().err
+
+
+def test_env_throughput_stays_near_physics():
+    """Not a timing test: one env step runs exactly 20 physics steps."""
+    env = make().unwrapped
+    env.reset(seed=0)
+    before = env.data.time
+    env.step(np.zeros(6, np.float32))
+    assert env.data.time - before == pytest.approx(20 * env.model.opt.timestep)
+    assert isinstance(env.model, mujoco.MjModel)
