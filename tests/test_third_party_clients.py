@@ -1,0 +1,47 @@
+"""A real client of the envs: Stable-Baselines3's DDPG with its HerReplayBuffer, on every task.
+
+SCAPE's safety penalty reads the per-step force estimate from ``info`` (HER never relabels it).
+SB3's buffer passes empty info dicts unless ``copy_info_dict=True``; the env then says so in one
+line instead of reading no force as zero force.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import scape  # noqa: F401
+from scape.tasks import get_task
+
+sb3 = pytest.importorskip("stable_baselines3")
+TASK_NAMES = ["nufingers", "block"]
+
+
+def _model(env, **buffer_kwargs):
+    from stable_baselines3 import DDPG, HerReplayBuffer
+
+    return DDPG("MultiInputPolicy", env, learning_starts=100, batch_size=32, buffer_size=10_000,
+                replay_buffer_class=HerReplayBuffer,
+                replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future",
+                                          **buffer_kwargs),
+                policy_kwargs=dict(net_arch=[32, 32]), seed=0, device="cpu", verbose=0)
+
+
+@pytest.mark.parametrize("name", TASK_NAMES)
+@pytest.mark.parametrize("control", ["stiffness", "position"])
+def test_sb3_her_trains_with_info_dicts_copied(name, control):
+    env = get_task(name).make(control)
+    model = _model(env, copy_info_dict=True)
+    model.learn(total_timesteps=200)
+    obs, _ = env.reset(seed=1)
+    action, _ = model.predict(obs, deterministic=True)
+    assert env.action_space.contains(action.astype(np.float32))
+
+
+@pytest.mark.parametrize("name", TASK_NAMES)
+def test_sb3_her_defaults_get_one_clear_message(name):
+    from scape.tasks.reward_info import MissingRewardInfo
+
+    env = get_task(name).make("stiffness")
+    model = _model(env)
+    with pytest.raises(MissingRewardInfo, match=r"replay_buffer_kwargs=dict\(copy_info_dict=True\)"):
+        model.learn(total_timesteps=200)
