@@ -11,8 +11,12 @@ JOBS   ?= $(shell nproc 2>/dev/null || echo 2)
 CPP_TEST_BUILD := build/cpp-tests
 
 # Debian packages: GoogleTest for the C++ tests; qemu, a stock kernel (it ships vcan) and busybox
-# to boot the small VM in which the HIL tests get a SocketCAN bus where the host kernel has none.
-APT_PACKAGES := cmake g++ libgtest-dev qemu-system-x86 linux-image-amd64 busybox-static
+# to boot the small VM in which the HIL tests get a SocketCAN bus where the host kernel has none;
+# headless rendering (scape/rendering.py picks the backend): EGL through Mesa (libegl1, its Mesa
+# vendor libegl-mesa0, the software/hardware drivers libgl1-mesa-dri, and libopengl0 + libgl1, the
+# GL libraries PyOpenGL loads), else OSMesa (libosmesa6).
+APT_PACKAGES := cmake g++ libgtest-dev qemu-system-x86 linux-image-amd64 busybox-static \
+  libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libgl1 libosmesa6
 
 .PHONY: demo test cpp-test pytest bench system-deps build clean
 

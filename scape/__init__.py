@@ -1,11 +1,17 @@
 """SCAPE: learning stiffness control from augmented position-control experiences.
 
 Importing the package checks that the C++ extension was built against the running mujoco and
-registers the Gymnasium environments (``scape/NuFingers-v0``).
+registers the Gymnasium environments (``scape/NuFingers-v0``). Before it imports mujoco it picks
+the OpenGL backend for headless rendering (``scape.rendering``: ``MUJOCO_GL`` if set, else EGL,
+else OSMesa).
 """
 from __future__ import annotations
 
-import mujoco as _mujoco  # loads libmujoco before the extension that links it
+from scape.rendering import choose_gl_backend as _choose_gl_backend
+
+_choose_gl_backend()  # MUJOCO_GL (EGL, else OSMesa) before mujoco reads it at import
+
+import mujoco as _mujoco  # noqa: E402 - loads libmujoco before the extension that links it
 
 try:
     from scape import _core

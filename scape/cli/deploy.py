@@ -71,16 +71,16 @@ class ScriptedPolicy:
 
 
 class TorchPolicy:
+    """An exported policy (``policy.pt``), loaded by ``scape.learner.export.load_policy`` (the loader
+    scape-eval uses too: every bad file is a PolicyLoadError, a ValueError with a one-line message)."""
+
     def __init__(self, path: Path):
         import torch
 
+        from scape.learner.export import load_policy as load_exported
+
         self.torch = torch
-        self.module = torch.jit.load(str(path), map_location="cpu")
-        self.module.eval()
-        try:
-            self.metadata = json.loads(str(self.module.metadata_json))
-        except (AttributeError, RuntimeError, ValueError) as error:
-            raise ValueError(f"{path}: no readable metadata_json attribute ({error})") from None
+        self.module, self.metadata = load_exported(path)
 
     def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         t = self.torch
@@ -93,10 +93,7 @@ class TorchPolicy:
 def load_policy(spec: str):
     if spec.startswith("scripted:"):
         return ScriptedPolicy(spec.split(":", 1)[1])
-    path = Path(spec)
-    if not path.is_file():
-        raise ValueError(f"policy {spec}: no such file")
-    policy = TorchPolicy(path)
+    policy = TorchPolicy(Path(spec))
     meta = policy.metadata
     env_id = meta.get("env_id") or meta.get("env")
     if env_id not in (ENV_ID, "nufingers", "NuFingers-v0"):

@@ -1,15 +1,18 @@
 """``scape-eval``: evaluate an exported policy (``policy.pt``) on its environment.
 
     scape-eval --policy RUN/policy.pt --env nufingers --episodes 100 [--seed 0]
+               [--video FILE.gif [--video-episodes N]]
 
-Prints the task, safety and overall success rates with Wilson 95 % intervals. Task and overall
+Prints the task, safety and overall success rates with Wilson 95 % intervals. ``--video`` records the
+first N episodes (default 1) from ``env.render()`` into one GIF, at the env's ``render_fps``; any
+registered env made with ``render_mode="rgb_array"`` works (``scape.video``). Task and overall
 success are per episode; safety success is the fraction of safe steps (its interval treats steps as
 independent, so it is narrower than the truth).
 """
 from __future__ import annotations
 
 import argparse
-import json
+import inspect
 import sys
 from pathlib import Path
 
@@ -18,32 +21,54 @@ class EvalError(Exception):
     pass
 
 
-def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0) -> dict:
+def _takes_render_mode(make) -> bool:
+    try:
+        params = inspect.signature(make).parameters.values()
+    except (TypeError, ValueError):
+        return True
+    return any(p.kind is p.VAR_KEYWORD or p.name == "render_mode" for p in params)
+
+
+def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0, video: str | None = None,
+             video_episodes: int = 1) -> dict:
+    """Success rates of the policy over ``episodes`` episodes; with ``video`` the first
+    ``video_episodes`` of them are rendered into that file (``result["video"]``: path, frames)."""
     import numpy as np
     import torch
 
+    from scape.learner.export import PolicyLoadError, load_policy
     from scape.learner.presets import ENVS
     from scape.learner.rollout import run_episode, wilson_interval
     from scape.learner.trainer import _episode_length
+    from scape.video import FrameRecorder, VideoError, render_fps, write_video
 
     if env_name not in ENVS:
         raise EvalError(f"unknown env '{env_name}'; choose one of: {', '.join(sorted(ENVS))}")
     path = Path(policy_path)
-    if not path.is_file():
-        raise EvalError(f"policy {path} not found (train one with scape-train)")
     try:
-        policy = torch.jit.load(str(path), map_location="cpu")
-        meta = json.loads(policy.metadata_json)
-    except Exception:  # noqa: BLE001 - not a TorchScript policy of ours
-        raise EvalError(f"{path} is not a SCAPE policy (expected the policy.pt that scape-train "
-                        "writes)") from None
+        policy, meta = load_policy(path)
+    except PolicyLoadError as error:
+        raise EvalError(str(error)) from None
     spec = ENVS[env_name]
     if meta.get("env") != spec.name or meta.get("env_id") != spec.gym_id:
         raise EvalError(f"{path} is a policy for env '{meta.get('env')}', not '{env_name}'")
+    env_kwargs = {}
+    if video is not None:
+        if not _takes_render_mode(spec.make):
+            raise EvalError(f"env '{env_name}' cannot be made with render_mode (its EnvSpec.make takes no "
+                            "**env_kwargs), so no video")
+        env_kwargs["render_mode"] = "rgb_array"
     try:
-        env = spec.make(meta.get("control", "stiffness"), True)
+        env = spec.make(meta.get("control", "stiffness"), True, **env_kwargs)
     except (ImportError, ModuleNotFoundError) as error:
         raise EvalError(f"env '{env_name}' is not available ({error})") from None
+    recorder = None
+    if video is not None:
+        try:
+            recorder = FrameRecorder(env)
+        except VideoError as error:
+            env.close()
+            raise EvalError(f"no video: {error}") from None
     obs_dim = env.observation_space["observation"].shape[-1]
     if obs_dim != meta.get("obs_dim") or env.action_space.shape[-1] != meta.get("action_dim"):
         raise EvalError(f"{path} expects obs/action dims {meta.get('obs_dim')}/"
@@ -54,8 +79,22 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0) -> d
         with torch.no_grad():
             return policy(torch.from_numpy(o), torch.from_numpy(g)).numpy()
 
-    rows = [run_episode(env, act, T, seed + i)[1] for i in range(episodes)]
-    env.close()
+    rows = []
+    video_info = None
+    try:
+        for i in range(episodes):
+            if recorder is not None:
+                recorder.recording = i < video_episodes
+            rows.append(run_episode(recorder or env, act, T, seed + i)[1])
+            if recorder is not None and i + 1 == min(video_episodes, episodes):
+                written = write_video(video, recorder.frames, render_fps(env))
+                video_info = {"path": str(written), "frames": len(recorder.frames),
+                              "episodes": min(video_episodes, episodes)}
+                recorder.frames = []
+    except VideoError as error:
+        raise EvalError(f"--video: {error}") from None
+    finally:
+        env.close()
     task = sum(r["task_success"] for r in rows)
     overall = sum(r["overall_success"] for r in rows)
     safe_steps = sum(r["safety_success"] for r in rows) * T
@@ -64,7 +103,7 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0) -> d
             "safety": (safe_steps / (episodes * T), wilson_interval(safe_steps, episodes * T)),
             "overall": (overall / episodes, wilson_interval(overall, episodes)),
             "mean_force_true": float(np.nanmean([r["mean_force_true"] for r in rows])),
-            "mean_k": float(np.nanmean([r["mean_k"] for r in rows]))}
+            "mean_k": float(np.nanmean([r["mean_k"] for r in rows])), "video": video_info}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,12 +113,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--video", default=None, metavar="FILE",
+                   help="record the first --video-episodes episodes from env.render() into FILE (.gif)")
+    p.add_argument("--video-episodes", type=int, default=1, metavar="N",
+                   help="episodes in the video (default 1; at most --episodes)")
     args = p.parse_args(argv)
     from scape.cli.train import passive_openmp
     passive_openmp()
     try:
         if args.episodes <= 0:
             raise EvalError("--episodes must be positive")
+        if args.video is not None:
+            from scape.video import VideoError, check_video_path
+            if args.video_episodes < 1:
+                raise EvalError(f"--video-episodes = {args.video_episodes} must be at least 1")
+            if args.video_episodes > args.episodes:
+                raise EvalError(f"--video-episodes = {args.video_episodes} is more than --episodes = "
+                                f"{args.episodes}")
+            try:
+                check_video_path(args.video)  # before any episode runs
+            except VideoError as error:
+                raise EvalError(f"--video: {error}") from None
         import torch
         torch.set_num_threads(args.threads)
         res = evaluate(args.policy, args.env, args.episodes, args.seed)
@@ -93,6 +147,9 @@ def main(argv: list[str] | None = None) -> int:
         rate, (lo, hi) = res[name]
         print(f"  {name:8s} success {rate:6.3f}   95% CI [{lo:.3f}, {hi:.3f}]")
     print(f"  mean ground-truth force {res['mean_force_true']:.4g}, mean k {res['mean_k']:.3g}")
+    if res["video"]:
+        v = res["video"]
+        print(f"  video {v['path']}: {v['episodes']} episode(s), {v['frames']} frames")
     return 0
 
 

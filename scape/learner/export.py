@@ -76,6 +76,31 @@ def export_policy(agent: DDPGBC, metadata: dict, path: str | os.PathLike) -> Non
     os.replace(tmp, path)
 
 
+class PolicyLoadError(ValueError):
+    """A policy file that cannot be used; the message is one line naming the file."""
+
+
 def load_policy(path: str | os.PathLike) -> tuple[torch.jit.ScriptModule, dict]:
-    module = torch.jit.load(str(path), map_location="cpu")
-    return module, json.loads(module.metadata_json)
+    """Load ``policy.pt``: (the TorchScript module on the CPU, its metadata dict).
+
+    The one loader of exported policies (``scape-eval``, ``scape-deploy``): a missing file, a file
+    that is not TorchScript, or one without a JSON ``metadata_json`` dict raises PolicyLoadError
+    with a one-line message, never torch's own traceback.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise PolicyLoadError(f"policy {path}: no such file (train one with scape-train)")
+    try:
+        module = torch.jit.load(str(path), map_location="cpu")
+    except Exception:  # noqa: BLE001 - torch raises RuntimeError, ValueError, pickle errors ...
+        raise PolicyLoadError(f"policy {path} is not a TorchScript file (expected the policy.pt that "
+                              "scape-train writes)") from None
+    try:
+        meta = json.loads(str(module.metadata_json))
+    except (AttributeError, RuntimeError, ValueError):
+        raise PolicyLoadError(f"policy {path} is TorchScript but not a SCAPE policy (no JSON metadata_json "
+                              "attribute; expected the policy.pt that scape-train writes)") from None
+    if not isinstance(meta, dict):
+        raise PolicyLoadError(f"policy {path}: metadata_json is {type(meta).__name__}, not a JSON object")
+    module.eval()
+    return module, meta

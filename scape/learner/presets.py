@@ -77,7 +77,9 @@ METHODS: dict[str, Method] = {
 class EnvSpec:
     """How the learner makes an environment and its demonstrations.
 
-    make(control, force_penalty) -> gymnasium env (TimeLimit-wrapped, goal-conditioned dict obs).
+    make(control, force_penalty, **env_kwargs) -> gymnasium env (TimeLimit-wrapped, goal-conditioned
+    dict obs); env_kwargs go to the env's constructor (``scape-eval --video`` passes
+    ``render_mode="rgb_array"``).
     make_demos(n, seed, path) writes n position-control demonstrations to ``path`` (.npz).
     """
     name: str
@@ -91,7 +93,7 @@ class EnvSpec:
 
 
 def _nufingers_maker(gym_id: str):
-    def make(control: str, force_penalty: bool = True):
+    def make(control: str, force_penalty: bool = True, **env_kwargs):
         import gymnasium
 
         from scape.envs import register_envs
@@ -100,7 +102,7 @@ def _nufingers_maker(gym_id: str):
         kwargs = {"control": control, "uncertainties": True}
         if not force_penalty:
             kwargs["force_weight"] = 0.0  # hybrid stage 1: no force term in the reward
-        return gymnasium.make(gym_id, **kwargs)
+        return gymnasium.make(gym_id, **{**kwargs, **env_kwargs})
     return make
 
 
