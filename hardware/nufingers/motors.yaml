@@ -11,6 +11,8 @@ bus:
     joints_id: 0x010        # SENSOR_JOINTS, every cycle
     object_id: 0x011        # SENSOR_OBJECT, every object_divider-th cycle
     object_divider: 5
+    rate_hz: 500            # joint frames (SENSOR_JOINTS) per second; the loop needs one per cycle,
+                            # so loop.rate_hz (and scape-deploy --rate) must not exceed it
 
 # Scaling ranges of the MIT fields per motor model (they must match the motor firmware).
 # reply: "extended" = 8-byte reply with temperature and error code (AK series); "basic" = 6 bytes.

@@ -192,7 +192,7 @@ class Emulator:
         self.config = config
         self.effects = effects or MotorEffects()
         self.faults = list(faults or [])
-        self.sensor_period = 1.0 / (sensor_rate_hz or config.loop.rate_hz)
+        self.sensor_period = 1.0 / (sensor_rate_hz or config.bus.sensor_rate_hz)
         self.physics_dt = physics_dt
         self.motors = [_Motor(m.can_id, m.model.ranges(), m.model.extended_reply) for m in config.motors]
         self._by_id = {m.can_id: i for i, m in enumerate(config.motors)}

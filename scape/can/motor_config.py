@@ -67,6 +67,7 @@ class BusConfig:
     joints_id: int
     object_id: int
     object_divider: int
+    sensor_rate_hz: float  # bus.sensor_board.rate_hz: joint frames per second the board sends
 
 
 @dataclass(frozen=True)
@@ -172,7 +173,11 @@ def parse_motor_config(data: Any, path: Path) -> MotorConfig:
         joints_id=r.integer(board, "joints_id", "bus.sensor_board", 0, 0x7FF),
         object_id=r.integer(board, "object_id", "bus.sensor_board", 0, 0x7FF),
         object_divider=r.integer(board, "object_divider", "bus.sensor_board", 1, 1000),
+        sensor_rate_hz=r.number(board, "rate_hz", "bus.sensor_board", positive=True),
     )
+    if bus.sensor_rate_hz > 2000:
+        raise r.fail("bus.sensor_board.rate_hz", f"= {bus.sensor_rate_hz} is above 2000 Hz, more than one bus "
+                     "can carry")
 
     loop_node = r.mapping(r.get(root, "loop", ""), "loop")
     loop = LoopConfig(
@@ -186,6 +191,9 @@ def parse_motor_config(data: Any, path: Path) -> MotorConfig:
     )
     if loop.rate_hz > 2000:
         raise r.fail("loop.rate_hz", f"= {loop.rate_hz} is above 2000 Hz, more than one bus can carry")
+    problem = loop_rate_problem(loop.rate_hz, bus.sensor_rate_hz)
+    if problem:
+        raise r.fail("loop.rate_hz", f"= {loop.rate_hz:g}: {problem}")
     if loop.safe_k > 1.0:
         raise r.fail("loop.safe_k", f"= {loop.safe_k} must be <= k_max = 1")
 
@@ -269,6 +277,20 @@ def parse_motor_config(data: Any, path: Path) -> MotorConfig:
             raise r.fail("loop.max_torque_feedforward", f"= {ffwd} exceeds motors[{i}]'s torque range")
 
     return MotorConfig(path=path, bus=bus, loop=loop, models=models, motors=tuple(motors))
+
+
+def loop_rate_problem(loop_rate_hz: float, sensor_rate_hz: float) -> str | None:
+    """Why the sensor board cannot feed a loop at ``loop_rate_hz``, or None.
+
+    The controller needs a new joint frame (SENSOR_JOINTS) every cycle: a loop faster than the board
+    runs on stale joint angles and, once the gap between frames reaches ``sensor_timeout_cycles``
+    (sooner where the board's frames are late), faults with ``sensor_timeout``.
+    """
+    if loop_rate_hz > sensor_rate_hz * (1.0 + 1e-9):
+        return (f"a loop at {loop_rate_hz:g} Hz is faster than the sensor board sends joint frames "
+                f"({sensor_rate_hz:g} Hz, bus.sensor_board.rate_hz); it needs one every cycle, so run "
+                f"at {sensor_rate_hz:g} Hz or less")
+    return None
 
 
 def load_motor_config(path: str | Path | None = None) -> MotorConfig:

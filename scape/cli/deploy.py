@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scape.envs.nufingers import ENV_ID
+from scape.envs.nufingers import ENV_ID, GOAL_MAX, GOAL_MIN, check_goal
 from scape.envs.nufingers_observation import observation_size
 
 POLICY_DT = 0.2  # s, the NuFingers environment's step (policy_dt)
@@ -138,9 +138,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="scape-deploy", description=__doc__.split("\n\n")[0])
     p.add_argument("--can", default="can0", help="SocketCAN interface (default can0)")
     p.add_argument("--policy", required=True, help="TorchScript policy file or scripted:NAME")
-    p.add_argument("--goal", type=float, default=0.6, help="object goal angle phi_goal (rad)")
+    p.add_argument("--goal", type=float, default=0.6,
+                   help=f"object goal angle phi_goal (rad), {GOAL_MIN:.3f} <= |goal| <= {GOAL_MAX:.3f} (the env's goals)")
     p.add_argument("--duration", type=float, default=15.0, help="run time (s), default one episode (15 s)")
-    p.add_argument("--rate", type=float, default=None, help="loop rate (Hz), default from motors.yaml")
+    p.add_argument("--rate", type=float, default=None,
+                   help="loop rate (Hz), default loop.rate_hz of the motor map; at most its sensor board's rate_hz")
     p.add_argument("--motors", default=None, help="motor map (default hardware/nufingers/motors.yaml)")
     p.add_argument("--log-bus", default=None, metavar="FILE", help="record the bus (candump format)")
     p.add_argument("--log-csv", default=None, metavar="FILE", help="record the run (CSV, one row per status poll)")
@@ -152,7 +154,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="pace the policy and --duration by this machine's clock (wall) or by the sensor "
                         "board's joint frames (sensor: the robot's time; for an emulated robot)")
     p.add_argument("--sensor-rate", type=float, default=None,
-                   help="joint frames per second of robot time (--policy-clock sensor; default: the loop rate)")
+                   help="joint frames per second of robot time (--policy-clock sensor; default: the sensor board's "
+                        "bus.sensor_board.rate_hz in the motor map)")
     p.add_argument("--success-threshold", type=float, default=math.pi / 16, help="|phi - goal| for success (rad)")
     return p
 
@@ -193,6 +196,29 @@ def bus_problem(interface: str) -> str | None:
     return None
 
 
+def loop_rate(args, config) -> float:
+    return config.loop.rate_hz if args.rate is None else args.rate
+
+
+def deploy_rate_problem(args, config) -> str | None:
+    """Why the loop rate (--rate, else the motor map's loop.rate_hz) cannot run on this robot, or None:
+    it must be positive and no faster than the sensor board sends joint frames."""
+    from scape.can.motor_config import loop_rate_problem
+
+    rate = loop_rate(args, config)
+    source = "--rate" if args.rate is not None else f"loop.rate_hz of {config.path.name}"
+    if not math.isfinite(rate) or rate <= 0:
+        return f"{source} = {rate:g} Hz must be a positive number"
+    if rate > 2000:
+        return f"{source} = {rate:g} Hz is above 2000 Hz, more than one bus can carry"
+    problem = loop_rate_problem(rate, config.bus.sensor_rate_hz)
+    if problem:
+        return f"{source} = {rate:g} Hz: {problem} (motor map {config.path.name})"
+    if args.sensor_rate is not None and (not math.isfinite(args.sensor_rate) or args.sensor_rate <= 0):
+        return f"--sensor-rate = {args.sensor_rate:g} must be a positive number"
+    return None
+
+
 def check_policy(policy, goal: float) -> None:
     """One call on a neutral observation: the policy must return 4 finite numbers."""
     action = np.asarray(policy(np.zeros(OBS_DIM), np.array([goal])), dtype=np.float64).reshape(-1)
@@ -204,7 +230,8 @@ def dry_run(args, config, policy) -> int:
     import can
 
     print(f"scape-deploy: motor map {config.path} ok: motors "
-          + ", ".join(f"{m.name}=0x{m.can_id:03x}" for m in config.motors))
+          + ", ".join(f"{m.name}=0x{m.can_id:03x}" for m in config.motors)
+          + f"; loop {loop_rate(args, config):g} Hz, sensor board {config.bus.sensor_rate_hz:g} Hz")
     try:
         check_policy(policy, args.goal)
     except (ValueError, RuntimeError) as error:
@@ -277,11 +304,21 @@ def main(argv: list[str] | None = None) -> int:
     from scape.robot import nufingers_controller_config
 
     try:
+        args.goal = check_goal(args.goal)
+    except ValueError as error:
+        print(f"scape-deploy: --goal: {error}", file=sys.stderr)
+        return 2
+    try:
         config = load_motor_config(args.motors)
         policy = load_policy(args.policy)
     except (MotorConfigError, ValueError) as error:
         print(f"scape-deploy: {error}", file=sys.stderr)
         return 2
+    if not args.sim:
+        problem = deploy_rate_problem(args, config)
+        if problem:
+            print(f"scape-deploy: {problem}", file=sys.stderr)
+            return 2
     if args.dry_run:
         return dry_run(args, config, policy)
     if args.sim:
@@ -291,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
     if problem:
         print(f"scape-deploy: bus {args.can} cannot be opened: {problem}", file=sys.stderr)
         return 2
-    rate = args.rate or config.loop.rate_hz
+    rate = loop_rate(args, config)
     try:
         loop = _core.HardwareLoop(args.can, backend_config(config, rate_hz=rate), nufingers_controller_config(1.0 / rate),
                                   rate_hz=rate, realtime=not args.no_realtime,
@@ -302,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
     clock = None
     if args.policy_clock == "sensor":
         try:
-            clock = SensorClock(args.can, config.bus.joints_id, args.sensor_rate or rate)
+            clock = SensorClock(args.can, config.bus.joints_id, args.sensor_rate or config.bus.sensor_rate_hz)
         except OSError as error:
             print(f"scape-deploy: sensor clock on {args.can}: {error}", file=sys.stderr)
             return 2

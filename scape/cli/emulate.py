@@ -23,7 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--can", required=True, help="SocketCAN interface, e.g. vcan0")
     p.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan)")
     p.add_argument("--motors", default=None, help="motor map (default hardware/nufingers/motors.yaml)")
-    p.add_argument("--sensor-rate", type=float, default=None, help="sensor frames per second (default: loop rate)")
+    p.add_argument("--sensor-rate", type=float, default=None, help="joint frames per second (default: the board's bus.sensor_board.rate_hz in the motor map)")
     p.add_argument("--latency", type=float, default=0.0, help="reply latency (s)")
     p.add_argument("--backlash", type=float, default=0.0, help="backlash between rotor and pulley (rad)")
     p.add_argument("--friction", type=float, default=0.0, help="Coulomb friction on the rotor (N m)")

@@ -56,6 +56,23 @@ CONTROL_FAILURE_PROBABILITY = 0.1  # the previous action is applied instead of t
 # Goal: phi_goal = +-(7 pi/32 + U(-pi/32, pi/32)), sign equiprobable.
 GOAL_CENTRE = 7.0 * math.pi / 32.0
 GOAL_SPREAD = math.pi / 32.0
+# The goals the env draws (and policies are trained on): GOAL_MIN <= |phi_goal| <= GOAL_MAX (rad).
+GOAL_MIN = GOAL_CENTRE - GOAL_SPREAD  # 3 pi/16 = 0.589
+GOAL_MAX = GOAL_CENTRE + GOAL_SPREAD  # pi/4 = 0.785
+
+
+def check_goal(goal: float) -> float:
+    """``goal`` as a float if it is a goal of this env (finite, GOAL_MIN <= |goal| <= GOAL_MAX, either
+    sign); else ValueError with a one-line message that gives the range."""
+    try:
+        value = float(goal)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (math.isfinite(value) and GOAL_MIN - 1e-12 <= abs(value) <= GOAL_MAX + 1e-12):
+        raise ValueError(f"goal {goal!r} rad is not a NuFingers goal: it must be finite with "
+                         f"{GOAL_MIN:.4f} <= |goal| <= {GOAL_MAX:.4f} rad (3pi/16 to pi/4, either sign: "
+                         "the goals the env draws and policies are trained on)")
+    return value
 
 
 @dataclass(frozen=True)

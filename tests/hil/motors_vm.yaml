@@ -1,4 +1,5 @@
-# motors.yaml with timeouts sized for the HIL VM (emulated CPU, several times slower); same motors.
+# motors.yaml with rates and timeouts sized for the HIL VM (emulated CPU, several times slower): the loop
+# and the emulated sensor board at 50 Hz; same motors.
 # NuFingers motor map: the four joint motors (MIT mode) and the sensor board on one CAN bus.
 # Loaded and validated by scape.can.motor_config.load_motor_config. Orders as everywhere:
 # motors/actuators [T1_L, T2_L, T1_R, T2_R]; joints [L1, L2, R1, R2].
@@ -12,6 +13,8 @@ bus:
     joints_id: 0x010        # SENSOR_JOINTS, every cycle
     object_id: 0x011        # SENSOR_OBJECT, every object_divider-th cycle
     object_divider: 5
+    rate_hz: 50             # joint frames (SENSOR_JOINTS) per second; the loop needs one per cycle,
+                            # so loop.rate_hz (and scape-deploy --rate) must not exceed it
 
 # Scaling ranges of the MIT fields per motor model (they must match the motor firmware).
 # reply: "extended" = 8-byte reply with temperature and error code (AK series); "basic" = 6 bytes.
@@ -26,7 +29,7 @@ models:
 
 # Timing and safety of the hardware loop.
 loop:
-  rate_hz: 500
+  rate_hz: 50
   reply_timeout_cycles: 20         # a motor silent this long trips a fault -> exit motor mode on all
   sensor_timeout_cycles: 20        # same for the sensor board's joint frame
   setpoint_timeout_s: 2.0          # no new set-point this long: stiffness -> safe_k, hold position
