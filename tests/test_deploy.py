@@ -100,3 +100,97 @@ def test_the_hardware_loop_runs_over_the_loopback_bus():
     assert loop.state == "stopped"
     s = loop.stats()
     assert s["cycles"] > 20 and s["tx_frames"] > 4 * 20
+
+
+def one_line_error(capsys) -> str:
+    """stderr of a refused run: exactly one line, no traceback."""
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.mark.parametrize("content", [b"not a policy\n", b""])
+def test_a_file_that_is_not_a_policy_is_refused_in_one_line(tmp_path, capsys, content):
+    path = tmp_path / "policy.txt"
+    path.write_bytes(content)
+    rc = main(["--can", "vcan0", "--dry-run", "--policy", str(path)])
+    assert rc == 2
+    line = one_line_error(capsys)
+    assert str(path) in line and "not a TorchScript file" in line, line
+
+
+def test_torchscript_without_metadata_is_refused_in_one_line(tmp_path, capsys):
+    torch = pytest.importorskip("torch")
+
+    class Bare(torch.nn.Module):
+        def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
+            return observation[:, :4] * 0.0 + desired_goal
+
+    path = tmp_path / "bare.pt"
+    torch.jit.save(torch.jit.script(Bare()), str(path))
+    rc = main(["--can", "vcan0", "--dry-run", "--policy", str(path)])
+    assert rc == 2
+    assert "not a SCAPE policy" in one_line_error(capsys)
+
+
+def test_scape_eval_and_scape_deploy_share_the_policy_loader(tmp_path, capsys):
+    """The same file gets the same message from both (one loader: scape.learner.export.load_policy)."""
+    from scape.cli.evaluate import main as eval_main
+
+    path = tmp_path / "policy.pt"
+    path.write_text("hello\n")
+    assert main(["--dry-run", "--can", "vcan0", "--policy", str(path)]) == 2
+    deploy_line = one_line_error(capsys)
+    assert eval_main(["--policy", str(path), "--episodes", "1"]) == 2
+    eval_line = one_line_error(capsys)
+    assert deploy_line.split(": ", 1)[1] == eval_line.split("error: ", 1)[1]
+
+
+@pytest.mark.parametrize("goal", ["nan", "inf", "-inf", "2.0", "0.3", "-0.8"])
+def test_a_goal_outside_the_envs_range_is_refused_in_one_line(capsys, goal):
+    rc = main(["--sim", "--policy", "scripted:rotate", f"--goal={goal}", "--status-every", "0"])
+    assert rc == 2
+    line = one_line_error(capsys)
+    assert "--goal" in line and "0.5890 <= |goal| <= 0.7854" in line, line
+
+
+@pytest.mark.parametrize("goal", [0.5891, -0.7853])
+def test_goals_at_the_ends_of_the_range_are_accepted(goal):
+    from scape.envs.nufingers import check_goal
+
+    assert check_goal(goal) == goal
+
+
+def test_a_loop_faster_than_the_sensor_board_is_refused_naming_both_rates(capsys):
+    """motors_vm.yaml's board sends 50 joint frames/s: a 500 Hz loop would trip sensor_timeout."""
+    from pathlib import Path
+
+    motors = str(Path(__file__).parent / "hil" / "motors_vm.yaml")
+    for mode in (["--dry-run"], []):
+        rc = main(mode + ["--can", "vcan0", "--policy", "scripted:rotate", "--motors", motors, "--rate", "500"])
+        assert rc == 2
+        line = one_line_error(capsys)
+        assert "500 Hz" in line and "50 Hz" in line and "sensor board" in line and "motors_vm.yaml" in line, line
+
+
+def test_a_motor_map_whose_own_loop_rate_outruns_its_board_is_refused(tmp_path, capsys):
+    import yaml
+
+    from scape.can.motor_config import default_motor_config_path
+
+    data = yaml.safe_load(default_motor_config_path().read_text())
+    data["bus"]["sensor_board"]["rate_hz"] = 100  # the loop stays at 500 Hz
+    path = tmp_path / "motors.yaml"
+    path.write_text(yaml.safe_dump(data))
+    rc = main(["--dry-run", "--can", "vcan0", "--policy", "scripted:rotate", "--motors", str(path)])
+    assert rc == 2
+    line = one_line_error(capsys)
+    assert "500 Hz" in line and "100 Hz" in line and "loop.rate_hz" in line, line
+
+
+@pytest.mark.parametrize("rate", ["0", "-5", "nan"])
+def test_a_nonsense_rate_is_refused(capsys, rate):
+    rc = main(["--dry-run", "--can", "vcan0", "--policy", "scripted:rotate", "--rate", rate])
+    assert rc == 2
+    assert "--rate" in one_line_error(capsys)

@@ -18,7 +18,7 @@ def test_shipped_map_loads():
     cfg = load_motor_config()
     assert [m.name for m in cfg.motors] == list(ACTUATOR_NAMES)
     assert cfg.motor_ids == (1, 2, 3, 4)
-    assert cfg.loop.rate_hz == 500
+    assert cfg.loop.rate_hz == 500 and cfg.bus.sensor_rate_hz == 500
     m = cfg.motors[0]
     assert m.model.position == (-12.5, 12.5) and m.model.torque == (-18.0, 18.0)
     assert m.model.kp == (0.0, 500.0) and m.model.kd == (0.0, 5.0)
@@ -79,6 +79,12 @@ def broken(edit):
     (lambda d: d["loop"].__setitem__("safe_k", 2.0), "must be <= k_max"),
     (lambda d: d["bus"].__setitem__("host_id", 0x011), "three different CAN ids"),
     (lambda d: d.pop("bus"), "bus is missing"),
+    (lambda d: d["bus"]["sensor_board"].pop("rate_hz"), "bus.sensor_board.rate_hz is missing"),
+    (lambda d: d["bus"]["sensor_board"].__setitem__("rate_hz", 0), "bus.sensor_board.rate_hz = 0 must be > 0"),
+    (lambda d: d["bus"]["sensor_board"].__setitem__("rate_hz", "fast"), "rate_hz = 'fast' must be a finite number"),
+    (lambda d: d["bus"]["sensor_board"].__setitem__("rate_hz", 4000), "rate_hz = 4000.0 is above 2000 Hz"),
+    (lambda d: d["bus"]["sensor_board"].__setitem__("rate_hz", 100),
+     "loop.rate_hz = 500: a loop at 500 Hz is faster than the sensor board sends joint frames (100 Hz"),
 ])
 def test_errors_name_the_field(edit, expected):
     assert expected in broken(edit)
@@ -91,3 +97,8 @@ def test_unreadable_and_invalid_files(tmp_path):
     bad.write_text("motors: [\n")
     with pytest.raises(MotorConfigError, match="not valid YAML"):
         load_motor_config(bad)
+
+
+def test_the_hil_vm_map_runs_loop_and_board_at_50_hz():
+    cfg = load_motor_config(Path(__file__).parent / "hil" / "motors_vm.yaml")
+    assert cfg.loop.rate_hz == 50 and cfg.bus.sensor_rate_hz == 50
