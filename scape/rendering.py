@@ -4,7 +4,8 @@ MuJoCo reads ``MUJOCO_GL`` once, when ``mujoco`` is first imported, so ``import 
 :func:`choose_gl_backend` before it imports mujoco. The rule:
 
 1. ``MUJOCO_GL`` already set (by the user, e.g. ``glfw`` on a desktop or ``disable`` in the HIL VM):
-   left as it is.
+   left as it is; else ``PYOPENGL_PLATFORM`` set to ``egl`` or ``osmesa``: the same (mujoco refuses
+   a backend that PyOpenGL's platform contradicts);
 2. else ``egl`` if an EGL device display can be initialised, the way ``mujoco.egl`` does it
    (``eglQueryDevicesEXT`` + ``eglGetPlatformDisplayEXT(EGL_PLATFORM_DEVICE_EXT)`` +
    ``eglInitialize``): a GPU driver, or Mesa's software device (llvmpipe) on a headless machine;
@@ -95,6 +96,11 @@ def choose_gl_backend() -> str | None:
     user = os.environ.get("MUJOCO_GL")
     if user is not None:
         _choice = (user, "set by the user")
+    elif os.environ.get("PYOPENGL_PLATFORM", "").lower() in ("egl", "osmesa"):
+        # PyOpenGL's platform is fixed to one of them; mujoco refuses the other
+        value = os.environ["PYOPENGL_PLATFORM"].lower()
+        os.environ["MUJOCO_GL"] = value
+        _choice = (value, f"PYOPENGL_PLATFORM={value} was set")
     elif "mujoco" in sys.modules:
         _choice = (None, "mujoco was imported before scape, with its default backend (GLFW)")
     elif egl_works():

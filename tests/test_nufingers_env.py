@@ -262,9 +262,7 @@ def test_authors_timing_option_runs():
     assert np.all(np.isfinite(obs["observation"]))
 
 
-@pytest.mark.skipif(not (os.environ.get("DISPLAY") or os.environ.get("MUJOCO_GL") in ("egl", "osmesa")),
-                    reason="no OpenGL context (set MUJOCO_GL=egl or osmesa, or a DISPLAY)")
-def test_render_rgb_array():
+def test_render_rgb_array():  # headless: scape.rendering picks EGL or OSMesa (tests/test_rendering.py)
     env = make(render_mode="rgb_array")
     env.reset(seed=0)
     frame = env.render()

@@ -136,7 +136,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise EvalError(f"--video: {error}") from None
         import torch
         torch.set_num_threads(args.threads)
-        res = evaluate(args.policy, args.env, args.episodes, args.seed)
+        res = evaluate(args.policy, args.env, args.episodes, args.seed, video=args.video,
+                       video_episodes=args.video_episodes)
     except EvalError as error:
         print(f"scape-eval: error: {error}", file=sys.stderr)
         return 2
