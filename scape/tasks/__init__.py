@@ -26,9 +26,10 @@ class UnknownTaskError(ValueError):
 class Task:
     """What the learner and the CLIs know about a task.
 
-    make(control, force_penalty) returns the TimeLimit-wrapped goal-conditioned env (control
-    "stiffness" or "position"; force_penalty False drops the safety term of the reward, for the
-    hybrid baseline's first stage). record_demos(n, seed, uncertainties) returns a
+    make(control, force_penalty=True, **env_kwargs) returns the TimeLimit-wrapped goal-conditioned
+    env (control "stiffness" or "position"; force_penalty False drops the safety term of the
+    reward, for the hybrid baseline's first stage; env_kwargs go to the env, e.g.
+    ``render_mode="rgb_array"`` for ``scape-eval --video``). record_demos(n, seed, uncertainties) returns a
     ``scape.demos.DemoSet`` of n successful scripted position-control episodes.
     """
 
