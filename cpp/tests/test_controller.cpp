@@ -488,4 +488,24 @@ TEST(StiffnessController, UpdateDoesNotAllocate) {
   EXPECT_EQ(g_allocations.load(), 1);
 }
 
+TEST(StiffnessController, JointMapUpdateDoesNotAllocate) {
+  const scape::DofVec ka = Vec2(250.0, 250.0), lower = Vec2::Zero(), upper = Vec2::Constant(0.05);
+  StiffnessController ctrl(scape::joint_space_config(ka, lower, upper, Vec2::Constant(-1.0), Vec2::Constant(1.0),
+                                                     250.0, 10.0));
+  const scape::DofVec x_d = Vec2(0.01, 0.02);
+  scape::DofVec q = Vec2(0.02, 0.03), cmd;
+  ASSERT_TRUE(ctrl.set_setpoint(x_d, 100.0, 200.0));
+  ASSERT_TRUE(ctrl.update(q, q, cmd));  // warm-up
+  g_allocations = 0;
+  g_counting = true;
+  for (int i = 0; i < 1000; ++i) {
+    q[i % 2] = 0.001 * (i % 50);
+    ctrl.update(q, cmd, cmd);
+    ctrl.set_setpoint(x_d, 50.0 + (i % 7), 150.0);
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_FALSE(ctrl.faulted());
+}
+
 }  // namespace
