@@ -1,5 +1,5 @@
-// Python bindings of the stiffness controller, the fingertip kinematics and the action law.
-// numpy in, numpy out; shapes are checked and reported as ValueError.
+// Python bindings of the stiffness controller and its config, the stiffness rules, the fingertip
+// kinematics and the action law. numpy in, numpy out; shapes are checked and reported as ValueError.
 #include <chrono>
 #include <cmath>
 #include <optional>
@@ -74,10 +74,12 @@ bool uniform_blocks(const TaskLayout& layout) {
 
 void bind_config(py::module_& m) {
   py::class_<ControllerConfig> cls(m, "ControllerConfig", R"doc(
-Configuration of the stiffness controller. Orders: joints [L1, L2, R1, R2] (rad), actuators
-[T1_L, T2_L, T1_R, T2_R] (tendon displacement, m), task [l_L, theta_L, l_R, theta_R] (m, rad).
-Build the NuFingers one with scape.robot.nufingers_controller_config() (from the YAML) or
-_core.nufingers_config(urdf_path). Validated when a StiffnessController is built.)doc");
+Configuration of the stiffness controller: the task map, its sizes and the robot's limits. The default
+is NuFingers-shaped: joints [L1, L2, R1, R2] (rad), actuators [T1_L, T2_L, T1_R, T2_R] (tendon
+displacement, m), task [l_L, theta_L, l_R, theta_R] (m, rad); build it with
+scape.robot.nufingers_controller_config() (from the YAML) or _core.nufingers_config(urdf_path).
+ControllerConfig.joint_space(...) builds a joint-space one (x = q). Validated when a
+StiffnessController is built.)doc");
   cls.def(py::init<>());
   cls.def_readwrite("urdf_path", &ControllerConfig::urdf_path, "URDF file read by Pinocchio (str).");
   cls.def_readwrite("tip_frames", &ControllerConfig::tip_frames, "Fingertip frame names [left, right].");
@@ -87,13 +89,13 @@ _core.nufingers_config(urdf_path). Validated when a StiffnessController is built
       [](ControllerConfig& c, const py::object& v) { c.routing = to_blocks(v, "routing", c.routing); },
       "Routing R per task-map block, shape (blocks, s, s) [block, actuator, joint]: a_b = R_b q_b. "
       "NuFingers: (2, 2, 2) tendon routing in m/rad; joint space: identity (n, 1, 1).");
-  SCAPE_DOF_FIELD(cls, series_stiffness, "Series (tendon) stiffness K_a per actuator, shape (4,) (N/m).");
-  SCAPE_DOF_FIELD(cls, joint_lower, "Lower joint limits, shape (4,) (rad).");
-  SCAPE_DOF_FIELD(cls, joint_upper, "Upper joint limits, shape (4,) (rad).");
-  SCAPE_DOF_FIELD(cls, actuator_lower, "Lower actuator (tendon) limits, shape (4,) (m).");
-  SCAPE_DOF_FIELD(cls, actuator_upper, "Upper actuator (tendon) limits, shape (4,) (m).");
+  SCAPE_DOF_FIELD(cls, series_stiffness, "Series stiffness K_a per actuator, shape (n,) (N/m or N m/rad).");
+  SCAPE_DOF_FIELD(cls, joint_lower, "Lower joint limits, shape (n,).");
+  SCAPE_DOF_FIELD(cls, joint_upper, "Upper joint limits, shape (n,).");
+  SCAPE_DOF_FIELD(cls, actuator_lower, "Lower actuator limits, shape (n,) (NuFingers tendon m).");
+  SCAPE_DOF_FIELD(cls, actuator_upper, "Upper actuator limits, shape (n,) (NuFingers tendon m).");
   SCAPE_DOF_FIELD(cls, task_damping,
-                   "Task damping D, shape (4,) (N s/m radial, N m s/rad tangential); default 0 (off).");
+                   "Task damping D, shape (n,); grasp entries scaled by k/k_max; default 0 (off).");
   cls.def_property(
       "object_centre", [](const ControllerConfig& c) { return from_vec(c.object_centre); },
       [](ControllerConfig& c, const py::object& v) { c.object_centre = to_vec<2>(v, "object_centre"); },
@@ -158,7 +160,8 @@ _core.nufingers_config(urdf_path). Validated when a StiffnessController is built
   cls.def_readwrite("damping_lambda", &ControllerConfig::damping_lambda,
                     "Largest damping lambda of the damped inverse (reached at a singularity).");
   cls.def("__repr__", [](const ControllerConfig& c) {
-    return "ControllerConfig(urdf_path='" + c.urdf_path + "', k_max=" + std::to_string(c.k_max) +
+    const std::string map = c.task_map == TaskMapKind::kPolarFingertips ? "polar_fingertips" : "joint_identity";
+    return "ControllerConfig(task_map=" + map + ", size=" + std::to_string(c.size()) + ", urdf_path='" + c.urdf_path + "', k_max=" + std::to_string(c.k_max) +
            ", dt=" + std::to_string(c.dt) + ", force_filter_tau=" + std::to_string(c.force_filter_tau) + ")";
   });
 
@@ -208,10 +211,11 @@ Fingertip forward kinematics of NuFingers from the URDF (Pinocchio).)doc")
 
 void bind_stiffness_controller(py::module_& m) {
   py::class_<StiffnessController>(m, "StiffnessController", R"doc(
-The SCAPE stiffness controller (C++). Set-point: x_d = [l_L, theta_L, l_R, theta_R] (m, rad), k, k_lim
-(units of k_max). update(q, actuator_pos) returns the actuator (tendon) command (4,) in m.
-k_lim is clamped to [k_max/25, k_max] and k to [0, k_lim]. Non-finite input faults the controller:
-update() then returns the last good command until reset().)doc")
+The SCAPE stiffness controller (C++), one law for every task map. Sizes are the task's n
+(NuFingers: 4, task x_d = [l_L, theta_L, l_R, theta_R] in m, rad; joint space: x_d = joint targets).
+update(q, actuator_pos) returns the actuator command (n,). k_lim is clamped to [k_lim_min, k_max] and
+k to [0, k_lim]. Non-finite input faults the controller: update() then returns the last good command
+until reset().)doc")
       .def(py::init<const ControllerConfig&>(), py::arg("config"))
       .def("reset", &StiffnessController::reset,
            "Clear the fault, the force filter, the held command; set-point back to hold, k = k_lim = k_max.")
@@ -229,7 +233,7 @@ update() then returns the last good command until reset().)doc")
             return ok;
           },
           py::arg("x_d"), py::arg("k"), py::arg("k_lim"),
-          "Set x_d (4,) [m, rad, m, rad], k and k_lim (units of k_max). Returns True when accepted, False "
+          "Set x_d (n,) in task order (NuFingers [m, rad, m, rad]), k and k_lim (units of k_max). Returns True when accepted, False "
           "when the controller is already faulted. Non-finite values raise ValueError (and fault the controller).")
       .def(
           "update",
@@ -239,28 +243,28 @@ update() then returns the last good command until reset().)doc")
             return from_vec(cmd);
           },
           py::arg("q"), py::arg("actuator_pos"),
-          "One control cycle: q (4,) rad, measured actuator positions (4,) m -> actuator command (4,) m. "
+          "One control cycle: q (n,), measured actuator positions (n,) -> actuator command (n,). "
           "When faulted it returns the last good command (check .faulted).")
       .def_property_readonly("task_position", [](const StiffnessController& c) { return from_vec(c.task_position()); },
-                             "x = [l_L, theta_L, l_R, theta_R] (m, rad), shape (4,).")
+                             "Task coordinates x, shape (n,) (NuFingers [l_L, theta_L, l_R, theta_R] in m, rad).")
       .def_property_readonly("force_estimate", [](const StiffnessController& c) { return from_vec(c.force_estimate()); },
-                             "Filtered series-elastic force estimate [F_l_L, F_t_L, F_l_R, F_t_R], shape (4,): "
-                             "radial N (+ away from the object), tangential N m (torque about the object centre).")
+                             "Filtered series-elastic force estimate J^-T R^T K_a (a - R q), shape (n,). NuFingers "
+                             "[F_l_L, F_t_L, F_l_R, F_t_R]: radial N (+ away from the object), tangential N m.")
       .def_property_readonly("force_estimate_raw", [](const StiffnessController& c) { return from_vec(c.force_estimate_raw()); },
-                             "Unfiltered force estimate, shape (4,), same units.")
+                             "Unfiltered force estimate, shape (n,), same units.")
       .def_property_readonly("task_stiffness", [](const StiffnessController& c) { return from_vec(c.task_stiffness()); },
-                             "Commanded diagonal task stiffness, shape (4,) (N/m, N m/rad); radial scaled by k/k_max.")
+                             "Commanded diagonal task stiffness, shape (n,); grasp entries scaled by k/k_max.")
       .def_property_readonly("passive_task_stiffness",
                              [](const StiffnessController& c) { return from_vec(c.passive_task_stiffness()); },
-                             "Diagonal of the passive task stiffness J^-T R^T K_a R J^-1, shape (4,).")
+                             "Diagonal of the passive task stiffness J^-T R^T K_a R J^-1, shape (n,).")
       .def_property_readonly("desired_force", [](const StiffnessController& c) { return from_vec(c.desired_force()); },
-                             "F_d = K (x_d - x) - D xdot, shape (4,) (N, N m).")
+                             "F_d = K (x_d - x) - D xdot, shape (n,).")
       .def_property_readonly("joint_torque", [](const StiffnessController& c) { return from_vec(c.joint_torque()); },
-                             "tau = J^T F_d after the joint-limit rule, shape (4,) (N m).")
+                             "tau = J^T F_d after the joint-limit rule, shape (n,).")
       .def_property_readonly("actuator_command", [](const StiffnessController& c) { return from_vec(c.actuator_command()); },
-                             "Last good actuator command, shape (4,) (m).")
+                             "Last good actuator command, shape (n,).")
       .def_property_readonly("setpoint", [](const StiffnessController& c) { return from_vec(c.setpoint()); },
-                             "Current x_d, shape (4,) (m, rad).")
+                             "Current x_d, shape (n,).")
       .def_property_readonly("task_jacobian",
                              [](const StiffnessController& c) {
                                if (uniform_blocks(c.layout())) return from_blocks(jacobian_blocks(c));
