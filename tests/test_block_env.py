@@ -234,3 +234,23 @@ def test_env_throughput_stays_near_physics():
     env.step(np.zeros(6, np.float32))
     assert env.data.time - before == pytest.approx(20 * env.model.opt.timestep)
     assert isinstance(env.model, mujoco.MjModel)
+
+
+def test_block_cli_short_training_exports_a_policy(tmp_path):
+    """CI: one short epoch of Block through the installed entry points."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    scripts = Path(sys.executable).parent
+    run = tmp_path / "run"
+    cmd = [str(scripts / "scape-train"), "--env", "block", "--epochs", "1", "--cycles", "2",
+           "--batches", "3", "--test-episodes", "2", "--out", str(run), "--demos",
+           str(tmp_path / "demos.npz"), "--no-progress", "--no-compile"]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert (run / "policy.pt").is_file()
+    evaluated = subprocess.run([str(scripts / "scape-eval"), "--policy", str(run / "policy.pt"),
+                                "--env", "block", "--episodes", "2"],
+                               capture_output=True, text=True, timeout=300)
+    assert evaluated.returncode == 0 and "overall  success" in evaluated.stdout, evaluated.stderr

@@ -22,10 +22,11 @@ def _positive_int(text: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from scape.tasks import get_task, task_names
+    from scape.tasks import DEFAULT_TASK, get_task, task_names
 
     parser = argparse.ArgumentParser(prog="scape-demos", description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="nufingers", choices=task_names(), help="task (default nufingers)")
+    parser.add_argument("--env", default=DEFAULT_TASK, choices=task_names(),
+                        help=f"task (default {DEFAULT_TASK})")
     parser.add_argument("--n", type=_positive_int, default=25,
                         help="number of successful demos (default 25)")
     parser.add_argument("--out", required=True, help="output .npz file")

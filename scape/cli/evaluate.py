@@ -97,7 +97,9 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0, vide
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="scape-eval", description="Evaluate a SCAPE policy.")
     p.add_argument("--policy", required=True, help="RUN/policy.pt")
-    p.add_argument("--env", default="nufingers")
+    from scape.tasks import DEFAULT_TASK
+
+    p.add_argument("--env", default=DEFAULT_TASK, help=f"task (default {DEFAULT_TASK})")
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")

@@ -1,6 +1,6 @@
 """``scape-train``: train a SCAPE policy (or one of the paper's baselines) into a run directory.
 
-    scape-train --env nufingers|nufingers-stiff|block [--method scape] [--seed 0] [--steps N]
+    scape-train --env TASK [--method scape] [--seed 0] [--steps N]
                 [--out runs/...] [--demos demos/ENV_position.npz] [--resume] [--threads 1]
                 [--matmul auto|float32|bfloat16] [--no-compile]
 

@@ -34,7 +34,7 @@ from scape.learner.her_replay import EpisodeBuffer
 from scape.learner.mlp_kernels import resolve_matmul_dtype
 from scape.learner.presets import METHODS, Method, Stage
 from scape.learner.rollout import mean_metrics, reward_info_shapes, run_episode
-from scape.tasks import Task, UnknownTaskError, get_task
+from scape.tasks import DEFAULT_TASK, Task, UnknownTaskError, get_task
 
 CHECKPOINT_FORMAT = "scape-learner-checkpoint-1"
 
@@ -54,7 +54,7 @@ class TrainError(Exception):
 
 @dataclass
 class TrainConfig:
-    env: str = "nufingers"
+    env: str = DEFAULT_TASK
     method: str = "scape"
     seed: int = 0
     steps: int = 0                  # exploration env steps per stage (epochs = steps // (cycles*T));

@@ -16,6 +16,7 @@ from typing import Any
 
 # The task folders, imported (and so registered) by register_envs().
 TASK_PACKAGES = ("nufingers", "block")
+DEFAULT_TASK = "nufingers"   # what scape-train, scape-eval and scape-demos run without --env
 
 
 class UnknownTaskError(ValueError):
