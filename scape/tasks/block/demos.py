@@ -1,4 +1,4 @@
-"""Scripted position-control demonstrations for Block (the authors' script, SCAPE_SPEC B.1.6).
+"""Scripted position-control demonstrations for Block (after the authors' demo generation script).
 
 The script completes the pick-and-place with no regard for fragility: the gripper closes fully
 (g = -1 at k = k_max: about 250 N per finger, so the 300 N limit on their sum is exceeded), as the

@@ -61,7 +61,7 @@ def block_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray, force_est:
 
 def authors_block_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray,
                          distance_threshold: float) -> np.ndarray:
-    """The authors' reward with the forces inside the goal (SCAPE_SPEC B.1.4): the goal's last two
+    """The authors' reward with the forces inside the goal (their fetch_env.py): the goal's last two
     entries (zero) are relabelled by HER like the rest, and only squeezing counts."""
     ag, g = np.asarray(achieved_goal), np.asarray(desired_goal)
     distance = np.linalg.norm(ag[..., :3] - g[..., :3], axis=-1)
@@ -84,7 +84,7 @@ class BlockEnv(gym.Env):
         kick_axis: world axis of the velocity kick, ``"x"`` (paper A.3) or ``"y"`` (authors' code).
         goal_includes_force: False (paper): the goal is the object position and the penalty reads
             the force estimate from ``info``, so HER never relabels force. True (authors' code,
-            SCAPE_SPEC B.5 item 6): achieved goal = [object, F_l, F_r scaled], desired goal =
+            their fetch_env.py): achieved goal = [object, F_l, F_r scaled], desired goal =
             [goal, 0, 0], reward = the authors' formula.
         render_mode: None or ``"rgb_array"``.
     """
