@@ -1,13 +1,15 @@
 """``scape-eval``: evaluate an exported policy (``policy.pt``) on its environment.
 
     scape-eval --policy RUN/policy.pt --env nufingers --episodes 100 [--seed 0]
-               [--video FILE.gif [--video-episodes N]]
+               [--video FILE.gif [--video-episodes N]] [--json FILE]
 
 Prints the task, safety and overall success rates with Wilson 95 % intervals. ``--video`` records the
 first N episodes (default 1) from ``env.render()`` into one GIF, at the env's ``render_fps``; any
 registered env made with ``render_mode="rgb_array"`` works (``scape.video``). Task and overall
 success are per episode; safety success is the fraction of safe steps (its interval treats steps as
-independent, so it is narrower than the truth).
+independent, so it is narrower than the truth). ``--json FILE`` also writes the result in
+machine-readable form (``scape.run_dir``: what ``scape-report`` and ``scape-sweep`` read; a policy
+inside a run directory records the run's env steps with it).
 """
 from __future__ import annotations
 
@@ -85,7 +87,7 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0, vide
     task = sum(r["task_success"] for r in rows)
     overall = sum(r["overall_success"] for r in rows)
     safe_steps = sum(r["safety_success"] for r in rows) * T
-    return {"episodes": episodes, "meta": meta,
+    return {"episodes": episodes, "seed": seed, "meta": meta,
             "task": (task / episodes, wilson_interval(task, episodes)),
             "safety": (safe_steps / (episodes * T), wilson_interval(safe_steps, episodes * T)),
             "overall": (overall / episodes, wilson_interval(overall, episodes)),
@@ -107,6 +109,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="record the first --video-episodes episodes from env.render() into FILE (.gif)")
     p.add_argument("--video-episodes", type=int, default=1, metavar="N",
                    help="episodes in the video (default 1; at most --episodes)")
+    p.add_argument("--json", default=None, metavar="FILE",
+                   help="also write the result as JSON to FILE (e.g. RUN/eval.json)")
     args = p.parse_args(argv)
     from scape.cli.train import passive_openmp
     passive_openmp()
@@ -124,6 +128,10 @@ def main(argv: list[str] | None = None) -> int:
                 check_video_path(args.video)  # before any episode runs
             except VideoError as error:
                 raise EvalError(f"--video: {error}") from None
+        if args.json is not None and (Path(args.json).is_dir()
+                                      or not Path(args.json).parent.is_dir()):
+            raise EvalError(f"--json: cannot write {args.json} (a directory, or its folder is "
+                            "missing)")
         import torch
         torch.set_num_threads(args.threads)
         res = evaluate(args.policy, args.env, args.episodes, args.seed, video=args.video,
@@ -141,7 +149,23 @@ def main(argv: list[str] | None = None) -> int:
     if res["video"]:
         v = res["video"]
         print(f"  video {v['path']}: {v['episodes']} episode(s), {v['frames']} frames")
+    if args.json is not None:
+        _write_json(Path(args.json), res, Path(args.policy).parent)
     return 0
+
+
+def _write_json(path: Path, res: dict, run: Path) -> None:
+    """The result as JSON, written atomically; with the env steps of the run the policy is in."""
+    import json
+    import os
+
+    from scape.run_dir import eval_to_json, read_metrics
+
+    rows = read_metrics(run)
+    env_steps = int(rows[-1]["env_steps"]) if rows else None
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(eval_to_json(res, env_steps), indent=2) + "\n")
+    os.replace(tmp, path)
 
 
 if __name__ == "__main__":

@@ -10,8 +10,6 @@ force), stiffness.png (k and k_lim), q.png (mean Q), all over env steps.
 from __future__ import annotations
 
 import argparse
-import csv
-import json
 import sys
 from pathlib import Path
 
@@ -21,30 +19,18 @@ class PlotError(Exception):
 
 
 def _read_run(run: Path) -> tuple[str, dict]:
-    metrics = run / "metrics.csv"
-    if not metrics.is_file():
+    from scape.run_dir import RunDirError, metric_columns, read_config, read_metrics
+
+    if not (run / "metrics.csv").is_file():
         raise PlotError(f"{run} has no metrics.csv (is it a scape-train run directory?)")
-    label = run.name
-    cfg = run / "config.json"
-    if cfg.is_file():
-        try:
-            label = json.loads(cfg.read_text())["train"]["method"]
-        except (ValueError, KeyError, TypeError):
-            pass
-    with open(metrics, newline="") as f:
-        rows = list(csv.DictReader(f))
+    rows = read_metrics(run)
     if not rows:
-        raise PlotError(f"{metrics} has no rows yet")
-    cols: dict[str, list[float]] = {}
-    for key in rows[0]:
-        values = []
-        for r in rows:
-            try:
-                values.append(float(r[key]))
-            except (TypeError, ValueError):
-                values.append(float("nan"))
-        cols[key] = values
-    return label, cols
+        raise PlotError(f"{run / 'metrics.csv'} has no rows yet")
+    try:
+        label = str(read_config(run)["method"])
+    except (RunDirError, KeyError):
+        label = run.name
+    return label, metric_columns(rows)
 
 
 FIGURES = {

@@ -1,0 +1,112 @@
+"""``scape-report``: result tables (markdown) and plots from run directories.
+
+    scape-report RUN_OR_FOLDER... --out DIR [--into FILE.md [--name NAME]] [--no-plots]
+                 [--threshold 0.9]
+
+Each argument is a run directory or a folder searched for them (e.g. a sweep's ``runs/``). Runs
+are grouped by env; for each env the report writes ``table.md`` (``scape.report.tables`` lists the
+columns) and the figures of ``scape-plot`` (success, exploration, force, stiffness, Q) into
+``DIR`` (one env) or ``DIR/<env>/`` (several). ``--into FILE.md`` also replaces the table between
+the lines ``<!-- scape-report: NAME -->`` and ``<!-- /scape-report: NAME -->`` of that file
+(NAME: ``--name``, default the env), so a results page carries generated tables only.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+class ReportError(Exception):
+    pass
+
+
+def _markers(name: str) -> tuple[str, str]:
+    return f"<!-- scape-report: {name} -->", f"<!-- /scape-report: {name} -->"
+
+
+def replace_section(document: str, name: str, text: str) -> str:
+    """``document`` with the text between NAME's markers replaced by ``text``."""
+    begin, end = _markers(name)
+    if document.count(begin) != 1 or document.count(end) != 1:
+        raise ReportError(f"needs exactly one line '{begin}' and one '{end}'")
+    head, rest = document.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return f"{head}{begin}\n{text}{end}{tail}"
+
+
+def report(paths: list[Path], out: Path, plots: bool = True, threshold: float = 0.9,
+           into: Path | None = None, name: str | None = None) -> list[Path]:
+    from scape.cli.plot import PlotError, plot
+    from scape.report.tables import summarize, table
+    from scape.run_dir import RunDirError, find_runs
+
+    try:
+        summaries = [s for s in (summarize(r) for r in find_runs(paths)) if s is not None]
+    except RunDirError as error:
+        raise ReportError(str(error)) from None
+    if not summaries:
+        raise ReportError("no run directory with a finished epoch in " +
+                          " ".join(str(p) for p in paths))
+    by_env: dict[str, list] = {}
+    for s in summaries:
+        by_env.setdefault(s.env, []).append(s)
+    if into is not None and name is not None and len(by_env) > 1:
+        raise ReportError(f"--name {name} names one table, the runs are of {len(by_env)} envs: "
+                          f"{', '.join(sorted(by_env))}")
+    document = into.read_text() if into is not None else None
+    written = []
+    for env, runs in sorted(by_env.items()):
+        folder = out if len(by_env) == 1 else out / env
+        folder.mkdir(parents=True, exist_ok=True)
+        text = table(runs, threshold)
+        (folder / "table.md").write_text(text)
+        written.append(folder / "table.md")
+        if document is not None:
+            try:
+                document = replace_section(document, name or env, text)
+            except ReportError as error:
+                raise ReportError(f"{into} {error}") from None
+        if plots:
+            try:
+                written += plot([s.run for s in runs], folder)
+            except PlotError as error:
+                raise ReportError(str(error)) from None
+    if into is not None:
+        into.write_text(document)
+        written.append(into)
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="scape-report",
+                                description="Result tables and plots from run directories.")
+    p.add_argument("runs", nargs="+", help="run directories, or folders holding them")
+    p.add_argument("--out", required=True, help="folder for table.md and the figures")
+    p.add_argument("--into", default=None, metavar="FILE.md",
+                   help="also replace the table between the scape-report markers of FILE.md")
+    p.add_argument("--name", default=None, help="the markers' name in --into (default: the env)")
+    p.add_argument("--threshold", type=float, default=0.9,
+                   help="success of the 'first overall >= X' column (default 0.9)")
+    p.add_argument("--no-plots", action="store_true", help="tables only")
+    args = p.parse_args(argv)
+    try:
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise ReportError(f"--out {out} is a file, not a folder")
+        into = Path(args.into) if args.into else None
+        if into is not None and not into.is_file():
+            raise ReportError(f"--into {into} is not a file")
+        if not 0.0 <= args.threshold <= 1.0:
+            raise ReportError(f"--threshold must be within [0, 1], got {args.threshold}")
+        written = report([Path(r) for r in args.runs], out, not args.no_plots, args.threshold,
+                         into, args.name)
+    except ReportError as error:
+        print(f"scape-report: error: {error}", file=sys.stderr)
+        return 2
+    print("wrote " + ", ".join(str(w) for w in written))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

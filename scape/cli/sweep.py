@@ -1,0 +1,140 @@
+"""``scape-sweep``: train and evaluate a grid of envs x methods x seeds on Ray.
+
+    scape-sweep --envs nufingers --methods scape position --seeds 0 1 2 [--workers 8]
+                [--steps N | --epochs N] [--out runs] [--address HOST:PORT | --netns]
+                [--eval-episodes 100] [-- MORE scape-train OPTIONS]
+
+Each trial is one run directory ``OUT/<env>/<method>_s<seed>``: ``scape-train`` into it, then
+``scape-eval --episodes 100 --json`` into ``eval.json`` and ``eval.txt`` beside it. Started again,
+the same command skips finished trials and resumes unfinished ones from their checkpoints
+(docs/sweeps.md). ``--netns`` runs the embedded Ray cluster inside a private network namespace with
+only loopback up (``make sweep ARGS=...`` does this).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="scape-sweep", description="Train and evaluate envs x methods x seeds on Ray.",
+        epilog="Options after -- go to every new trial's scape-train (e.g. -- --cycles 5 "
+               "--no-compile).")
+    p.add_argument("--envs", nargs="+", required=True, help="tasks (scape-train --env)")
+    p.add_argument("--methods", nargs="+", required=True, help="presets (scape-train --method)")
+    p.add_argument("--seeds", nargs="+", type=int, required=True, help="seeds")
+    p.add_argument("--workers", type=int, default=1,
+                   help="exploration workers per trial (scape-train --workers; default 1); also "
+                        "the CPUs each trial asks Ray for")
+    p.add_argument("--steps", type=int, default=None, help="scape-train --steps for every trial")
+    p.add_argument("--epochs", type=int, default=None, help="scape-train --epochs for every trial")
+    p.add_argument("--out", default="runs", help="root of the run directories (default runs)")
+    p.add_argument("--demos", default=None,
+                   help="folder of the demonstration files ENV_position.npz, made there when "
+                        "absent (default OUT/demos)")
+    p.add_argument("--eval-episodes", type=int, default=100,
+                   help="episodes of the final evaluation (default 100)")
+    p.add_argument("--address", default=None,
+                   help="join an existing Ray cluster (HOST:PORT, ray://HOST:PORT or auto); "
+                        "default: an embedded local cluster")
+    p.add_argument("--cpus", type=int, default=None,
+                   help="CPUs of the embedded cluster (default: all of this machine)")
+    p.add_argument("--netns", action="store_true",
+                   help="run inside a new network namespace with only loopback up (embedded "
+                        "cluster only; needs root or unprivileged user namespaces)")
+    return p
+
+
+def _train_options(args: argparse.Namespace, extra: list[str]) -> list[str]:
+    """The scape-train options of every new trial, checked against scape-train's parser."""
+    from scape.cli.train import _parser as train_parser
+    from scape.sweep.trials import OWN_OPTIONS, SweepError
+
+    for option in extra:
+        if option.split("=", 1)[0] in OWN_OPTIONS:
+            raise SweepError(f"{option.split('=', 1)[0]} after -- is set by scape-sweep itself")
+    options = list(extra)
+    for name in ("steps", "epochs"):
+        value = getattr(args, name)
+        if value is not None:
+            if value < 0:
+                raise SweepError(f"--{name} must be 0 or more, got {value}")
+            options += [f"--{name}", str(value)]
+    _, unknown = train_parser().parse_known_args(options)
+    if unknown:
+        raise SweepError(f"scape-train does not know {' '.join(unknown)}")
+    return options
+
+
+def _check(args: argparse.Namespace) -> None:
+    from scape.sweep.trials import SweepError
+
+    if args.workers < 1:
+        raise SweepError(f"--workers must be at least 1, got {args.workers}")
+    if args.eval_episodes < 1:
+        raise SweepError(f"--eval-episodes must be at least 1, got {args.eval_episodes}")
+    if args.cpus is not None and args.cpus < 1:
+        raise SweepError(f"--cpus must be at least 1, got {args.cpus}")
+    if args.address is not None and (args.netns or args.cpus is not None):
+        raise SweepError("--address joins an existing cluster; --netns and --cpus apply only "
+                         "to the embedded one")
+    for option, path in (("--out", args.out), ("--demos", args.demos)):
+        if path is not None and Path(path).exists() and not Path(path).is_dir():
+            raise SweepError(f"{option} {path} is a file, not a folder")
+
+
+_REEXECUTED = "SCAPE_SWEEP_IN_NETNS"
+
+
+def _into_loopback_namespace(argv: list[str]) -> None:
+    """Run this same command again inside a loopback-only network namespace (no-op once inside)."""
+    import os
+
+    from scape.sweep.netns import NamespaceError, exec_in_loopback_namespace, in_loopback_namespace
+
+    if in_loopback_namespace():
+        return
+    if os.environ.get(_REEXECUTED):
+        raise NamespaceError("--netns: still outside a loopback-only namespace after entering one")
+    os.environ[_REEXECUTED] = "1"
+    script = Path(sys.executable).parent / "scape-sweep"
+    program = [str(script)] if script.is_file() else [sys.executable, "-m", "scape.cli.sweep"]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    exec_in_loopback_namespace(program + argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    extra: list[str] = []
+    if "--" in argv:
+        at = argv.index("--")
+        argv, extra = argv[:at], argv[at + 1:]
+    args = _parser().parse_args(argv)
+    from scape.sweep.netns import NamespaceError
+    from scape.sweep.trials import SweepError
+
+    try:
+        _check(args)
+        if args.netns:   # first: before anything starts a process
+            _into_loopback_namespace(argv + (["--", *extra] if extra else []))
+        from scape.sweep.run import SweepOptions, run_sweep
+        from scape.sweep.trials import grid
+
+        trials = grid(args.envs, args.methods, args.seeds)
+        out = Path(args.out)
+        opts = SweepOptions(out=out, demos=Path(args.demos) if args.demos else out / "demos",
+                            workers=args.workers, train_options=tuple(_train_options(args, extra)),
+                            eval_episodes=args.eval_episodes, address=args.address,
+                            num_cpus=args.cpus, loopback_only=args.netns)
+        out.mkdir(parents=True, exist_ok=True)
+        return run_sweep(trials, opts)
+    except (SweepError, NamespaceError) as error:
+        print(f"scape-sweep: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

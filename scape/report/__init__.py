@@ -1,0 +1,1 @@
+"""Result tables from run directories (``scape-report``; the plots are ``scape-plot``'s)."""

@@ -1,0 +1,159 @@
+"""Reading a run directory written by ``scape-train`` (and ``scape-eval --json``).
+
+A run directory holds ``config.json`` (the run's ``TrainConfig`` under ``"train"``),
+``metrics.csv`` (one row per epoch), ``checkpoint.pt``, ``policy.pt`` and, once evaluated, the final
+evaluation: ``eval.json`` (machine-readable, ``scape-eval --json``) beside ``eval.txt`` (what
+``scape-eval`` printed). Runs evaluated before ``--json`` existed keep only the printed text as
+``eval100.txt``; it is parsed as well. ``scape-plot``, ``scape-report`` and ``scape-sweep`` read
+runs only through this module.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+EVAL_JSON = "eval.json"
+EVAL_TEXT = "eval.txt"
+LEGACY_EVAL_TEXT = "eval100.txt"
+EVAL_FORMAT = "scape-eval-1"
+
+
+class RunDirError(Exception):
+    """A folder that is not (or not yet) a readable run directory: one-line message."""
+
+
+@dataclass(frozen=True)
+class Rate:
+    """A success rate with its Wilson 95 % interval."""
+
+    rate: float
+    low: float
+    high: float
+
+    def __str__(self) -> str:
+        return f"{self.rate:.2f} [{self.low:.2f}, {self.high:.2f}]"
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """The final evaluation of a run (``scape-eval``)."""
+
+    episodes: int | None          # None: not stated (legacy text)
+    task: Rate
+    safety: Rate
+    overall: Rate
+    mean_force_true: float
+    mean_k: float
+    env_steps: int | None = None  # the run's env steps when it was evaluated (None: not recorded)
+
+
+def is_run_dir(path: Path) -> bool:
+    return (path / "config.json").is_file()
+
+
+def find_runs(paths: list[Path]) -> list[Path]:
+    """Run directories among ``paths``: each path is a run directory or a folder searched
+    (recursively) for them; sorted, without duplicates."""
+    found: set[Path] = set()
+    for path in paths:
+        if not path.is_dir():
+            raise RunDirError(f"{path} is not a directory")
+        if is_run_dir(path):
+            found.add(path)
+        else:
+            found.update(cfg.parent for cfg in path.rglob("config.json"))
+    return sorted(found)
+
+
+def read_config(run: Path) -> dict:
+    """The run's ``TrainConfig`` as stored (the ``"train"`` part of config.json)."""
+    path = run / "config.json"
+    if not path.is_file():
+        raise RunDirError(f"{run} has no config.json (is it a scape-train run directory?)")
+    try:
+        train = json.loads(path.read_text())["train"]
+        if not isinstance(train, dict):
+            raise TypeError
+    except (ValueError, KeyError, TypeError):
+        raise RunDirError(f"{path} is damaged (no 'train' configuration)") from None
+    return train
+
+
+def read_metrics(run: Path) -> list[dict[str, str]]:
+    """The rows of metrics.csv as written (strings); empty when training has not finished an epoch."""
+    path = run / "metrics.csv"
+    if not path.is_file():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def metric_columns(rows: list[dict[str, str]]) -> dict[str, list[float]]:
+    """Columns of metrics rows as floats (NaN where a value is not a number)."""
+    cols: dict[str, list[float]] = {}
+    for key in (rows[0] if rows else {}):
+        values = []
+        for r in rows:
+            try:
+                values.append(float(r[key]))
+            except (TypeError, ValueError):
+                values.append(float("nan"))
+        cols[key] = values
+    return cols
+
+
+def eval_to_json(result: dict, env_steps: int | None = None) -> dict:
+    """The machine-readable form of ``scape.cli.evaluate.evaluate``'s result."""
+    def rate(name: str) -> dict:
+        value, (low, high) = result[name]
+        return {"rate": float(value), "low": float(low), "high": float(high)}
+
+    meta = result.get("meta", {})
+    return {"format": EVAL_FORMAT, "episodes": int(result["episodes"]),
+            "seed": result.get("seed"), "env": meta.get("env"), "method": meta.get("method"),
+            "task": rate("task"), "safety": rate("safety"), "overall": rate("overall"),
+            "mean_force_true": result["mean_force_true"], "mean_force_est": result["mean_force_est"],
+            "mean_k": result["mean_k"], "env_steps": env_steps}
+
+
+_RATE = re.compile(r"^\s*(task|safety|overall)\s+success\s+([\d.]+)\s+95% CI \[([\d.]+), ([\d.]+)\]")
+_EPISODES = re.compile(r"; (\d+) episodes\s*$")
+_MEANS = re.compile(r"mean ground-truth force ([-\d.eE+naif]+), mean k ([-\d.eE+naif]+)")
+
+
+def _parse_eval_text(text: str) -> EvalResult | None:
+    rates: dict[str, Rate] = {}
+    episodes = None
+    force = k = float("nan")
+    for line in text.splitlines():
+        if (m := _RATE.match(line)):
+            rates[m[1]] = Rate(float(m[2]), float(m[3]), float(m[4]))
+        elif (m := _EPISODES.search(line)):
+            episodes = int(m[1])
+        elif (m := _MEANS.search(line)):
+            force, k = float(m[1]), float(m[2])
+    if set(rates) != {"task", "safety", "overall"}:
+        return None
+    return EvalResult(episodes, rates["task"], rates["safety"], rates["overall"], force, k)
+
+
+def read_eval(run: Path) -> EvalResult | None:
+    """The run's final evaluation: eval.json, else the printed text of an older evaluation
+    (eval100.txt); None when the run has not been evaluated (or the file is unreadable)."""
+    path = run / EVAL_JSON
+    if path.is_file():
+        try:
+            d = json.loads(path.read_text())
+            rate = {n: Rate(d[n]["rate"], d[n]["low"], d[n]["high"]) for n in
+                    ("task", "safety", "overall")}
+            return EvalResult(int(d["episodes"]), rate["task"], rate["safety"], rate["overall"],
+                              float(d["mean_force_true"]), float(d["mean_k"]), d.get("env_steps"))
+        except (ValueError, KeyError, TypeError):
+            return None
+    legacy = run / LEGACY_EVAL_TEXT
+    if legacy.is_file():
+        return _parse_eval_text(legacy.read_text())
+    return None

@@ -1,0 +1,193 @@
+"""The trials of a sweep: one run directory each, its state on disk, and how one is run.
+
+A trial is (env, method, seed) and lives in ``OUT/<env>/<method>_s<seed>``. Its state is read from
+that directory alone, so a sweep that was interrupted (or a run trained by hand in the same layout)
+is picked up where it stands:
+
+- ``new``: no checkpoint; trained from the start.
+- ``partial``: a checkpoint whose training has not finished, or a finished training without an
+  evaluation; continued with ``scape-train --out RUN --resume`` (a finished one returns at once),
+  then evaluated.
+- ``done``: trained to the end and evaluated (``eval.json``, or the older ``eval100.txt``); skipped.
+
+:func:`run_trial` is what a Ray task executes: ``scape-train`` and then ``scape-eval`` as child
+processes of the Ray worker (the trainer stays one plain process, its output goes to
+``RUN/train.log``; a crash of one trial cannot take the worker or the sweep with it; Ctrl-C or a
+cancelled task stops the child with SIGINT, which leaves the last epoch's checkpoint).
+"""
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from scape.run_dir import EVAL_JSON, EVAL_TEXT, RunDirError, read_config, read_eval, read_metrics
+
+TRAIN_LOG = "train.log"
+# Options of scape-train that the sweep sets itself; refused among the pass-through options.
+OWN_OPTIONS = ("--env", "--method", "--seed", "--out", "--resume", "--demos", "--workers",
+               "--no-progress")
+
+
+class SweepError(Exception):
+    """A problem with the user's input or the cluster: one-line message."""
+
+
+@dataclass(frozen=True)
+class Trial:
+    env: str
+    method: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.env}/{self.method}_s{self.seed}"
+
+    def run_dir(self, out: Path) -> Path:
+        return out / self.env / f"{self.method}_s{self.seed}"
+
+
+@dataclass(frozen=True)
+class TrialState:
+    state: str                    # new | partial | done
+    epoch: int = 0
+    epochs: int | None = None     # the run's total epochs (None: not known yet)
+    env_steps: int = 0
+    last_overall: float | None = None
+    evaluated: str = ""           # the final evaluation's overall success, as printed
+
+
+@dataclass(frozen=True)
+class TrialCommand:
+    """What a Ray task runs for one trial: argument lists without the Python executable, which
+    the worker fills in (the interpreter on its own node)."""
+
+    run_dir: str
+    train: list[str]
+    evaluate: list[str]
+    cwd: str
+    env: dict[str, str] = field(default_factory=dict)
+
+
+def demo_file(folder: Path, env: str) -> Path:
+    """The sweep's demonstration file of ``env`` (shared by its trials, made once)."""
+    return folder / f"{env}_position.npz"
+
+
+def grid(envs: list[str], methods: list[str], seeds: list[int]) -> list[Trial]:
+    """Every (env, method, seed), checked: known envs and methods, non-negative distinct seeds."""
+    from scape.learner.presets import METHODS
+    from scape.tasks import task_names
+
+    known = task_names()
+    for env in envs:
+        if env not in known:
+            raise SweepError(f"unknown env '{env}'; choose from: {', '.join(known)}")
+    for method in methods:
+        if method not in METHODS:
+            raise SweepError(f"unknown method '{method}'; choose from: {', '.join(METHODS)}")
+    if any(s < 0 for s in seeds):
+        raise SweepError(f"--seeds must be non-negative, got {' '.join(map(str, seeds))}")
+    for option, values in (("--envs", envs), ("--methods", methods), ("--seeds", seeds)):
+        if len(set(values)) != len(values):
+            raise SweepError(f"{option} lists a value twice: {' '.join(map(str, values))}")
+    return [Trial(e, m, s) for e in envs for m in methods for s in seeds]
+
+
+def total_epochs(config: dict) -> int | None:
+    """The epochs a run of this stored TrainConfig trains (all stages); None if not computable."""
+    import gymnasium
+
+    from scape.learner.presets import METHODS
+    from scape.tasks import UnknownTaskError, get_task
+
+    try:
+        task = get_task(str(config["env"]))
+        stages = len(METHODS[str(config["method"])].stages)
+        if int(config.get("epochs", 0)) > 0:
+            return int(config["epochs"]) * stages
+        T = gymnasium.spec(task.gym_id).max_episode_steps
+        steps = int(config.get("steps", 0)) or task.steps
+        return max(1, steps // (int(config.get("cycles", 20)) * int(T))) * stages
+    except (KeyError, ValueError, TypeError, UnknownTaskError, gymnasium.error.Error):
+        return None
+
+
+def trial_state(run: Path) -> TrialState:
+    """The state of the run directory ``run`` (see the module docstring)."""
+    if not (run / "checkpoint.pt").is_file():
+        return TrialState("new")
+    try:
+        epochs = total_epochs(read_config(run))
+    except RunDirError:
+        epochs = None
+    rows = read_metrics(run)
+    last = rows[-1] if rows else {}
+    epoch = int(last.get("epoch", 0) or 0)
+    env_steps = int(last.get("env_steps", 0) or 0)
+    try:
+        overall = float(last["eval_overall_success"]) if last else None
+    except (KeyError, ValueError):
+        overall = None
+    result = read_eval(run)
+    trained = epochs is not None and epoch >= epochs
+    current = result is not None and result.env_steps in (None, env_steps)
+    state = "done" if trained and current else "partial"
+    return TrialState(state, epoch, epochs, env_steps, overall,
+                      str(result.overall) if result is not None and current else "")
+
+
+def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_options: list[str],
+                  eval_episodes: int) -> TrialCommand:
+    """``scape-train`` (new or ``--resume``) and ``scape-eval`` for ``trial``, absolute paths."""
+    run = trial.run_dir(out).resolve()
+    if (run / "checkpoint.pt").is_file():
+        train = ["-m", "scape.cli.train", "--out", str(run), "--resume"]
+    else:
+        train = ["-m", "scape.cli.train", "--env", trial.env, "--method", trial.method,
+                 "--seed", str(trial.seed), "--out", str(run), "--demos", str(demo_file(demos, trial.env).resolve()),
+                 *train_options]
+        if workers != 1:   # only then: works with a scape-train that has no --workers option
+            train += ["--workers", str(workers)]
+    train.append("--no-progress")
+    evaluate = ["-m", "scape.cli.evaluate", "--policy", str(run / "policy.pt"), "--env", trial.env,
+                "--episodes", str(eval_episodes), "--json", str(run / EVAL_JSON)]
+    return TrialCommand(str(run), train, evaluate, cwd=str(out.resolve()),
+                        env={"OMP_WAIT_POLICY": "PASSIVE"})
+
+
+def _run(args: list[str], command: TrialCommand, stdout) -> int:
+    import os
+
+    env = {**os.environ, **command.env}
+    proc = subprocess.Popen([sys.executable, *args], cwd=command.cwd, env=env, stdout=stdout,
+                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+    try:
+        return proc.wait()
+    except BaseException:         # Ctrl-C, a cancelled Ray task: stop the child cleanly
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        raise
+
+
+def run_trial(command: TrialCommand) -> dict:
+    """Train (or resume) and then evaluate one trial; returns ``{"rc", "step", "log"}`` where
+    step is the command that failed ("train" or "eval"), or "" when both succeeded."""
+    run = Path(command.run_dir)
+    run.mkdir(parents=True, exist_ok=True)
+    log = run / TRAIN_LOG
+    with open(log, "a") as f:
+        f.write("== scape-sweep: python " + " ".join(command.train) + "\n")
+        f.flush()
+        rc = _run(command.train, command, f)
+    if rc != 0:
+        return {"rc": rc, "step": "train", "log": str(log)}
+    with open(run / EVAL_TEXT, "w") as f:
+        rc = _run(command.evaluate, command, f)
+    return {"rc": rc, "step": "eval" if rc else "", "log": str(run / EVAL_TEXT if rc else log)}

@@ -1,0 +1,101 @@
+"""scape-report: tables and plots from tiny real runs, eval.json and the older eval100.txt, the
+sections it replaces in a results page, and bad input."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from learner_toy_env import register_toy
+from scape.cli import evaluate as eval_cli
+from scape.cli import report as report_cli
+from scape.learner.trainer import TrainConfig, Trainer
+from scape.run_dir import read_eval, read_metrics
+
+register_toy()
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Two toy runs of 2 epochs: scape seed 1 evaluated with --json, rl seed 0 with the printed
+    text only (as runs evaluated before --json existed), and rl seed 2 not evaluated."""
+    root = tmp_path_factory.mktemp("runs")
+    demos = root / "demos.npz"
+    for method, seed in (("scape", 1), ("rl", 0), ("rl", 2)):
+        cfg = TrainConfig(env="toy", method=method, seed=seed, epochs=2, cycles=2, batches=2,
+                          test_episodes=2, hidden=16, threads=1, demos=str(demos))
+        Trainer(root / "toy" / f"{method}_s{seed}", cfg, progress=False).train()
+    return root
+
+
+def _eval(run, capsys, *extra) -> str:
+    capsys.readouterr()
+    assert eval_cli.main(["--policy", str(run / "policy.pt"), "--env", "toy", "--episodes", "20",
+                          *extra]) == 0
+    return capsys.readouterr().out
+
+
+def test_eval_json_and_eval100_text_read_the_same(runs, capsys):
+    run = runs / "toy" / "scape_s1"
+    text = _eval(run, capsys, "--json", str(run / "eval.json"))
+    stored = json.loads((run / "eval.json").read_text())
+    assert stored["episodes"] == 20 and stored["env_steps"] == int(read_metrics(run)[-1]["env_steps"])
+    legacy = runs / "toy" / "rl_s0"
+    (legacy / "eval100.txt").write_text(_eval(legacy, capsys))
+    from_json, from_text = read_eval(run), read_eval(legacy)
+    assert from_text is not None and from_text.episodes == 20 and from_text.env_steps is None
+    line = next(li for li in text.splitlines() if li.strip().startswith("overall"))
+    assert f"{from_json.overall.rate:.3f}" in line and f"[{from_json.overall.low:.3f}," in line
+    # the same policy printed and stored: both readers agree to the printed precision
+    (run / "eval100.txt").write_text(text)
+    (run / "eval.json").rename(run / "eval.json.bak")
+    again = read_eval(run)
+    (run / "eval.json.bak").rename(run / "eval.json")
+    for name in ("task", "safety", "overall"):
+        a, b = getattr(again, name), getattr(from_json, name)
+        assert abs(a.rate - b.rate) < 5e-4 and abs(a.low - b.low) < 5e-4 and abs(a.high - b.high) < 5e-4
+    (run / "eval100.txt").unlink()
+
+
+def test_report_writes_table_plots_and_page_section(runs, tmp_path, capsys):
+    test_eval_json_and_eval100_text_read_the_same(runs, capsys)
+    page = tmp_path / "results.md"
+    page.write_text("# Results\n\n<!-- scape-report: toy -->\nold table\n"
+                    "<!-- /scape-report: toy -->\n\nprose stays\n")
+    out = tmp_path / "figures"
+    assert report_cli.main([str(runs), "--out", str(out), "--into", str(page)]) == 0
+    table = (out / "table.md").read_text()
+    lines = table.splitlines()
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    assert header[:7] == ["method", "seed", "env steps", "wall s", "task (20 ep.)",
+                          "safety (20 ep.)", "overall (20 ep.)"]
+    rows = [[c.strip() for c in li.strip("|").split("|")] for li in lines[2:]]
+    assert [(r[0], r[1]) for r in rows] == [("scape", "1"), ("rl", "0"), ("rl", "2")]  # preset order
+    scape_eval = read_eval(runs / "toy" / "scape_s1")
+    assert rows[0][6] == str(scape_eval.overall) and rows[0][4] == str(scape_eval.task)
+    assert rows[1][6] == str(read_eval(runs / "toy" / "rl_s0").overall)
+    assert rows[2][4:9] == ["-"] * 5                                   # not evaluated
+    metrics = read_metrics(runs / "toy" / "rl_s2")
+    assert rows[2][2] == metrics[-1]["env_steps"]
+    assert rows[2][12] == f"{min(float(r['explore_safety_success']) for r in metrics):.2f}"
+    assert rows[2][17] == metrics[-1]["regulator_source"]
+    for name in ("success.png", "exploration.png", "force.png", "stiffness.png", "q.png"):
+        assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    text = page.read_text()
+    assert "old table" not in text and table in text and text.endswith("prose stays\n")
+    assert text.startswith("# Results\n\n<!-- scape-report: toy -->\n| method |")
+
+
+@pytest.mark.parametrize("make_args,needle", [
+    (lambda t, r: [str(t / "nothing"), "--out", str(t / "o")], "is not a directory"),
+    (lambda t, r: [str(t), "--out", str(t / "o")], "no run directory"),
+    (lambda t, r: [str(r), "--out", str(t / "page.md")], "is a file"),
+    (lambda t, r: [str(r), "--out", str(t / "o"), "--into", str(t / "page.md"), "--name", "x"],
+     "needs exactly one line '<!-- scape-report: x -->'"),
+])
+def test_bad_input_gives_one_line_and_exit_2(runs, tmp_path, capsys, make_args, needle):
+    (tmp_path / "page.md").write_text("no markers\n")
+    assert report_cli.main(make_args(tmp_path, runs)) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("scape-report: error: ") and needle in err
+    assert (tmp_path / "page.md").read_text() == "no markers\n"

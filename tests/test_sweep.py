@@ -1,0 +1,217 @@
+"""scape-sweep: bad input, the state of a trial on disk, the loopback-only namespace, and a tiny
+sweep through Ray that is interrupted and resumed (CI)."""
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from learner_toy_env import register_toy
+from scape.cli import sweep as sweep_cli
+from scape.learner.trainer import TrainConfig, Trainer
+from scape.run_dir import read_metrics
+from scape.sweep.trials import Trial, trial_command, trial_state
+
+register_toy()
+SCRIPTS = Path(sys.executable).parent
+
+
+def _error(capsys, argv) -> str:
+    assert sweep_cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("scape-sweep: error: "), err
+    return err
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--envs", "bogus", "--methods", "scape", "--seeds", "0"], "unknown env 'bogus'"),
+    (["--envs", "toy", "--methods", "nosuch", "--seeds", "0"], "unknown method 'nosuch'"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "-1"], "--seeds must be non-negative"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "1", "1"], "--seeds lists a value twice"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--workers", "0"], "--workers"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--steps", "-5"], "--steps"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--eval-episodes", "0"],
+     "--eval-episodes"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--", "--seed", "3"],
+     "--seed after -- is set by scape-sweep"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--", "--bogus"],
+     "scape-train does not know --bogus"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--address", "127.0.0.1:1",
+      "--netns"], "--address joins an existing cluster"),
+])
+def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, argv, needle):
+    err = _error(capsys, ["--out", str(tmp_path / "runs")] + argv)
+    assert needle in err
+    assert not (tmp_path / "runs").exists()
+
+
+def test_out_that_is_a_file_is_refused(tmp_path, capsys):
+    out = tmp_path / "runs"
+    out.write_text("not a folder")
+    err = _error(capsys, ["--envs", "toy", "--methods", "scape", "--seeds", "0", "--out", str(out)])
+    assert "is a file" in err
+
+
+def test_unreachable_address_is_one_line(tmp_path, capsys):
+    with socket.socket() as s:          # a loopback port that nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    err = _error(capsys, ["--envs", "toy", "--methods", "rl", "--seeds", "0",
+                          "--out", str(tmp_path / "runs"), "--address", f"127.0.0.1:{port}"])
+    assert f"--address 127.0.0.1:{port}: no Ray cluster reachable" in err
+
+
+def _toy_run(run: Path, epochs: int) -> None:
+    cfg = TrainConfig(env="toy", method="rl", epochs=epochs, cycles=2, batches=2, test_episodes=2,
+                      hidden=16, threads=1)
+    Trainer(run, cfg, progress=False).train()
+
+
+def test_trial_state_new_partial_done(tmp_path):
+    from scape.cli import evaluate as eval_cli
+
+    trial = Trial("toy", "rl", 0)
+    run = trial.run_dir(tmp_path)
+    assert trial_state(run).state == "new"
+    assert "--resume" not in trial_command(trial, tmp_path, tmp_path, 1, [], 5).train
+    _toy_run(run, 1)
+    conf = json.loads((run / "config.json").read_text())
+    conf["train"]["epochs"] = 2                    # as a run stopped after epoch 1 of 2
+    (run / "config.json").write_text(json.dumps(conf))
+    state = trial_state(run)
+    assert (state.state, state.epoch, state.epochs) == ("partial", 1, 2)
+    command = trial_command(trial, tmp_path, tmp_path, 8, ["--steps", "9"], 5)
+    assert command.train[-4:] == ["--out", str(run.resolve()), "--resume", "--no-progress"]
+    assert "--steps" not in command.train and "--workers" not in command.train  # from the run
+    from scape.cli import train as train_cli
+    assert train_cli.main(["--out", str(run), "--resume", "--no-progress"]) == 0
+    assert trial_state(run).state == "partial"     # trained, not evaluated
+    assert eval_cli.main(["--policy", str(run / "policy.pt"), "--env", "toy", "--episodes", "3",
+                          "--json", str(run / "eval.json")]) == 0
+    state = trial_state(run)
+    assert state.state == "done" and state.evaluated.count("[") == 1
+    # an evaluation of an earlier policy does not count once the run has trained further
+    conf["train"]["epochs"] = 3
+    (run / "config.json").write_text(json.dumps(conf))
+    assert train_cli.main(["--out", str(run), "--resume", "--no-progress"]) == 0
+    assert trial_state(run).state == "partial"
+
+
+def test_workers_reach_the_trainer_only_when_not_one(tmp_path):
+    trial = Trial("toy", "rl", 0)
+    assert "--workers" not in trial_command(trial, tmp_path, tmp_path, 1, [], 5).train
+    train = trial_command(trial, tmp_path, tmp_path, 4, [], 5).train
+    assert train[train.index("--workers") + 1] == "4"
+
+
+# -- the loopback-only network namespace ---------------------------------------------------------
+
+def _in_loopback_namespace(check: str) -> subprocess.CompletedProcess:
+    """Runs the Python code ``check`` in a new loopback-only namespace."""
+    code = ("import sys\nfrom scape.sweep import netns\n"
+            "netns.exec_in_loopback_namespace([sys.executable, '-c', sys.argv[1]])\n")
+    return subprocess.run([sys.executable, "-c", code, check], cwd="/", capture_output=True,
+                          text=True, timeout=120)
+
+
+def _can_make_namespaces() -> bool:
+    return _in_loopback_namespace("").returncode == 0
+
+
+@pytest.fixture(scope="module")
+def loopback_sweep():
+    """Runs ``scape-sweep --netns ARGS`` (Ray inside a namespace with only lo); skips where this
+    kernel or user may not create network namespaces."""
+    if not _can_make_namespaces():
+        pytest.skip("cannot create a network namespace here (needs root or user namespaces)")
+
+    def start(args: list[str], cwd: Path) -> subprocess.Popen:
+        return subprocess.Popen([str(SCRIPTS / "scape-sweep"), "--netns", *args], cwd=cwd,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return start
+
+
+def test_listening_addresses_tell_loopback_from_the_rest(loopback_sweep):
+    code = """
+import socket
+from scape.sweep import netns
+assert netns.interfaces() == ["lo"], netns.interfaces()
+a = socket.socket(); a.bind(("127.0.0.1", 0)); a.listen()
+b = socket.socket(); b.bind(("0.0.0.0", 0)); b.listen()
+listening = netns.listening_addresses()
+assert f"127.0.0.1:{a.getsockname()[1]}" in listening, listening
+assert netns.non_loopback_listeners() == [f"0.0.0.0:{b.getsockname()[1]}"], listening
+"""
+    out = _in_loopback_namespace(code)
+    assert out.returncode == 0, out.stderr[-2000:]
+
+
+TINY = ["--envs", "nufingers", "--methods", "position", "--epochs", "2", "--eval-episodes", "2",
+        "--cpus", "2"]
+TINY_TRAIN = ["--", "--cycles", "1", "--batches", "2", "--test-episodes", "1", "--no-compile",
+              "--threads", "1"]
+
+
+def _finish(proc: subprocess.Popen, timeout: float = 240) -> tuple[int, str]:
+    out, _ = proc.communicate(timeout=timeout)
+    return proc.returncode, out
+
+
+def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback_sweep):
+    """CI's sweep: 2 trials through Ray on loopback; one done, one interrupted then resumed."""
+    pytest.importorskip("scape.tasks.nufingers.env")
+    out = tmp_path / "runs"
+    done, cut = out / "nufingers" / "position_s0", out / "nufingers" / "position_s1"
+    rc, log = _finish(loopback_sweep(TINY + ["--seeds", "0", "--out", str(out)] + TINY_TRAIN,
+                                     tmp_path))
+    assert rc == 0, log[-3000:]
+    assert "node ip 127.0.0.1," in log and "every listening socket is on loopback" in log, log
+    assert len(read_metrics(done)) == 2
+    result = json.loads((done / "eval.json").read_text())
+    assert result["episodes"] == 2 and result["env_steps"] == 2 * 75
+    assert "overall  success" in (done / "eval.txt").read_text()
+    done_files = {p.name: p.stat().st_mtime_ns for p in done.iterdir()}
+
+    # seed 1 with many epochs, interrupted (SIGINT, as Ctrl-C) once its first epoch is written
+    proc = loopback_sweep(TINY[:4] + ["--epochs", "40"] + TINY[6:] + ["--seeds", "0", "1",
+                                                                     "--out", str(out)] + TINY_TRAIN,
+                          tmp_path)
+    deadline = time.monotonic() + 200
+    while len(read_metrics(cut)) < 1:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[0][-3000:]
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    rc, log = _finish(proc)
+    assert rc == 130, log[-3000:]
+    assert "1 resumed" not in log and "1 done already" in log
+    rows = read_metrics(cut)
+    assert 1 <= len(rows) < 40 and not (cut / "eval.json").exists()
+    assert not [line for line in subprocess.run(["ps", "-eo", "args"], capture_output=True,
+                                                text=True).stdout.splitlines()
+                if str(cut) in line and "scape.cli.train" in line]     # no trainer left behind
+
+    # one more epoch for the interrupted run (its stored budget), then the same sweep again
+    conf = json.loads((cut / "config.json").read_text())
+    conf["train"]["epochs"] = len(rows) + 1
+    (cut / "config.json").write_text(json.dumps(conf))
+    rc, log = _finish(loopback_sweep(TINY + ["--seeds", "0", "1", "--out", str(out)] + TINY_TRAIN,
+                                     tmp_path))
+    assert rc == 0, log[-3000:]
+    assert "1 to run (1 resumed), 1 done already" in log
+    assert {p.name: p.stat().st_mtime_ns for p in done.iterdir()} == done_files   # skipped
+    resumed = read_metrics(cut)
+    assert [int(r["epoch"]) for r in resumed] == list(range(1, len(rows) + 2))
+    assert resumed[:len(rows)] == rows                     # continued, not restarted
+    assert json.loads((cut / "eval.json").read_text())["env_steps"] == (len(rows) + 1) * 75
+    assert "position_s1" in log and "final overall" in log
+
+    from scape.cli import report as report_cli
+    assert report_cli.main([str(out), "--out", str(tmp_path / "report"), "--no-plots"]) == 0
+    table = (tmp_path / "report" / "table.md").read_text().splitlines()
+    assert len(table) == 4 and all(line.startswith("| position | ") for line in table[2:])
