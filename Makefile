@@ -1,6 +1,9 @@
 # Two commands do everything on a fresh machine:
 #   make demo   - set up, build, and run the main job (SCAPE training on NuFingers, laptop budget)
 #   make test   - set up, build, and run the whole test suite (C++ ctest, pytest, HIL on vcan)
+# and, for experiments:
+#   make sweep ARGS="--envs nufingers --methods scape position --seeds 0 1 2 --workers 8"
+#               - scape-sweep on an embedded Ray cluster inside a loopback-only network namespace
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
@@ -18,7 +21,7 @@ CPP_TEST_BUILD := build/cpp-tests
 APT_PACKAGES := cmake g++ libgtest-dev qemu-system-x86 linux-image-amd64 busybox-static \
   libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 libgl1 libosmesa6
 
-.PHONY: demo test cpp-test pytest bench system-deps build clean
+.PHONY: demo test cpp-test pytest bench sweep system-deps build clean
 
 demo: $(BUILT)
 	$(VENV)/bin/scape-train --env nufingers --out runs/demo
@@ -59,6 +62,11 @@ cpp-test: $(STAMP)
 
 pytest: $(BUILT)
 	$(VENV)/bin/pytest -q
+
+# The embedded Ray cluster binds its servers to all interfaces of the machine; inside a private
+# network namespace with only lo up every server binds 127.0.0.1 (docs/sweeps.md).
+sweep: $(BUILT)
+	$(VENV)/bin/scape-sweep --netns $(ARGS)
 
 bench: $(BUILT)
 	for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -2,6 +2,8 @@
 sections it replaces in a results page, and bad input."""
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 
 import pytest
@@ -15,50 +17,49 @@ from scape.run_dir import read_eval, read_metrics
 register_toy()
 
 
+def _eval(run, *extra) -> str:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert eval_cli.main(["--policy", str(run / "policy.pt"), "--env", "toy",
+                              "--episodes", "20", *extra]) == 0
+    return out.getvalue()
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """Two toy runs of 2 epochs: scape seed 1 evaluated with --json, rl seed 0 with the printed
-    text only (as runs evaluated before --json existed), and rl seed 2 not evaluated."""
+    """Three toy runs of 2 epochs: scape seed 1 evaluated with --json (its printed text kept as
+    printed.txt), rl seed 0 with the printed text only as eval100.txt (as runs evaluated before
+    --json existed), rl seed 2 not evaluated."""
     root = tmp_path_factory.mktemp("runs")
     demos = root / "demos.npz"
     for method, seed in (("scape", 1), ("rl", 0), ("rl", 2)):
         cfg = TrainConfig(env="toy", method=method, seed=seed, epochs=2, cycles=2, batches=2,
                           test_episodes=2, hidden=16, threads=1, demos=str(demos))
         Trainer(root / "toy" / f"{method}_s{seed}", cfg, progress=False).train()
+    run = root / "toy" / "scape_s1"
+    (run / "printed.txt").write_text(_eval(run, "--json", str(run / "eval.json")))
+    (root / "toy" / "rl_s0" / "eval100.txt").write_text(_eval(root / "toy" / "rl_s0"))
     return root
 
 
-def _eval(run, capsys, *extra) -> str:
-    capsys.readouterr()
-    assert eval_cli.main(["--policy", str(run / "policy.pt"), "--env", "toy", "--episodes", "20",
-                          *extra]) == 0
-    return capsys.readouterr().out
-
-
-def test_eval_json_and_eval100_text_read_the_same(runs, capsys):
+def test_eval_json_and_eval100_text_read_the_same(runs, tmp_path):
     run = runs / "toy" / "scape_s1"
-    text = _eval(run, capsys, "--json", str(run / "eval.json"))
     stored = json.loads((run / "eval.json").read_text())
     assert stored["episodes"] == 20 and stored["env_steps"] == int(read_metrics(run)[-1]["env_steps"])
-    legacy = runs / "toy" / "rl_s0"
-    (legacy / "eval100.txt").write_text(_eval(legacy, capsys))
-    from_json, from_text = read_eval(run), read_eval(legacy)
-    assert from_text is not None and from_text.episodes == 20 and from_text.env_steps is None
-    line = next(li for li in text.splitlines() if li.strip().startswith("overall"))
-    assert f"{from_json.overall.rate:.3f}" in line and f"[{from_json.overall.low:.3f}," in line
-    # the same policy printed and stored: both readers agree to the printed precision
-    (run / "eval100.txt").write_text(text)
-    (run / "eval.json").rename(run / "eval.json.bak")
-    again = read_eval(run)
-    (run / "eval.json.bak").rename(run / "eval.json")
+    legacy = read_eval(runs / "toy" / "rl_s0")
+    assert legacy is not None and legacy.episodes == 20 and legacy.env_steps is None
+    # the same evaluation stored and printed: both readers agree to the printed precision
+    copy = tmp_path / "run"
+    copy.mkdir()
+    (copy / "eval100.txt").write_text((run / "printed.txt").read_text())
+    from_json, from_text = read_eval(run), read_eval(copy)
     for name in ("task", "safety", "overall"):
-        a, b = getattr(again, name), getattr(from_json, name)
+        a, b = getattr(from_text, name), getattr(from_json, name)
         assert abs(a.rate - b.rate) < 5e-4 and abs(a.low - b.low) < 5e-4 and abs(a.high - b.high) < 5e-4
-    (run / "eval100.txt").unlink()
+    assert abs(from_text.mean_k - from_json.mean_k) <= 5e-3 * max(1.0, abs(from_json.mean_k))
 
 
-def test_report_writes_table_plots_and_page_section(runs, tmp_path, capsys):
-    test_eval_json_and_eval100_text_read_the_same(runs, capsys)
+def test_report_writes_table_plots_and_page_section(runs, tmp_path):
     page = tmp_path / "results.md"
     page.write_text("# Results\n\n<!-- scape-report: toy -->\nold table\n"
                     "<!-- /scape-report: toy -->\n\nprose stays\n")
@@ -94,6 +95,7 @@ def test_report_writes_table_plots_and_page_section(runs, tmp_path, capsys):
      "needs exactly one line '<!-- scape-report: x -->'"),
 ])
 def test_bad_input_gives_one_line_and_exit_2(runs, tmp_path, capsys, make_args, needle):
+    capsys.readouterr()
     (tmp_path / "page.md").write_text("no markers\n")
     assert report_cli.main(make_args(tmp_path, runs)) == 2
     err = capsys.readouterr().err.strip()

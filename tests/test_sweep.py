@@ -179,7 +179,7 @@ def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback
     done_files = {p.name: p.stat().st_mtime_ns for p in done.iterdir()}
 
     # seed 1 with many epochs, interrupted (SIGINT, as Ctrl-C) once its first epoch is written
-    proc = loopback_sweep(TINY[:4] + ["--epochs", "40"] + TINY[6:] + ["--seeds", "0", "1",
+    proc = loopback_sweep(TINY[:4] + ["--epochs", "400"] + TINY[6:] + ["--seeds", "0", "1",
                                                                      "--out", str(out)] + TINY_TRAIN,
                           tmp_path)
     deadline = time.monotonic() + 200
@@ -191,7 +191,7 @@ def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback
     assert rc == 130, log[-3000:]
     assert "1 resumed" not in log and "1 done already" in log
     rows = read_metrics(cut)
-    assert 1 <= len(rows) < 40 and not (cut / "eval.json").exists()
+    assert 1 <= len(rows) < 400 and not (cut / "eval.json").exists()
     assert not [line for line in subprocess.run(["ps", "-eo", "args"], capture_output=True,
                                                 text=True).stdout.splitlines()
                 if str(cut) in line and "scape.cli.train" in line]     # no trainer left behind

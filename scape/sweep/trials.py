@@ -165,7 +165,11 @@ def _run(args: list[str], command: TrialCommand, stdout) -> int:
     proc = subprocess.Popen([sys.executable, *args], cwd=command.cwd, env=env, stdout=stdout,
                             stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     try:
-        return proc.wait()
+        while True:   # short waits: a cancelled Ray task's KeyboardInterrupt lands between them
+            try:
+                return proc.wait(timeout=0.5)
+            except subprocess.TimeoutExpired:
+                continue
     except BaseException:         # Ctrl-C, a cancelled Ray task: stop the child cleanly
         proc.send_signal(signal.SIGINT)
         try:
