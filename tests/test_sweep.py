@@ -110,6 +110,18 @@ def test_workers_reach_the_trainer_only_when_not_one(tmp_path):
     assert train[train.index("--workers") + 1] == "4"
 
 
+def test_workers_need_a_trainer_that_has_them(tmp_path, capsys):
+    from scape.cli.train import _parser as train_parser
+
+    argv = ["--out", str(tmp_path / "runs"), "--envs", "bogus", "--methods", "scape",
+            "--seeds", "0", "--workers", "8"]
+    err = _error(capsys, argv)
+    if train_parser().parse_known_args(["--workers", "8"])[1]:     # scape-train without --workers
+        assert "--workers 8: this scape-train has no --workers option" in err
+    else:                                                          # then the env is the problem
+        assert "unknown env 'bogus'" in err
+
+
 # -- the loopback-only network namespace ---------------------------------------------------------
 
 def _in_loopback_namespace(check: str) -> subprocess.CompletedProcess:

@@ -65,6 +65,8 @@ def _train_options(args: argparse.Namespace, extra: list[str]) -> list[str]:
     _, unknown = train_parser().parse_known_args(options)
     if unknown:
         raise SweepError(f"scape-train does not know {' '.join(unknown)}")
+    if args.workers != 1 and train_parser().parse_known_args(["--workers", str(args.workers)])[1]:
+        raise SweepError(f"--workers {args.workers}: this scape-train has no --workers option")
     return options
 
 

@@ -6,10 +6,15 @@ cluster (``ray start --head`` on some machine; ``auto`` finds one started on thi
 trial is one Ray task that asks for as many CPUs as the trial has workers (capped at the largest
 node's CPUs, so an 8-worker trial still runs on a 2-core machine, alone). On a cluster of several
 machines the sweep's output folder must be on a file system every node sees at the same path.
+
+Joining a cluster, the sweep sets ``RAY_AUTH_MODE=token`` unless it is set: clusters that
+``ray start`` makes (Ray 2.60) require a token, which Ray reads from ``RAY_AUTH_TOKEN`` or
+``~/.ray/auth_token``; a cluster without token authentication accepts such a client as well.
 """
 from __future__ import annotations
 
 import logging
+import os
 import socket
 from dataclasses import dataclass
 
@@ -40,10 +45,11 @@ def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
 
 
 def connect(address: str | None, num_cpus: int | None = None) -> ClusterInfo:
-    import ray
-
     if address is not None:
         _check_reachable(address)
+        os.environ.setdefault("RAY_AUTH_MODE", "token")   # read when ray loads
+    import ray
+
     try:
         if address is None:
             ray.init(address="local", num_cpus=num_cpus, include_dashboard=False,
