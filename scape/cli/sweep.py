@@ -125,10 +125,11 @@ def main(argv: list[str] | None = None) -> int:
         from scape.sweep.run import SweepOptions, run_sweep
         from scape.sweep.trials import grid
 
+        train_options = tuple(_train_options(args, extra))
         trials = grid(args.envs, args.methods, args.seeds)
         out = Path(args.out)
         opts = SweepOptions(out=out, demos=Path(args.demos) if args.demos else out / "demos",
-                            workers=args.workers, train_options=tuple(_train_options(args, extra)),
+                            workers=args.workers, train_options=train_options,
                             eval_episodes=args.eval_episodes, address=args.address,
                             num_cpus=args.cpus, loopback_only=args.netns)
         out.mkdir(parents=True, exist_ok=True)
