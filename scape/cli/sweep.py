@@ -13,6 +13,7 @@ only loopback up (``make sweep ARGS=...`` does this).
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -90,6 +91,10 @@ def _check(args: argparse.Namespace) -> None:
 _REEXECUTED = "SCAPE_SWEEP_IN_NETNS"
 
 
+def _interrupt(signum: int, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def _into_loopback_namespace(argv: list[str]) -> None:
     """Run this same command again inside a loopback-only network namespace (no-op once inside)."""
     import os
@@ -133,10 +138,14 @@ def main(argv: list[str] | None = None) -> int:
                             eval_episodes=args.eval_episodes, address=args.address,
                             num_cpus=args.cpus, loopback_only=args.netns)
         out.mkdir(parents=True, exist_ok=True)
+        signal.signal(signal.SIGTERM, _interrupt)   # as Ctrl-C: stop the trials, keep checkpoints
         return run_sweep(trials, opts)
     except (SweepError, NamespaceError) as error:
         print(f"scape-sweep: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:      # before the trials started (demonstrations, Ray's start)
+        print("scape-sweep: interrupted before the trials started", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -68,8 +68,6 @@ def run_sweep(trials: list[Trial], opts: SweepOptions) -> int:
     started = time.time()
     info = cluster.connect(opts.address, opts.num_cpus)
     try:
-        _make_demos(sorted({t.env for t in todo if states[t].state == "new"
-                            and any(s.uses_demos for s in METHODS[t.method].stages)}), opts.demos)
         cpus = max(1, min(opts.workers, info.largest_node_cpus or 1))
         print(f"ray: {'embedded local cluster' if info.address == 'local' else info.address}, "
               f"node ip {', '.join(info.node_ips)}, {info.cpus} CPUs; {cpus} CPU(s) per trial",
@@ -79,6 +77,8 @@ def run_sweep(trials: list[Trial], opts: SweepOptions) -> int:
             if exposed:
                 raise SweepError(f"Ray listens on non-loopback addresses {', '.join(exposed)}")
             print("ray: every listening socket is on loopback", flush=True)
+        _make_demos(sorted({t.env for t in todo if states[t].state == "new"
+                            and any(s.uses_demos for s in METHODS[t.method].stages)}), opts.demos)
         refs = {cluster.submit(trial_command(t, out, opts.demos, opts.workers,
                                              list(opts.train_options), opts.eval_episodes),
                                cpus): t for t in todo}
@@ -109,8 +109,8 @@ def _wait(refs: dict, activity: dict, board: ProgressBoard, out: Path, started: 
                     activity[trial] = "done"
                 else:
                     failed = True
-                    activity[trial] = (f"failed: {result['step']} exit {result['rc']}, "
-                                       f"see {result['log']}")
+                    activity[trial] = f"failed: {result['step']} exit {result['rc']}" + (
+                        f", see {result['log']}" if result["log"] else "")
         board.update(activity)
     except KeyboardInterrupt:
         for ref in pending:

@@ -158,12 +158,22 @@ def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_opti
                         env={"OMP_WAIT_POLICY": "PASSIVE"})
 
 
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the Ray worker that started it dies (Linux), so a
+    killed sweep leaves no trainer writing into its run directory."""
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 def _run(args: list[str], command: TrialCommand, stdout) -> int:
     import os
 
     env = {**os.environ, **command.env}
     proc = subprocess.Popen([sys.executable, *args], cwd=command.cwd, env=env, stdout=stdout,
-                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                            preexec_fn=_die_with_parent if sys.platform == "linux" else None)
     try:
         while True:   # short waits: a cancelled Ray task's KeyboardInterrupt lands between them
             try:
