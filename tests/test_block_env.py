@@ -251,6 +251,7 @@ def test_block_cli_short_training_exports_a_policy(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     assert (run / "policy.pt").is_file()
     evaluated = subprocess.run([str(scripts / "scape-eval"), "--policy", str(run / "policy.pt"),
-                                "--env", "block", "--episodes", "2"],
+                                "--episodes", "2"],   # no --env: the policy's own, from its metadata
                                capture_output=True, text=True, timeout=300)
     assert evaluated.returncode == 0 and "overall  success" in evaluated.stdout, evaluated.stderr
+    assert "env scape/Block-v0" in evaluated.stdout

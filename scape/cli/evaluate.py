@@ -1,6 +1,6 @@
 """``scape-eval``: evaluate an exported policy (``policy.pt``) on its environment.
 
-    scape-eval --policy RUN/policy.pt --env nufingers --episodes 100 [--seed 0]
+    scape-eval --policy RUN/policy.pt [--env TASK] --episodes 100 [--seed 0]
                [--video FILE.gif [--video-episodes N]]
 
 Prints the task, safety and overall success rates with Wilson 95 % intervals. ``--video`` records the
@@ -20,9 +20,10 @@ class EvalError(Exception):
     pass
 
 
-def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0, video: str | None = None,
+def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 0, video: str | None = None,
              video_episodes: int = 1) -> dict:
-    """Success rates of the policy over ``episodes`` episodes; with ``video`` the first
+    """Success rates of the policy over ``episodes`` episodes on ``env_name`` (None: the env it was
+    trained on, from its metadata); with ``video`` the first
     ``video_episodes`` of them are rendered into that file (``result["video"]``: path, frames)."""
     import numpy as np
     import torch
@@ -33,14 +34,16 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0, vide
     from scape.tasks import UnknownTaskError, get_task
     from scape.video import FrameRecorder, VideoError, render_fps, write_video
 
-    try:
-        spec = get_task(env_name)
-    except UnknownTaskError as error:
-        raise EvalError(str(error)) from None
     path = Path(policy_path)
     try:
         policy, meta = load_policy(path)
     except PolicyLoadError as error:
+        raise EvalError(str(error)) from None
+    if env_name is None:
+        env_name = str(meta.get("env"))
+    try:
+        spec = get_task(env_name)
+    except UnknownTaskError as error:
         raise EvalError(str(error)) from None
     if meta.get("env") != spec.name or meta.get("env_id") != spec.gym_id:
         raise EvalError(f"{path} is a policy for env '{meta.get('env')}', not '{env_name}'")
@@ -97,9 +100,8 @@ def evaluate(policy_path: str, env_name: str, episodes: int, seed: int = 0, vide
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="scape-eval", description="Evaluate a SCAPE policy.")
     p.add_argument("--policy", required=True, help="RUN/policy.pt")
-    from scape.tasks import DEFAULT_TASK
-
-    p.add_argument("--env", default=DEFAULT_TASK, help=f"task (default {DEFAULT_TASK})")
+    p.add_argument("--env", default=None,
+                   help="task (default: the one the policy was trained on, from its metadata)")
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
