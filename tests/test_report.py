@@ -101,3 +101,14 @@ def test_bad_input_gives_one_line_and_exit_2(runs, tmp_path, capsys, make_args, 
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("scape-report: error: ") and needle in err
     assert (tmp_path / "page.md").read_text() == "no markers\n"
+
+
+def test_eval_json_into_a_missing_folder_is_refused_before_any_episode(runs, tmp_path, capsys):
+    capsys.readouterr()
+    target = tmp_path / "missing" / "eval.json"
+    assert eval_cli.main(["--policy", str(runs / "toy" / "rl_s2" / "policy.pt"), "--episodes", "1",
+                          "--json", str(target)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("scape-eval: error: --json") and not captured.out
+    assert not target.parent.exists()
