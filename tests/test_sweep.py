@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 
 from learner_toy_env import register_toy
 from scape.cli import sweep as sweep_cli
@@ -180,8 +181,12 @@ def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback
     pytest.importorskip("scape.tasks.nufingers.env")
     out = tmp_path / "runs"
     done, cut = out / "nufingers" / "position_s0", out / "nufingers" / "position_s1"
-    rc, log = _finish(loopback_sweep(TINY + ["--seeds", "0", "--out", str(out)] + TINY_TRAIN,
-                                     tmp_path))
+    # started from a source checkout: its uncompiled package must not reach Ray's workers
+    checkout = tmp_path / "checkout"
+    (checkout / "scape").mkdir(parents=True)
+    (checkout / "scape" / "__init__.py").write_text("raise ImportError('the source tree')\n")
+    rc, log = _finish(loopback_sweep(TINY + ["--seeds", "0", "--out", "../runs"] + TINY_TRAIN,
+                                     checkout))
     assert rc == 0, log[-3000:]
     assert "node ip 127.0.0.1," in log and "every listening socket is on loopback" in log, log
     assert len(read_metrics(done)) == 2
@@ -203,14 +208,17 @@ def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback
     assert rc == 130, log[-3000:]
     assert "1 resumed" not in log and "1 done already" in log
     rows = read_metrics(cut)
-    assert 1 <= len(rows) < 400 and not (cut / "eval.json").exists()
+    kept = int(torch.load(cut / "checkpoint.pt", weights_only=True)["epoch"])
+    # the epoch in progress at the interrupt may have its row but not yet its checkpoint
+    assert 1 <= kept < 400 and len(rows) in (kept, kept + 1) and not (cut / "eval.json").exists()
+    assert "scape-train: interrupted" in (cut / "train.log").read_text()
     assert not [line for line in subprocess.run(["ps", "-eo", "args"], capture_output=True,
                                                 text=True).stdout.splitlines()
                 if str(cut) in line and "scape.cli.train" in line]     # no trainer left behind
 
     # one more epoch for the interrupted run (its stored budget), then the same sweep again
     conf = json.loads((cut / "config.json").read_text())
-    conf["train"]["epochs"] = len(rows) + 1
+    conf["train"]["epochs"] = kept + 1
     (cut / "config.json").write_text(json.dumps(conf))
     rc, log = _finish(loopback_sweep(TINY + ["--seeds", "0", "1", "--out", str(out)] + TINY_TRAIN,
                                      tmp_path))
@@ -218,9 +226,9 @@ def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback
     assert "1 to run (1 resumed), 1 done already" in log
     assert {p.name: p.stat().st_mtime_ns for p in done.iterdir()} == done_files   # skipped
     resumed = read_metrics(cut)
-    assert [int(r["epoch"]) for r in resumed] == list(range(1, len(rows) + 2))
-    assert resumed[:len(rows)] == rows                     # continued, not restarted
-    assert json.loads((cut / "eval.json").read_text())["env_steps"] == (len(rows) + 1) * 75
+    assert [int(r["epoch"]) for r in resumed] == list(range(1, kept + 2))
+    assert resumed[:kept] == rows[:kept]                   # continued, not restarted
+    assert json.loads((cut / "eval.json").read_text())["env_steps"] == (kept + 1) * 75
     assert "position_s1" in log and "final overall" in log
 
     from scape.cli import report as report_cli

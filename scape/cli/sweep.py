@@ -132,8 +132,9 @@ def main(argv: list[str] | None = None) -> int:
 
         train_options = tuple(_train_options(args, extra))
         trials = grid(args.envs, args.methods, args.seeds)
-        out = Path(args.out)
-        opts = SweepOptions(out=out, demos=Path(args.demos) if args.demos else out / "demos",
+        out = Path(args.out).resolve()
+        demos = Path(args.demos).resolve() if args.demos else out / "demos"
+        opts = SweepOptions(out=out, demos=demos,
                             workers=args.workers, train_options=train_options,
                             eval_episodes=args.eval_episodes, address=args.address,
                             num_cpus=args.cpus, loopback_only=args.netns)

@@ -1,6 +1,7 @@
 """Running a sweep: skip what is done, make missing demonstrations, run the rest on Ray."""
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -12,7 +13,7 @@ from scape.sweep.trials import TRAIN_LOG, SweepError, Trial, demo_file, trial_co
 
 @dataclass(frozen=True)
 class SweepOptions:
-    out: Path
+    out: Path                      # absolute, as every path of a sweep (the driver changes folder)
     demos: Path                    # folder of the demonstration files (<env>_position.npz)
     workers: int = 1
     train_options: tuple[str, ...] = ()
@@ -66,7 +67,15 @@ def run_sweep(trials: list[Trial], opts: SweepOptions) -> int:
         board.update(activity)
         return 0
     started = time.time()
-    info = cluster.connect(opts.address, opts.num_cpus)
+    # Ray's workers start in the driver's working directory and import from it first: from a
+    # source checkout they would import its uncompiled `scape/`. The output folder is neutral.
+    here = os.getcwd()
+    os.chdir(out)
+    try:
+        info = cluster.connect(opts.address, opts.num_cpus)
+    except BaseException:
+        os.chdir(here)
+        raise
     try:
         cpus = max(1, min(opts.workers, info.largest_node_cpus or 1))
         print(f"ray: {'embedded local cluster' if info.address == 'local' else info.address}, "
@@ -85,6 +94,7 @@ def run_sweep(trials: list[Trial], opts: SweepOptions) -> int:
         return _wait(refs, activity, board, out, started, opts.poll_s)
     finally:
         cluster.shutdown()
+        os.chdir(here)
 
 
 def _wait(refs: dict, activity: dict, board: ProgressBoard, out: Path, started: float,
@@ -103,8 +113,10 @@ def _wait(refs: dict, activity: dict, board: ProgressBoard, out: Path, started: 
                 trial = refs[ref]
                 try:
                     result = ray.get(ref)
-                except ray.exceptions.RayError as error:
-                    result = {"rc": -1, "step": type(error).__name__, "log": ""}
+                except ray.exceptions.RayError as error:   # the task itself failed
+                    first = next((li for li in str(error).splitlines() if li.strip()), "")
+                    result = {"rc": -1, "step": f"{type(error).__name__} ({first[:200]})",
+                              "log": ""}
                 if result["rc"] == 0:
                     activity[trial] = "done"
                 else:

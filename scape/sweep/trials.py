@@ -158,13 +158,18 @@ def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_opti
                         env={"OMP_WAIT_POLICY": "PASSIVE"})
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: SIGTERM when the Ray worker that started it dies (Linux), so a
-    killed sweep leaves no trainer writing into its run directory."""
-    import ctypes
+def _child_setup() -> None:
+    """In the child before exec: SIGINT unblocked and at its default (a Ray worker blocks it, and
+    the signal mask and ignored signals stay so across exec: the trainer would never see Ctrl-C),
+    and SIGTERM when the worker that started it dies (Linux), so a killed sweep leaves no trainer
+    writing into its run directory."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    if sys.platform == "linux":
+        import ctypes
 
-    PR_SET_PDEATHSIG = 1
-    ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 def _run(args: list[str], command: TrialCommand, stdout) -> int:
@@ -173,7 +178,7 @@ def _run(args: list[str], command: TrialCommand, stdout) -> int:
     env = {**os.environ, **command.env}
     proc = subprocess.Popen([sys.executable, *args], cwd=command.cwd, env=env, stdout=stdout,
                             stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                            preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+                            preexec_fn=_child_setup)
     try:
         while True:   # short waits: a cancelled Ray task's KeyboardInterrupt lands between them
             try:
