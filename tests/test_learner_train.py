@@ -136,18 +136,18 @@ def test_corrupt_inputs_exit_2(tmp_path, capsys):
 def test_imitation_regulator_switches_once_and_logs(tmp_path):
     demos = tmp_path / "demos.npz"
     cfg = TrainConfig(env="toy", method="scape", epochs=1, cycles=1, batches=1, test_episodes=1,
-                      demos=str(demos))
-    tr = Trainer(tmp_path / "run", cfg, progress=False)
+                      demos=str(demos), regulator="latest")    # the authors' rule (the Wilson
+    tr = Trainer(tmp_path / "run", cfg, progress=False)           # rule: test_learner_workers.py)
     tr._setup_stage()
     tr.buffer.store(tr.demo_buffer.state_dict() and {
         "observation": tr.demo_buffer.obs[0], "achieved_goal": tr.demo_buffer.ag[0],
         "desired_goal": tr.demo_buffer.g[0], "action": tr.demo_buffer.u[0],
         "info": {k: v[0] for k, v in tr.demo_buffer.info.items()}})
-    tr.latest_eval_overall = tr.spec.sr_ref - 0.01
+    tr.regulator.record(round(tr.spec.sr_ref * 100) - 1, 100)
     assert tr._cloning_source() is tr.demo_buffer
-    tr.latest_eval_overall = tr.spec.sr_ref
+    tr.regulator.record(round(tr.spec.sr_ref * 100), 100)
     assert tr._cloning_source() is tr.buffer and tr.regulator_source == "replay"
-    tr.latest_eval_overall = 0.0                                   # irreversible
+    tr.regulator.record(0, 100)                                    # irreversible
     assert tr._cloning_source() is tr.buffer
     assert "self-imitation" in (tmp_path / "run" / "events.log").read_text()
     # without the regulator (il-qf) the demos stay the cloning source
@@ -155,7 +155,7 @@ def test_imitation_regulator_switches_once_and_logs(tmp_path):
                        demos=str(demos))
     tr2 = Trainer(tmp_path / "run2", cfg2, progress=False)
     tr2._setup_stage()
-    tr2.latest_eval_overall = 1.0
+    tr2.regulator.record(10, 10)
     assert tr2._cloning_source() is tr2.demo_buffer
 
 

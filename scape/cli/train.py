@@ -1,8 +1,8 @@
 """``scape-train``: train a SCAPE policy (or one of the paper's baselines) into a run directory.
 
-    scape-train --env TASK [--method scape] [--seed 0] [--steps N]
+    scape-train --env TASK [--method scape] [--seed 0] [--steps N] [--workers 1]
                 [--out runs/...] [--demos demos/ENV_position.npz] [--resume] [--threads 1]
-                [--matmul auto|float32|bfloat16] [--no-compile]
+                [--matmul auto|float32|bfloat16] [--no-compile] [--regulator wilson|latest]
 
 The run directory gets config.json, metrics.csv, TensorBoard events, checkpoint.pt (every epoch)
 and policy.pt (TorchScript). ``--resume`` continues a stopped run from its last checkpoint with the
@@ -23,7 +23,8 @@ from pathlib import Path
 _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "steps",
                 "epochs": "epochs", "cycles": "cycles", "batches": "batches",
                 "test_episodes": "test_episodes", "demos": "demos", "threads": "threads",
-                "device": "device", "matmul": "matmul_dtype"}
+                "device": "device", "matmul": "matmul_dtype", "workers": "workers",
+                "regulator": "regulator", "regulator_episodes": "regulator_episodes"}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -51,6 +52,17 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"gradient steps per cycle (default {d.batches})")
     p.add_argument("--test-episodes", type=int, default=None,
                    help=f"evaluation episodes per epoch (default {d.test_episodes})")
+    p.add_argument("--workers", type=int, default=None,
+                   help=f"exploration workers (default {d.workers}; the authors' setup: 8): per "
+                        "cycle one episode each, per gradient step N x the batch, per epoch N x "
+                        "the test episodes; envs step in parallel; --steps stays per worker")
+    p.add_argument("--regulator", default=None, choices=["wilson", "latest"],
+                   help=f"imitation regulator rule (default {d.regulator}: the lower Wilson 95 %% "
+                        "bound of the latest evaluations' overall success, pooled over at least "
+                        "--regulator-episodes, reaches SR_ref; latest: the authors' latest-"
+                        "evaluation rule)")
+    p.add_argument("--regulator-episodes", type=int, default=None,
+                   help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--out", default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
     p.add_argument("--demos", default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
@@ -67,21 +79,6 @@ def _parser() -> argparse.ArgumentParser:
                         "fails)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
-
-
-def _check_numbers(cfg) -> None:
-    """One-line errors that name the option."""
-    from scape.learner.trainer import TrainError
-
-    rules = (("--steps", cfg.steps, 0, "0 (the task's default) or more"),
-             ("--epochs", cfg.epochs, 0, "0 (use --steps) or more"),
-             ("--cycles", cfg.cycles, 1, "at least 1"),
-             ("--batches", cfg.batches, 0, "0 or more"),
-             ("--test-episodes", cfg.test_episodes, 1, "at least 1"),
-             ("--threads", cfg.threads, 1, "at least 1"))
-    for option, value, lowest, what in rules:
-        if value < lowest:
-            raise TrainError(f"{option} must be {what}, got {value}")
 
 
 def _given(args: argparse.Namespace) -> dict:
@@ -135,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
             cfg = _resumed_config(out, args)
         else:
             cfg = TrainConfig(**given, compile=not args.no_compile)
-            _check_numbers(cfg)
+            cfg.check()
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)
         row = trainer.train()
     except TrainError as error:

@@ -55,6 +55,14 @@ class AgentConfig:
     base_obs_dim: int = 0        # the base policy sees observation[..., :base_obs_dim]
     matmul_dtype: str = "float32"  # of all layers but the last in update (mlp_kernels)
     compile: bool = False          # torch.compile the gradient computation (falls back if it fails)
+    workers: int = 1               # the batch joins this many workers' batches (see bc_scale)
+
+    @property
+    def bc_scale(self) -> float:
+        """Weight of the summed cloning error: bc_weight / workers. With N workers the batch is N
+        workers' batches side by side; every other term is a mean, so one step on it equals the
+        average of the N workers' gradients, and the summed term matches once divided by N."""
+        return self.bc_weight / self.workers
 
     @property
     def gamma(self) -> float:
@@ -164,19 +172,16 @@ class DDPGBC:
 
     def _act_numpy(self, o: np.ndarray, g: np.ndarray) -> np.ndarray:
         """The actor for one observation in numpy: per env step this is ~10x cheaper than a torch
-        call and leaves the torch threads alone. Weights are re-read after every update."""
+        call and leaves the torch threads alone. Weights are re-read after every update; the copy
+        is one tuple swapped in whole, so workers acting on threads share it safely."""
         versions = (self.o_norm.version, self.g_norm.version)
-        if self._np_actor is None or self._np_versions != versions:
-            self._np_versions = versions
-            self._np_actor = [(m.weight.detach().numpy().T.copy(), m.bias.detach().numpy().copy())
-                              for m in self.actor.body if isinstance(m, nn.Linear)]
-            self._np_norm = (self.o_norm.mean_t.numpy(), self.o_norm.std_t.numpy(),
-                             self.g_norm.mean_t.numpy(), self.g_norm.std_t.numpy())
-        om, os_, gm, gs = self._np_norm
-        ic, cr = self.o_norm.input_clip, self.o_norm.clip_range
-        x = np.concatenate([np.clip((np.clip(o, -ic, ic) - om) / os_, -cr, cr),
-                            np.clip((np.clip(g, -ic, ic) - gm) / gs, -cr, cr)]).astype(np.float32)
-        layers = self._np_actor
+        cache = self._np_actor
+        if cache is None or cache[0] != versions:
+            cache = (versions, [(m.weight.detach().numpy().T.copy(), m.bias.detach().numpy().copy())
+                                for m in self.actor.body if isinstance(m, nn.Linear)])
+            self._np_actor = cache
+        x = np.concatenate([self.o_norm.normalize_np(o), self.g_norm.normalize_np(g)])
+        layers = cache[1]
         for w, b in layers[:-1]:
             x = np.maximum(x @ w + b, 0.0)
         w, b = layers[-1]
@@ -269,9 +274,9 @@ class DDPGBC:
         if n_bc > 0:
             keep = self.clone_mask(q[-n_bc:], q_pi[-n_bc:])        # the Q-filter
             diff = pi[-n_bc:, c.base_action_dim:] - u[-n_bc:, c.base_action_dim:]
-            actor_loss = actor_loss + c.bc_weight * self.cloning_loss(
+            actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
                 pi[-n_bc:], u[-n_bc:], q[-n_bc:], q_pi[-n_bc:])
-            grad_own[-n_bc:] += (2.0 * c.bc_weight) * keep.unsqueeze(-1) * diff
+            grad_own[-n_bc:] += (2.0 * c.bc_scale) * keep.unsqueeze(-1) * diff
             n_pass = keep.sum()
         grad_pre = grad_own * (1.0 - own.square())                  # through tanh
         actor_grads, _ = actor.backward(actor_inputs, grad_pre)
@@ -304,7 +309,7 @@ class DDPGBC:
         actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = 0.0
         if n_bc > 0:
-            actor_loss = actor_loss + c.bc_weight * self.cloning_loss(
+            actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
                 pi[-n_bc:], u[-n_bc:], q[-n_bc:].detach(), q_pi[-n_bc:].detach())
             n_pass = float(self.clone_mask(q[-n_bc:].detach(), q_pi[-n_bc:].detach()).sum())
             self._n_bc_rows += n_bc

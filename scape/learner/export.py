@@ -1,9 +1,9 @@
 """TorchScript export of a trained policy.
 
 ``policy.pt`` holds ``forward(observation, desired_goal) -> action``: raw env observation and goal in,
-raw action in [-1, 1] out; input clipping (+-200), normalisation with the trainer's running
-statistics (clip +-5) and the tanh actor inside. It accepts one observation (obs_dim,) or a batch
-(..., obs_dim). The string attribute ``metadata_json`` describes it (env id and version, control
+raw action in [-1, 1] out; the learner's normalisation (``normalizer.normalize``: input clip
++-200, the trainer's running statistics, clip +-5) and the tanh actor inside. It accepts one
+observation (obs_dim,) or a batch (..., obs_dim). The string attribute ``metadata_json`` describes it (env id and version, control
 mode, method, dimensions and layouts, k_max). Load it with ``torch.jit.load`` alone.
 """
 
@@ -17,6 +17,7 @@ import torch
 from torch import nn
 
 from scape.learner.ddpg_bc import DDPGBC
+from scape.learner.normalizer import normalize
 
 
 class _Policy(nn.Module):
@@ -36,10 +37,10 @@ class _Policy(nn.Module):
         self.metadata_json = metadata_json
 
     def own(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
-        o = observation.to(torch.float32).clamp(-self.input_clip, self.input_clip)
-        g = desired_goal.to(torch.float32).clamp(-self.input_clip, self.input_clip)
-        o = ((o - self.o_mean) / self.o_std).clamp(-self.clip_range, self.clip_range)
-        g = ((g - self.g_mean) / self.g_std).clamp(-self.clip_range, self.clip_range)
+        o = normalize(observation.to(torch.float32), self.o_mean, self.o_std, self.input_clip,
+                      self.clip_range)
+        g = normalize(desired_goal.to(torch.float32), self.g_mean, self.g_std, self.input_clip,
+                      self.clip_range)
         return torch.tanh(self.body(torch.cat([o, g], dim=-1)))
 
     def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:

@@ -1,12 +1,14 @@
-"""The training loop: epochs x cycles, the imitation regulator, metrics, checkpoints, resume.
+"""The training loop: epochs x cycles, workers, the imitation regulator, metrics, checkpoints, resume.
 
-One epoch = ``cycles`` x (1 exploration episode, ``batches`` gradient steps, 1 target update), then
-``test_episodes`` deterministic evaluation episodes (the reference schedule: 20 x (1, 40, 1) + 10).
-Each gradient step draws 256 samples: 128 from the agent's replay and 128 for the cloning term. The
-**imitation regulator** (``_cloning_source``) decides where the cloning half comes from: the demo
-buffer while the latest evaluation overall success is below SR_ref, the agent's own replay
-(self-imitation) once it has reached SR_ref; the switch is irreversible, logged to ``events.log``,
-the progress output and the ``regulator_source`` column.
+One epoch = ``cycles`` x (1 exploration episode per worker, ``batches`` gradient steps, 1 target
+update), then ``test_episodes`` deterministic evaluation episodes per worker (the reference
+schedule: 20 x (1, 40, 1) + 10). Each gradient step draws 256 samples per worker: 128 from the
+agent's replay and 128 for the cloning term (``workers``: N x each, one step on the joined batch =
+the average of N workers' gradients, see ``AgentConfig.bc_scale``). The **imitation regulator**
+(``_cloning_source``, decision in ``regulator``) decides where the cloning half comes from: the demo
+buffer until the evaluations show overall success >= SR_ref, the agent's own replay
+(self-imitation) from then on; the switch is irreversible, logged to ``events.log``, the progress
+output and the ``regulator_source`` column.
 
 The run directory holds ``config.json``, ``metrics.csv`` (one row per epoch), TensorBoard events,
 ``checkpoint.pt`` (written atomically every epoch; tensors and plain containers only, so it loads
@@ -33,7 +35,9 @@ from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
 from scape.learner.mlp_kernels import resolve_matmul_dtype
 from scape.learner.presets import METHODS, Method, Stage
-from scape.learner.rollout import mean_metrics, reward_info_shapes, run_episode
+from scape.learner.regulator import RULES, ImitationRegulator
+from scape.learner.rollout import mean_metrics, reward_info_shapes
+from scape.learner.workers import Workers, worker_rngs
 from scape.tasks import DEFAULT_TASK, Task, UnknownTaskError, get_task
 
 CHECKPOINT_FORMAT = "scape-learner-checkpoint-1"
@@ -74,13 +78,33 @@ class TrainConfig:
     matmul_dtype: str = "auto"      # auto: bfloat16 where the CPU has AMX, else float32
     compile: bool = False           # torch.compile the gradient step (scape-train turns it on)
     hidden: int = 256               # width of the 3 hidden layers (the paper's 256; tests use less)
+    workers: int = 1                # exploration workers (the authors' 8 MPI workers: 8)
+    regulator: str = "wilson"       # imitation regulator rule: wilson | latest (the authors')
+    regulator_episodes: int = 30    # wilson: test episodes the decision pools at least
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
         names = {f.name for f in fields(cls)}
         values = {k: v for k, v in d.items() if k in names}
         values.setdefault("matmul_dtype", "float32")   # runs stored before the option had float32
+        values.setdefault("regulator", "latest")       # ... and before the Wilson rule, 'latest'
         return cls(**values)
+
+    def check(self) -> None:
+        """One-line TrainError naming the scape-train option of the first bad number."""
+        rules = (("--steps", self.steps, 0, "0 (the task's default) or more"),
+                 ("--epochs", self.epochs, 0, "0 (use --steps) or more"),
+                 ("--cycles", self.cycles, 1, "at least 1"),
+                 ("--batches", self.batches, 0, "0 or more"),
+                 ("--test-episodes", self.test_episodes, 1, "at least 1"),
+                 ("--threads", self.threads, 1, "at least 1"),
+                 ("--workers", self.workers, 1, "at least 1"),
+                 ("--regulator-episodes", self.regulator_episodes, 1, "at least 1"))
+        for option, value, lowest, what in rules:
+            if value < lowest:
+                raise TrainError(f"{option} must be {what}, got {value}")
+        if self.regulator not in RULES:
+            raise TrainError(f"--regulator must be one of {', '.join(RULES)}, got '{self.regulator}'")
 
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -104,6 +128,14 @@ def load_checkpoint(path: str | os.PathLike) -> dict:
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise TrainError(f"{path} is not a SCAPE learner checkpoint")
     return state
+
+
+def _regulator_history(state: dict, episodes: int) -> list:
+    """The regulator's evaluations from a checkpoint; checkpoints from before the Wilson rule hold
+    only the latest evaluation's success rate (all the authors' rule needs)."""
+    if "regulator_history" in state:
+        return state["regulator_history"]
+    return [[round(float(state["latest_eval_overall"]) * episodes), episodes]]
 
 
 def _episode_length(env, task_name: str) -> int:
@@ -138,6 +170,7 @@ class Trainer:
             config.matmul_dtype = resolve_matmul_dtype(config.matmul_dtype)
         except ValueError as error:
             raise TrainError(str(error)) from None
+        config.check()
         self.method: Method = METHODS[config.method]
         torch.set_num_threads(max(1, int(config.threads)))
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -147,6 +180,7 @@ class Trainer:
             raise TrainError(f"{self.run_dir} already holds a run; use --resume or another --out")
 
         self.rng = np.random.default_rng(config.seed)
+        self.worker_rngs = worker_rngs(config.seed, self.rng, config.workers)
         torch.manual_seed(config.seed)
         self.stage_index = 0
         self.epoch_in_stage = 0
@@ -154,14 +188,15 @@ class Trainer:
         self.env_steps = 0
         self.wall_time = 0.0
         self.regulator_source = "demo"
-        self.latest_eval_overall = 0.0
         if self._resume_state is not None:
             s = self._resume_state
             self.stage_index, self.epoch_in_stage = int(s["stage"]), int(s["epoch_in_stage"])
             self.epoch, self.env_steps = int(s["epoch"]), int(s["env_steps"])
             self.wall_time = float(s["wall_time_s"])
             self.regulator_source = str(s["regulator_source"])
-            self.latest_eval_overall = float(s["latest_eval_overall"])
+            if len(s.get("worker_rngs", [])) != config.workers - 1:
+                raise TrainError(f"the checkpoint in {self.run_dir} was written with "
+                                 f"{len(s.get('worker_rngs', [])) + 1} workers, not {config.workers}")
         else:
             (self.run_dir / "config.json").write_text(json.dumps(
                 {"train": asdict(config), "method": self.method.to_dict(),
@@ -176,11 +211,13 @@ class Trainer:
     def _setup_stage(self) -> None:
         stage, cfg = self.stage, self.cfg
         try:
-            self.env = self.spec.make(stage.control, stage.force_penalty)
+            envs = [self.spec.make(stage.control, stage.force_penalty) for _ in range(cfg.workers)]
         except (ImportError, ModuleNotFoundError) as error:
             raise TrainError(f"env '{self.spec.name}' is not available ({error})") from None
         except NotImplementedError as error:
             raise TrainError(str(error)) from None
+        self.workers = Workers(envs, self.worker_rngs)
+        self.env = envs[0]
         self.reward_fn = self.env.unwrapped.compute_reward
         self.T = _episode_length(self.env, self.spec.name)
         obs, _ = self.env.reset(seed=cfg.seed)
@@ -209,7 +246,7 @@ class Trainer:
                            q_weight=0.001 if stage.uses_demos else 1.0,
                            q_filter=stage.q_filter, base_action_dim=base_action_dim,
                            base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype,
-                           compile=cfg.compile and base is None)
+                           compile=cfg.compile and base is None, workers=cfg.workers)
         self.agent = DDPGBC(acfg, base_policy=base)
         self.buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, cfg.buffer_size,
                                     self.info_shapes)
@@ -221,11 +258,11 @@ class Trainer:
                                              self.info_shapes)
             if not resume:
                 self._load_demos(obs_dim, action_dim)
+        self.regulator = ImitationRegulator(self.spec.sr_ref, cfg.regulator, cfg.regulator_episodes)
         if not stage.uses_demos:
             self.regulator_source = "none"
         elif not resume:
             self.regulator_source = "demo"
-            self.latest_eval_overall = 0.0
         if resume:
             s = self._resume_state
             self.agent.load_state_dict(s["agent"])
@@ -233,6 +270,9 @@ class Trainer:
             if self.demo_buffer is not None:
                 self.demo_buffer.load_state_dict(s["demo_buffer"])
             self.rng.bit_generator.state = s["rng"]
+            for rng, state in zip(self.worker_rngs[1:], s.get("worker_rngs", [])):
+                rng.bit_generator.state = state
+            self.regulator.load_state_dict(_regulator_history(s, cfg.test_episodes * cfg.workers))
             torch.set_rng_state(s["torch_rng"])
             self._resume_state = None
         self.metadata = self._metadata(obs_dim, goal_dim, action_dim)
@@ -308,60 +348,56 @@ class Trainer:
 
     def _cloning_source(self) -> EpisodeBuffer:
         """The imitation regulator: demos below SR_ref, the agent's own replay from then on."""
-        if self.stage.regulator and self.regulator_source == "demo" \
-                and self.latest_eval_overall >= self.spec.sr_ref:
+        if self.stage.regulator and self.regulator_source == "demo" and self.regulator.reached():
             self.regulator_source = "replay"
             msg = (f"epoch {self.epoch}: imitation regulator switched to self-imitation "
-                   f"(eval overall success {self.latest_eval_overall:.2f} >= {self.spec.sr_ref})")
+                   f"({self.regulator.describe()})")
             with open(self.run_dir / "events.log", "a") as f:
                 f.write(msg + "\n")
             self._say(msg)
         return self.demo_buffer if self.regulator_source == "demo" else self.buffer
 
     def _gradient_step(self) -> None:
-        cfg = self.cfg
+        """One step on the workers' batches side by side: N x (replay rows + cloning rows)."""
+        cfg, n = self.cfg, self.cfg.workers
         if self.demo_buffer is not None:
             source = self._cloning_source()
-            main = self.buffer.sample(cfg.batch_size - cfg.demo_batch, self.rng, self.reward_fn,
-                                      self.future_p)
-            clone = source.sample(cfg.demo_batch, self.rng, self.reward_fn, self.future_p)
+            main = self.buffer.sample(n * (cfg.batch_size - cfg.demo_batch), self.rng,
+                                      self.reward_fn, self.future_p)
+            clone = source.sample(n * cfg.demo_batch, self.rng, self.reward_fn, self.future_p)
             batch = {k: torch.from_numpy(np.concatenate([main[k], clone[k]])) for k in main}
-            n_bc = cfg.demo_batch
+            n_bc = n * cfg.demo_batch
         else:
-            main = self.buffer.sample(cfg.batch_size, self.rng, self.reward_fn, self.future_p)
+            main = self.buffer.sample(n * cfg.batch_size, self.rng, self.reward_fn, self.future_p)
             batch = {k: torch.from_numpy(v) for k, v in main.items()}
             n_bc = 0
         self.agent.update(batch["o"], batch["g"], batch["o2"], batch["u"], batch["r"], n_bc)
 
-    def _explore_policy(self, o, g):
+    def _explore_policy(self, o, g, rng: np.random.Generator):
         st = self.stage
-        return self.agent.act(o, g, self.rng, st.noise_eps, st.random_eps)
+        return self.agent.act(o, g, rng, st.noise_eps, st.random_eps)
 
-    def _greedy_policy(self, o, g):
-        return self.agent.act(o, g, self.rng)
-
-    def _episode_seed(self) -> int:
-        return int(self.rng.integers(0, 2**31 - 1))
+    def _greedy_policy(self, o, g, rng: np.random.Generator):
+        return self.agent.act(o, g, rng)
 
     def run_epoch(self) -> dict:
         cfg, t0 = self.cfg, time.perf_counter()
         explore, grad_time = [], 0.0
         for _ in range(cfg.cycles):
-            episode, m = run_episode(self.env, self._explore_policy, self.T, self._episode_seed(),
-                                     self.info_shapes)
-            self.buffer.store(episode)
-            self._update_normalizers(episode)
-            explore.append(m)
-            self.env_steps += self.T
+            for episode, m in self.workers.run(self._explore_policy, self.T, self.info_shapes):
+                self.buffer.store(episode)
+                self._update_normalizers(episode)
+                explore.append(m)
+            self.env_steps += self.T                      # per worker, as the authors count
             tg = time.perf_counter()
             for _ in range(cfg.batches):
                 self._gradient_step()
             self.agent.update_targets()
             grad_time += time.perf_counter() - tg
-        evals = [run_episode(self.env, self._greedy_policy, self.T, self._episode_seed(),
-                             self.info_shapes)[1] for _ in range(cfg.test_episodes)]
+        evals = [m for _, m in self.workers.run(self._greedy_policy, self.T, self.info_shapes,
+                                                 cfg.test_episodes)]
         ev, ex = mean_metrics(evals, "eval_"), mean_metrics(explore, "explore_")
-        self.latest_eval_overall = ev["eval_overall_success"]
+        self.regulator.record(sum(int(m["overall_success"]) for m in evals), len(evals))
         if self.stage.regulator and self.demo_buffer is not None:
             self._cloning_source()   # switch now if reached, so the row shows the new state
         stats = self.agent.pop_stats()
@@ -381,7 +417,8 @@ class Trainer:
                "explore_mean_force_true": ex["explore_mean_force_true"],
                "regulator_source": self.regulator_source,
                "grad_steps_per_s": cfg.cycles * cfg.batches / max(grad_time, 1e-9),
-               "env_steps_per_s": (cfg.cycles + cfg.test_episodes) * self.T / max(dt - grad_time, 1e-9)}
+               "env_steps_per_s": cfg.workers * (cfg.cycles + cfg.test_episodes) * self.T
+               / max(dt - grad_time, 1e-9)}
         return row
 
     # -- outputs ----------------------------------------------------------------------------
@@ -423,10 +460,11 @@ class Trainer:
                  "epoch_in_stage": self.epoch_in_stage, "epoch": self.epoch,
                  "env_steps": self.env_steps, "wall_time_s": self.wall_time,
                  "regulator_source": self.regulator_source,
-                 "latest_eval_overall": self.latest_eval_overall,
+                 "regulator_history": self.regulator.state_dict(),
                  "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
                  "demo_buffer": self.demo_buffer.state_dict() if self.demo_buffer else None,
                  "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                 "worker_rngs": [r.bit_generator.state for r in self.worker_rngs[1:]],
                  "config": asdict(self.cfg)}
         buffer = io.BytesIO()
         torch.save(state, buffer)
@@ -466,12 +504,12 @@ class Trainer:
                                   self.run_dir / f"stage{self.stage_index + 1}_policy.pt")
                     self.stage_index += 1
                     self.epoch_in_stage = 0
-                    self.env.close()
+                    self.workers.close()
                 else:
                     break
         finally:
             if bar is not None:
                 bar.close()
             self.writer.close()
-        self.env.close()
+        self.workers.close()
         return last_row

@@ -1,0 +1,114 @@
+"""Env steps per second of N parallel exploration workers against one, measured in the same run.
+
+    python bench/workers.py [--env nufingers] [--workers 2] [--episodes 20] [--repeats 3]
+
+Each worker has its own env and generator and acts with the learner's numpy actor (3 x 256, the
+exploration noise of training), as ``scape-train --workers N`` collects: ``workers.Workers`` runs
+them on threads (the C++ control loop releases the GIL while it steps MuJoCo). For comparison the
+same episodes in N worker processes (a ``multiprocessing`` pool whose processes hold their env and
+actor; the actor's weights are not sent per collection, so this is an upper bound for processes).
+Figures are all workers' env steps per second of wall time, the best of ``--repeats`` interleaved
+runs; the ratio is against one worker on the calling thread. The load average is printed beside
+them: on a machine with fewer free cores than workers the ratio falls.
+"""
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import time
+
+import numpy as np
+import torch
+
+_CHILD: dict = {}
+
+
+def _make_env(name: str):
+    from scape.tasks import get_task
+    return get_task(name).make("stiffness", True)
+
+
+def _make_agent(env):
+    from scape.learner.ddpg_bc import AgentConfig, DDPGBC
+    torch.manual_seed(0)
+    o = env.observation_space
+    return DDPGBC(AgentConfig(obs_dim=o["observation"].shape[-1], goal_dim=o["desired_goal"].shape[-1],
+                              action_dim=env.action_space.shape[-1], T=_length(env)))
+
+
+def _length(env) -> int:
+    from scape.learner.trainer import _episode_length
+    return _episode_length(env, "bench")
+
+
+def _policy(agent):
+    return lambda o, g, rng: agent.act(o, g, rng, 0.1, 0.1)
+
+
+def thread_rate(name: str, n: int, episodes: int, seed: int) -> float:
+    from scape.learner.workers import Workers, worker_rngs
+    envs = [_make_env(name) for _ in range(n)]
+    agent, T = _make_agent(envs[0]), _length(envs[0])
+    workers = Workers(envs, worker_rngs(seed, np.random.default_rng(seed), n))
+    workers.run(_policy(agent), T, None, 1)                        # warm-up
+    t0 = time.perf_counter()
+    workers.run(_policy(agent), T, None, episodes)
+    rate = n * episodes * T / (time.perf_counter() - t0)
+    workers.close()
+    return rate
+
+
+def _child_init(name: str) -> None:
+    torch.set_num_threads(1)
+    env = _make_env(name)
+    _CHILD.update(env=env, agent=_make_agent(env), T=_length(env))
+
+
+def _child_episodes(args: tuple[int, int]) -> list:
+    from scape.learner.rollout import run_episode
+    episodes, seed = args
+    rng = np.random.default_rng(seed)
+    policy = _policy(_CHILD["agent"])
+    return [run_episode(_CHILD["env"], lambda o, g: policy(o, g, rng), _CHILD["T"],
+                        int(rng.integers(0, 2**31 - 1)))[0] for _ in range(episodes)]
+
+
+def process_rate(name: str, n: int, episodes: int, seed: int) -> float:
+    with multiprocessing.get_context("fork").Pool(n, _child_init, (name,)) as pool:
+        pool.map(_child_episodes, [(1, seed + i) for i in range(n)])  # warm-up
+        t0 = time.perf_counter()
+        results = pool.map(_child_episodes, [(episodes, seed + i) for i in range(n)])
+        dt = time.perf_counter() - t0
+    steps = sum(len(ep["action"]) for worker in results for ep in worker)
+    return steps / dt
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="nufingers")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--episodes", type=int, default=20, help="per worker and run")
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    figures = {"1 worker": lambda r: thread_rate(args.env, 1, args.episodes, r),
+               f"{args.workers} workers, threads":
+                   lambda r: thread_rate(args.env, args.workers, args.episodes, r),
+               f"{args.workers} workers, processes":
+                   lambda r: process_rate(args.env, args.workers, args.episodes, r)}
+    best = {name: 0.0 for name in figures}
+    load = [os.getloadavg()[0]]
+    for r in range(args.repeats):        # interleaved, so drifting machine load hits all alike
+        for name, measure in figures.items():
+            best[name] = max(best[name], measure(r))
+        load.append(os.getloadavg()[0])
+    print(f"env {args.env}, {os.cpu_count()} CPUs, 1-min load average during the runs "
+          f"{min(load):.1f}-{max(load):.1f}")
+    print(f"{'figure':<28}{'env steps/s':>12}{'ratio':>8}")
+    for name, rate in best.items():
+        print(f"{name:<28}{rate:>12.0f}{rate / best['1 worker']:>8.2f}")
+
+
+if __name__ == "__main__":
+    main()
