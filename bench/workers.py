@@ -9,7 +9,9 @@ same episodes in N worker processes (a ``multiprocessing`` pool whose processes 
 actor; the actor's weights are not sent per collection, so this is an upper bound for processes).
 Figures are all workers' env steps per second of wall time, the best of ``--repeats`` interleaved
 runs; the ratio is against one worker on the calling thread. The load average is printed beside
-them: on a machine with fewer free cores than workers the ratio falls.
+them: on a machine with fewer free cores than workers the ratio falls. Also printed: the share of
+a step that holds the GIL (all but the C++ ``simulation.step``, timed with one worker), which bounds
+what threads can reach on idle cores: N workers at most min(N, 1 / share).
 """
 from __future__ import annotations
 
@@ -59,6 +61,38 @@ def thread_rate(name: str, n: int, episodes: int, seed: int) -> float:
     return rate
 
 
+class _TimedSimulation:
+    """The env's C++ simulation with the time spent in ``step`` (GIL released) added up."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.seconds = inner, 0.0
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+    def step(self, *args):
+        t0 = time.perf_counter()
+        result = self.inner.step(*args)
+        self.seconds += time.perf_counter() - t0
+        return result
+
+
+def gil_share(name: str, episodes: int, seed: int) -> float:
+    """Fraction of one worker's collection time spent outside the C++ step."""
+    from scape.learner.rollout import run_episode
+    env = _make_env(name)
+    agent, T = _make_agent(env), _length(env)
+    timed = env.unwrapped.simulation = _TimedSimulation(env.unwrapped.simulation)
+    rng = np.random.default_rng(seed)
+    policy = _policy(agent)
+    t0 = time.perf_counter()
+    for i in range(episodes):
+        run_episode(env, lambda o, g: policy(o, g, rng), T, seed + i)
+    total = time.perf_counter() - t0
+    env.close()
+    return 1.0 - timed.seconds / total
+
+
 def _child_init(name: str) -> None:
     torch.set_num_threads(1)
     env = _make_env(name)
@@ -98,16 +132,20 @@ def main() -> None:
                f"{args.workers} workers, processes":
                    lambda r: process_rate(args.env, args.workers, args.episodes, r)}
     best = {name: 0.0 for name in figures}
-    load = [os.getloadavg()[0]]
+    load, shares = [os.getloadavg()[0]], []
     for r in range(args.repeats):        # interleaved, so drifting machine load hits all alike
         for name, measure in figures.items():
             best[name] = max(best[name], measure(r))
+        shares.append(gil_share(args.env, args.episodes, r))
         load.append(os.getloadavg()[0])
     print(f"env {args.env}, {os.cpu_count()} CPUs, 1-min load average during the runs "
           f"{min(load):.1f}-{max(load):.1f}")
     print(f"{'figure':<28}{'env steps/s':>12}{'ratio':>8}")
     for name, rate in best.items():
         print(f"{name:<28}{rate:>12.0f}{rate / best['1 worker']:>8.2f}")
+    share = float(np.median(shares))
+    print(f"GIL-held share of a step {share:.2f} (median of {len(shares)}): {args.workers} threads "
+          f"reach at most {min(args.workers, 1.0 / share):.2f}x on idle cores")
 
 
 if __name__ == "__main__":
