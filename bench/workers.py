@@ -9,7 +9,12 @@ same episodes in N worker processes (a ``multiprocessing`` pool whose processes 
 actor; the actor's weights are not sent per collection, so this is an upper bound for processes).
 Figures are all workers' env steps per second of wall time, the best of ``--repeats`` interleaved
 runs; the ratio is against one worker on the calling thread. The load average is printed beside
-them: on a machine with fewer free cores than workers the ratio falls. Also printed: the share of
+them: on a machine with fewer free cores than workers the ratio falls, and where the kernel groups
+the scheduling by session (``sched_autogroup``), every busy session gets an equal share of the CPUs,
+so on a loaded machine the ratio measures that share, not the workers. A control figure says what
+the machine gives N threads at the moment: ``hashlib`` digests of large buffers (pure C, GIL
+released, perfectly parallel) on 1 and N threads; the workers' ratio over the control's is their
+parallel efficiency. Also printed: the share of
 a step that holds the GIL (all but the C++ ``simulation.step``, timed with one worker), which bounds
 what threads can reach on idle cores: N workers at most min(N, 1 / share).
 """
@@ -118,6 +123,30 @@ def process_rate(name: str, n: int, episodes: int, seed: int) -> float:
     return steps / dt
 
 
+def control_rate(n: int, rounds: int = 40) -> float:
+    """Digests per second of 4 MB buffers on n threads: what the machine gives n threads now."""
+    import hashlib
+    from concurrent.futures import ThreadPoolExecutor
+    data = bytes(4 << 20)
+
+    def digests(_: int) -> None:
+        for _ in range(rounds):
+            hashlib.sha256(data).digest()
+
+    with ThreadPoolExecutor(n) as pool:
+        t0 = time.perf_counter()
+        list(pool.map(digests, range(n)))
+        return n * rounds / (time.perf_counter() - t0)
+
+
+def _autogroup() -> bool:
+    try:
+        with open("/proc/sys/kernel/sched_autogroup_enabled") as f:
+            return f.read().strip() == "1"
+    except OSError:
+        return False
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="nufingers")
@@ -130,7 +159,9 @@ def main() -> None:
                f"{args.workers} workers, threads":
                    lambda r: thread_rate(args.env, args.workers, args.episodes, r),
                f"{args.workers} workers, processes":
-                   lambda r: process_rate(args.env, args.workers, args.episodes, r)}
+                   lambda r: process_rate(args.env, args.workers, args.episodes, r),
+               "control, 1 thread": lambda r: control_rate(1),
+               f"control, {args.workers} threads": lambda r: control_rate(args.workers)}
     best = {name: 0.0 for name in figures}
     load, shares = [os.getloadavg()[0]], []
     for r in range(args.repeats):        # interleaved, so drifting machine load hits all alike
@@ -140,9 +171,17 @@ def main() -> None:
         load.append(os.getloadavg()[0])
     print(f"env {args.env}, {os.cpu_count()} CPUs, 1-min load average during the runs "
           f"{min(load):.1f}-{max(load):.1f}")
+    control = best[f"control, {args.workers} threads"] / best["control, 1 thread"]
     print(f"{'figure':<28}{'env steps/s':>12}{'ratio':>8}")
     for name, rate in best.items():
-        print(f"{name:<28}{rate:>12.0f}{rate / best['1 worker']:>8.2f}")
+        if not name.startswith("control"):
+            print(f"{name:<28}{rate:>12.0f}{rate / best['1 worker']:>8.2f}")
+    threads = best[f"{args.workers} workers, threads"] / best["1 worker"]
+    print(f"control: {args.workers} GIL-free threads get {control:.2f}x of one now; the threaded "
+          f"workers' parallel efficiency {threads / control:.2f}")
+    if _autogroup() and max(load) > os.cpu_count():
+        print("note: sched_autogroup is on and the load exceeds the CPUs: this session gets a fixed "
+              "share of them, which caps the ratio whatever the workers do")
     share = float(np.median(shares))
     print(f"GIL-held share of a step {share:.2f} (median of {len(shares)}): {args.workers} threads "
           f"reach at most {min(args.workers, 1.0 / share):.2f}x on idle cores")
