@@ -10,7 +10,7 @@ actor; the actor's weights are not sent per collection, so this is an upper boun
 Figures are all workers' env steps per second of wall time, the best of ``--repeats`` interleaved
 runs; the ratio is against one worker on the calling thread. The load average is printed beside
 them: on a machine with fewer free cores than workers the ratio falls, and where the kernel groups
-the scheduling by session (``sched_autogroup``), every busy session gets an equal share of the CPUs,
+the scheduling by process group (``sched_autogroup``), every busy group gets an equal share of the CPUs,
 so on a loaded machine the ratio measures that share, not the workers. A control figure says what
 the machine gives N threads at the moment: ``hashlib`` digests of large buffers (pure C, GIL
 released, perfectly parallel) on 1 and N threads; the workers' ratio over the control's is their
@@ -180,8 +180,8 @@ def main() -> None:
     print(f"control: {args.workers} GIL-free threads get {control:.2f}x of one now; the threaded "
           f"workers' parallel efficiency {threads / control:.2f}")
     if _autogroup() and max(load) > os.cpu_count():
-        print("note: sched_autogroup is on and the load exceeds the CPUs: this session gets a fixed "
-              "share of them, which caps the ratio whatever the workers do")
+        print("note: sched_autogroup is on and the load exceeds the CPUs: this process group gets a "
+              "fixed share of them, which caps the ratio whatever the workers do")
     share = float(np.median(shares))
     print(f"GIL-held share of a step {share:.2f} (median of {len(shares)}): {args.workers} threads "
           f"reach at most {min(args.workers, 1.0 / share):.2f}x on idle cores")
