@@ -12,6 +12,6 @@ Modules, in the order data flows through them:
 - ``rollout``     episodes and the task / safety / overall success metrics
 - ``workers``     N exploration workers (own env and seed stream each), stepped on threads
 - ``regulator``   the imitation regulator's decision rule (Wilson bound, or the authors' latest)
-- ``trainer``     epochs x cycles x workers, imitation regulator, metrics.csv, TensorBoard, checkpoints
+- ``trainer``     epochs x cycles x workers, the regulator switch, metrics, TensorBoard, checkpoints
 - ``export``      TorchScript policy with normalisation and metadata inside
 """
