@@ -1,0 +1,176 @@
+"""The Chip model: ``sim/chip/chip.xml`` (scene and hand) plus the chip, built through ``mujoco.MjSpec``.
+
+The chip is four curved parts of 0.1 kg (0.4 kg in all). Each part is a quarter of a flat ring
+(inner radius 3 cm, outer radius 4 cm) extruded by 4 cm; the mesh is built here from those numbers
+(21 arc segments: 88 vertices, 172 triangles, as the authors' part). MuJoCo puts a mesh geom's frame
+at the mesh's centre of mass, along its principal axes; the parts are placed at the authors' poses
+in that frame (their Chip_scape.xml). Assembled, each part's arc is centred on a corner of an 8 cm
+square and faces its centre: a 4 cm thick star-shaped ring lying flat on the incline, 8 cm across.
+Collisions use each part's convex hull.
+
+=====================================  =====================================================
+item                                   value (authors' Chip_scape.xml unless said)
+=====================================  =====================================================
+wrist slides WRJ2 (down the incline),  range +-0.5 m, damping 35, armature 0.001 / 0.005,
+WRJ1 (along x)                         position actuators kp 500, ctrlrange +-0.5
+wrist hinge WRJ0 (about x)             range [0, 1] rad, damping 1, armature 0.001,
+                                       position actuator kp 50 N m/rad (= k_max), ctrlrange +-1
+joint defaults                         frictionloss 0.001, margin 0.01
+hand                                   primitive geoms (no Shadow-hand meshes); fingertip
+                                       capsule r 0.0205, half-length 0.012, condim 4
+chip parts                             4 meshes of 0.1 kg, condim 4
+chip - fingertip                       explicit pairs, condim 6, pair default friction (1)
+chip - incline                         explicit pairs, condim 4, friction 0.3
+chip - lip, floor                      dynamic contacts (contype/conaffinity 2)
+ground truth                           touch sensor ``objectfrc`` (cylinder r 0.041,
+                                       half-height 0.0225 around the chip's lower half)
+=====================================  =====================================================
+"""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from scape.paths import sim_dir
+
+WRIST_SLIDES = ("WRJ2", "WRJ1")        # down the incline, along x
+WRIST_HINGE = "WRJ0"
+SLIDE_ACTUATORS = ("A_WRJ2", "A_WRJ1")
+HINGE_ACTUATOR = "A_WRJ0"
+FINGERTIP_GEOM = "C_ffdistal"
+INCLINE_GEOM = "wall1"
+LIP_GEOM = "wall0"
+GRIP_SITE = "robot0:grip"
+OBJECT_BODY = "object0"
+OBJECT_JOINT = "object0:joint"
+TARGET_SITE = "target0"
+TOUCH_SENSOR = "objectfrc"
+
+UP_SLOPE = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)    # t: up the incline
+NORMAL = np.array([0.0, -1.0, 1.0]) / np.sqrt(2.0)     # n: the incline's top normal
+
+PART_MASS = 0.1          # kg, each of four
+PART_INNER_RADIUS = 0.03  # m
+PART_OUTER_RADIUS = 0.04  # m
+PART_THICKNESS = 0.04     # m, along the extrusion
+PART_SEGMENTS = 21        # arc segments: 88 vertices, 172 triangles
+# The authors' part poses in the chip's frame: (pos, quat w x y z) of each mesh frame.
+PART_POSES = (
+    ((0.04, 0.02828, 0.02828), (0.0, 0.0, -0.38268, 0.92388)),
+    ((0.04, -0.02828, -0.02828), (0.65328, 0.27060, -0.27060, 0.65328)),
+    ((-0.04, -0.02828, -0.02828), (0.92388, 0.38268, 0.0, 0.0)),
+    ((-0.04, 0.02828, 0.02828), (0.65328, 0.27060, 0.27060, -0.65328)),
+)
+PART_CONDIM = 4
+FINGERTIP_PAIR_CONDIM = 6
+INCLINE_PAIR_CONDIM = 4
+INCLINE_FRICTION = (0.3, 0.3, 0.005, 0.0001, 0.0001)   # tangential 0.3, MuJoCo's default others
+CHIP_CONTYPE = 2          # the chip meets the lip and the floor dynamically, the rest by pairs
+
+
+def quarter_annulus(inner: float = PART_INNER_RADIUS, outer: float = PART_OUTER_RADIUS,
+                    thickness: float = PART_THICKNESS, segments: int = PART_SEGMENTS
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (m) and outward-wound triangles of a quarter ring extruded along z."""
+    angles = np.linspace(0.0, np.pi / 2.0, segments + 1)
+    ring = segments + 1
+    vertices = np.array([(r * np.cos(a), r * np.sin(a), z)
+                         for z in (0.0, thickness) for r in (inner, outer) for a in angles])
+
+    def v(layer: int, radius: int, i: int) -> int:
+        return layer * 2 * ring + radius * ring + i
+
+    faces = []
+    for i in range(segments):
+        faces += [(v(0, 1, i), v(0, 1, i + 1), v(1, 1, i + 1)), (v(0, 1, i), v(1, 1, i + 1), v(1, 1, i)),
+                  (v(0, 0, i), v(1, 0, i + 1), v(0, 0, i + 1)), (v(0, 0, i), v(1, 0, i), v(1, 0, i + 1)),
+                  (v(0, 0, i), v(0, 1, i + 1), v(0, 0, i + 1)), (v(0, 0, i), v(0, 1, i), v(0, 1, i + 1)),
+                  (v(1, 0, i), v(1, 0, i + 1), v(1, 1, i + 1)), (v(1, 0, i), v(1, 1, i + 1), v(1, 1, i))]
+    for i, flip in ((0, False), (segments, True)):
+        ends = [(v(0, 0, i), v(1, 1, i), v(0, 1, i)), (v(0, 0, i), v(1, 0, i), v(1, 1, i))]
+        faces += [(a, c, b) for a, b, c in ends] if flip else ends
+    return vertices, np.array(faces, dtype=np.int32)
+
+
+def mesh_inertial_frame(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh's centre of mass and principal axes (pos, quat) in its own coordinates, as MuJoCo
+    computes them (compiled once on its own)."""
+    spec = mujoco.MjSpec()
+    mesh = spec.add_mesh()
+    mesh.name = "part"
+    mesh.uservert = vertices.ravel()
+    mesh.userface = faces.ravel()
+    body = spec.worldbody.add_body()
+    body.add_freejoint()
+    geom = body.add_geom()
+    geom.type = mujoco.mjtGeom.mjGEOM_MESH
+    geom.meshname = "part"
+    model = spec.compile()
+    return model.mesh_pos[0].copy(), model.mesh_quat[0].copy()
+
+
+def mesh_geom_pose(frame_pos: np.ndarray, frame_quat: np.ndarray, inertial_pos: np.ndarray,
+                   inertial_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The geom pose that puts the mesh's inertial frame at (frame_pos, frame_quat).
+
+    The authors' poses are of the mesh's inertial frame (MuJoCo 2.0 placed a mesh geom there);
+    MuJoCo 3 places the mesh's own coordinates at the geom pose, so the inverse of the inertial
+    frame is composed in."""
+    frame_quat = frame_quat / np.linalg.norm(frame_quat)
+    inverse = np.empty(4)
+    mujoco.mju_negQuat(inverse, inertial_quat)
+    quat = np.empty(4)
+    mujoco.mju_mulQuat(quat, frame_quat, inverse)
+    offset = np.empty(3)
+    mujoco.mju_rotVecQuat(offset, inertial_pos, quat)
+    return frame_pos - offset, quat
+
+
+def chip_spec() -> mujoco.MjSpec:
+    """The Chip model as an ``MjSpec`` (not compiled): the scene file plus the chip's parts and pairs."""
+    spec = mujoco.MjSpec.from_file(str(sim_dir("chip") / "chip.xml"))
+    vertices, faces = quarter_annulus()
+    mesh = spec.add_mesh()
+    mesh.name = "chip_part"
+    mesh.uservert = vertices.ravel()
+    mesh.userface = faces.ravel()
+    chip = spec.body(OBJECT_BODY)
+    material = "chip"
+    inertial_pos, inertial_quat = mesh_inertial_frame(vertices, faces)
+    for i, (pos, quat) in enumerate(PART_POSES):
+        geom = chip.add_geom()
+        geom.name = f"object0:part{i}"
+        geom.type = mujoco.mjtGeom.mjGEOM_MESH
+        geom.meshname = mesh.name
+        geom.pos, geom.quat = mesh_geom_pose(np.array(pos), np.array(quat), inertial_pos, inertial_quat)
+        geom.mass = PART_MASS
+        geom.condim = PART_CONDIM
+        geom.contype = CHIP_CONTYPE
+        geom.conaffinity = CHIP_CONTYPE
+        geom.material = material
+        for other, condim, friction in ((FINGERTIP_GEOM, FINGERTIP_PAIR_CONDIM, None),
+                                        (INCLINE_GEOM, INCLINE_PAIR_CONDIM, INCLINE_FRICTION)):
+            pair = spec.add_pair()
+            pair.name = f"{other}-part{i}"
+            pair.geomname1 = other
+            pair.geomname2 = geom.name
+            pair.condim = condim
+            if friction is not None:
+                pair.friction = np.array(friction)
+    return spec
+
+
+def part_geom_names() -> tuple[str, ...]:
+    return tuple(f"object0:part{i}" for i in range(len(PART_POSES)))
+
+
+def build_chip_model() -> mujoco.MjModel:
+    """The compiled Chip model."""
+    return chip_spec().compile()
+
+
+def incline_height(model: mujoco.MjModel, data: mujoco.MjData, point: np.ndarray) -> float:
+    """Signed distance (m) of a world point above the incline's top surface."""
+    geom = model.geom(INCLINE_GEOM).id
+    top = data.geom_xpos[geom] + NORMAL * float(model.geom_size[geom][2])
+    return float(np.dot(np.asarray(point) - top, NORMAL))

@@ -1,0 +1,105 @@
+<!-- Chip (paper appendix A.4; the authors' Chip_scape.xml for the scene and the wrist): a hand on a
+     3-DoF wrist slides a fragile chip up a 45-degree incline, pressing it with a compliant wrist.
+
+     This file holds the scene and the hand. The chip's four curved parts are meshes built from
+     their dimensions and added by scape/tasks/chip/model.py (build_chip_model), with the explicit
+     contact pairs; compile the model through that function, not this file alone.
+
+     Frames. The incline's top normal is n = (0, -0.707, 0.707) and its up-slope direction
+     t = (0, 0.707, 0.707); its mid-plane is z = y - 0.9 and its top surface 0.01 m above that.
+     The mount frame (rotated 135 degrees about x) has local x = world x, local y = n (away from the
+     incline), local z = -t (down the incline).
+
+     Hand. The authors' Shadow-hand meshes are replaced by primitive geoms: a forearm, a palm and a
+     rigid forefinger ending in the fingertip capsule C_ffdistal (radius 0.0205, half-length 0.012,
+     the authors' numbers). The forefinger points down the incline from the wrist hinge WRJ0 and
+     0.28 rad towards it; turning WRJ0 positively presses the fingertip towards the incline
+     (positive wrist torque = pressing). The hinge is 0.122 m above the incline surface; the centre
+     of the fingertip's distal cap is 0.09 m from the hinge. The grip site (the observed fingertip
+     position) is the point of the distal cap that faces the incline at q_WRJ0 = 0.55, where the
+     fingertip meets the chip. -->
+<mujoco model="scape_chip">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.002" iterations="20"/>
+  <size memory="20M"/>
+
+  <default>
+    <joint frictionloss="0.001" margin="0.01" limited="true"/>
+    <default class="hand">
+      <!-- the hand collides only through the explicit fingertip-chip pairs -->
+      <geom contype="0" conaffinity="0" rgba="0.85 0.75 0.65 1"/>
+    </default>
+  </default>
+
+  <visual>
+    <global offwidth="1280" offheight="960"/>
+  </visual>
+
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" rgb1="0.25 0.3 0.35" rgb2="0.3 0.35 0.4"
+             width="256" height="256"/>
+    <material name="floor" texture="grid" texrepeat="8 8"/>
+    <material name="incline" rgba="0.55 0.6 0.65 1"/>
+    <material name="chip" rgba="0.95 0.8 0.3 1"/>
+  </asset>
+
+  <worldbody>
+    <light pos="1 0.4 1.2" dir="0 0.4 -1" diffuse="0.8 0.8 0.8"/>
+    <geom name="floor" type="plane" pos="1 0.8 -1.11" size="2 2 0.1" material="floor"
+          contype="3" conaffinity="3"/>
+    <!-- the incline (authors' wall1): top normal (0, -0.707, 0.707) -->
+    <geom name="wall1" type="box" pos="1 0.9 0" size="0.3 0.4 0.01"
+          quat="0 0 -0.38268343 0.92387953" material="incline" contype="1" conaffinity="1"/>
+    <!-- the lip at the foot of the incline (authors' basket/wall0): holds the chip at rest -->
+    <body name="basket" pos="1 0.7 -0.15">
+      <geom name="wall0" type="box" size="0.3 0.03 0.05" quat="0 0 0.38268343 0.92387953"
+            material="incline" contype="3" conaffinity="3"/>
+    </body>
+
+    <!-- the wrist: all three bodies share the hinge point as origin -->
+    <body name="mount" pos="1.0 0.7602 0.0610" quat="0.38268343 0.92387953 0 0">
+      <body name="forearm">
+        <inertial pos="0 0 -0.1" mass="0.4" diaginertia="0.002 0.002 0.0005"/>
+        <joint name="WRJ2" type="slide" axis="0 0 1" range="-0.5 0.5" damping="35" armature="0.001"/>
+        <geom name="forearm" class="hand" type="capsule" fromto="0 0 -0.3 0 0 -0.06" size="0.03"/>
+        <body name="wrist">
+          <inertial pos="0 0 -0.03" mass="0.3" diaginertia="0.0005 0.0005 0.0003"/>
+          <joint name="WRJ1" type="slide" axis="1 0 0" range="-0.5 0.5" damping="35" armature="0.005"/>
+          <geom name="wrist" class="hand" type="cylinder" fromto="-0.03 0 0 0.03 0 0" size="0.025"/>
+          <body name="palm">
+            <inertial pos="0 -0.01 0.04" mass="0.3" diaginertia="0.0004 0.0004 0.0002"/>
+            <joint name="WRJ0" type="hinge" axis="1 0 0" range="0 1" damping="1" armature="0.001"/>
+            <geom name="palm" class="hand" type="box" pos="0 0.0037 0.0298" size="0.04 0.01 0.03"
+                  quat="0.99805 -0.06246 0 0"/>
+            <!-- the forefinger along d0 = (0, sin 0.125, cos 0.125) in this frame -->
+            <geom name="C_ffproximal" class="hand" type="capsule" fromto="0 0.0075 0.0595 0 0.0112 0.0893"
+                  size="0.011"/>
+            <geom name="C_ffdistal" class="hand" type="capsule" pos="0 0.01346 0.1072"
+                  quat="0.99805 -0.06246 0 0" size="0.0205 0.012" condim="4"/>
+            <site name="robot0:grip" pos="0 0.01496 0.1191" size="0.004" rgba="1 0 0 1"/>
+          </body>
+        </body>
+      </body>
+    </body>
+
+    <!-- the chip (authors' object0): parts and pairs are added by build_chip_model -->
+    <body name="object0" pos="1.015 0.77 -0.08" quat="0 0 0.70710678 0.70710678">
+      <freejoint name="object0:joint"/>
+      <!-- ground truth (authors' objectfrc): a cylinder around the chip's lower half, where the
+           incline carries what the fingertip presses -->
+      <site name="objectfrc" type="cylinder" size="0.041 0.0225" pos="0 -0.015 0.015"
+            quat="0 0 -0.38268343 0.92387953" rgba="0 0 0 0"/>
+    </body>
+    <site name="target0" pos="1 0.9 0.1" size="0.02" rgba="0.2 0.8 0.2 0.5"/>
+  </worldbody>
+
+  <actuator>
+    <position name="A_WRJ2" joint="WRJ2" kp="500" ctrlrange="-0.5 0.5"/>
+    <position name="A_WRJ1" joint="WRJ1" kp="500" ctrlrange="-0.5 0.5"/>
+    <position name="A_WRJ0" joint="WRJ0" kp="50" ctrlrange="-1 1"/>
+  </actuator>
+
+  <sensor>
+    <touch name="objectfrc" site="objectfrc"/>
+  </sensor>
+</mujoco>
