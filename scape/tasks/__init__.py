@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 # The task folders, imported (and so registered) by register_envs().
-TASK_PACKAGES = ("nufingers", "block")
+TASK_PACKAGES = ("nufingers", "block", "chip")
 DEFAULT_TASK = "nufingers"   # what scape-train, scape-eval and scape-demos run without --env
 
 

@@ -12,15 +12,19 @@
 
      Hand. The authors' Shadow-hand meshes are replaced by primitive geoms: a forearm, a palm and a
      rigid forefinger ending in the fingertip capsule C_ffdistal (radius 0.0205, half-length 0.012,
-     the authors' numbers). The forefinger points down the incline from the wrist hinge WRJ0 and
-     0.28 rad towards it; turning WRJ0 positively presses the fingertip towards the incline
-     (positive wrist torque = pressing). The hinge is 0.122 m above the incline surface; the centre
-     of the fingertip's distal cap is 0.09 m from the hinge. The grip site (the observed fingertip
-     position) is the point of the distal cap that faces the incline at q_WRJ0 = 0.55, where the
-     fingertip meets the chip. -->
+     the authors' numbers), which lies across the finger, along the hinge axis. The forefinger
+     points down the incline from the wrist hinge WRJ0, parallel to the incline at q_WRJ0 = 0;
+     turning WRJ0 positively lowers the fingertip onto the incline (positive wrist torque =
+     pressing). The hinge is 0.0958 m above the incline surface and the fingertip's axis 0.0717 m
+     from it, so the fingertip meets the top of the resting chip at q_WRJ0 = 0.55 (3.5 cm above
+     it at q_WRJ0 = 0). The grip site (the observed fingertip position) is the fingertip's pad,
+     the point that faces the incline at q_WRJ0 = 0.55.
+     -->
 <mujoco model="scape_chip">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" iterations="20"/>
+  <!-- the authors: timestep 0.002, iterations 20 (pyramidal cones). Elliptic cones with impratio 10
+       here: under the pyramidal default the pressed fingertip creeps over the chip -->
+  <option timestep="0.002" iterations="20" cone="elliptic" impratio="10"/>
   <size memory="20M"/>
 
   <default>
@@ -57,7 +61,7 @@
     </body>
 
     <!-- the wrist: all three bodies share the hinge point as origin -->
-    <body name="mount" pos="1.0 0.7602 0.0610" quat="0.38268343 0.92387953 0 0">
+    <body name="mount" pos="1.0 0.75703 0.00665" quat="0.38268343 0.92387953 0 0">
       <body name="forearm">
         <inertial pos="0 0 -0.1" mass="0.4" diaginertia="0.002 0.002 0.0005"/>
         <joint name="WRJ2" type="slide" axis="0 0 1" range="-0.5 0.5" damping="35" armature="0.001"/>
@@ -69,26 +73,25 @@
           <body name="palm">
             <inertial pos="0 -0.01 0.04" mass="0.3" diaginertia="0.0004 0.0004 0.0002"/>
             <joint name="WRJ0" type="hinge" axis="1 0 0" range="0 1" damping="1" armature="0.001"/>
-            <geom name="palm" class="hand" type="box" pos="0 0.0037 0.0298" size="0.04 0.01 0.03"
-                  quat="0.99805 -0.06246 0 0"/>
-            <!-- the forefinger along d0 = (0, sin 0.125, cos 0.125) in this frame -->
-            <geom name="C_ffproximal" class="hand" type="capsule" fromto="0 0.0075 0.0595 0 0.0112 0.0893"
-                  size="0.011"/>
-            <geom name="C_ffdistal" class="hand" type="capsule" pos="0 0.01346 0.1072"
-                  quat="0.99805 -0.06246 0 0" size="0.0205 0.012" condim="4"/>
-            <site name="robot0:grip" pos="0 0.01496 0.1191" size="0.004" rgba="1 0 0 1"/>
+            <geom name="palm" class="hand" type="box" pos="0 0 0.012" size="0.04 0.012 0.02"/>
+            <!-- the forefinger along local z (down the incline at q = 0); the fingertip capsule
+                 lies across it, along the hinge axis -->
+            <geom name="C_ffproximal" class="hand" type="capsule" fromto="0 0 0.03 0 0 0.06" size="0.011"/>
+            <geom name="C_ffdistal" class="hand" type="capsule" pos="0 0 0.0717"
+                  quat="0.96243 -0.27155 0 0" size="0.0205 0.012" condim="4"/>
+            <site name="robot0:grip" pos="0 -0.01748 0.08242" size="0.004" rgba="1 0 0 1"/>
           </body>
         </body>
       </body>
     </body>
 
-    <!-- the chip (authors' object0): parts and pairs are added by build_chip_model -->
-    <body name="object0" pos="1.015 0.77 -0.08" quat="0 0 0.70710678 0.70710678">
+    <!-- the chip (authors' object0): its origin is the centre of its top face; parts and pairs
+         are added by build_chip_model -->
+    <body name="object0" pos="1.015 0.75903 -0.06880" quat="0.92387953 0.38268343 0 0">
       <freejoint name="object0:joint"/>
-      <!-- ground truth (authors' objectfrc): a cylinder around the chip's lower half, where the
-           incline carries what the fingertip presses -->
-      <site name="objectfrc" type="cylinder" size="0.041 0.0225" pos="0 -0.015 0.015"
-            quat="0 0 -0.38268343 0.92387953" rgba="0 0 0 0"/>
+      <!-- ground truth: the authors' objectfrc cylinder (r 0.041, half-height 0.0225), here
+           around the chip's upper half, where the fingertip meets it -->
+      <site name="objectfrc" type="cylinder" size="0.041 0.0225" rgba="0 0 0 0"/>
     </body>
     <site name="target0" pos="1 0.9 0.1" size="0.02" rgba="0.2 0.8 0.2 0.5"/>
   </worldbody>

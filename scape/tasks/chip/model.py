@@ -54,17 +54,20 @@ PART_INNER_RADIUS = 0.03  # m
 PART_OUTER_RADIUS = 0.04  # m
 PART_THICKNESS = 0.04     # m, along the extrusion
 PART_SEGMENTS = 21        # arc segments: 88 vertices, 172 triangles
-# The authors' part poses in the chip's frame: (pos, quat w x y z) of each mesh frame.
-PART_POSES = (
-    ((0.04, 0.02828, 0.02828), (0.0, 0.0, -0.38268, 0.92388)),
-    ((0.04, -0.02828, -0.02828), (0.65328, 0.27060, -0.27060, 0.65328)),
-    ((-0.04, -0.02828, -0.02828), (0.92388, 0.38268, 0.0, 0.0)),
-    ((-0.04, 0.02828, 0.02828), (0.65328, 0.27060, 0.27060, -0.65328)),
-)
+# The four parts make a flat ring (the chip's frame: z along the incline normal, origin at the
+# centre of the top face): part i turned by 45 + i x 90 degrees about z (so that the chords of the
+# parts' convex hulls face +-x and +-y), its extrusion below the origin.
+PART_POSES = tuple(((0.0, 0.0, -PART_THICKNESS),
+                    (np.cos((2 * i + 1) * np.pi / 8), 0.0, 0.0, np.sin((2 * i + 1) * np.pi / 8)))
+                   for i in range(4))
 PART_CONDIM = 4
 FINGERTIP_PAIR_CONDIM = 6
 INCLINE_PAIR_CONDIM = 4
 INCLINE_FRICTION = (0.3, 0.3, 0.005, 0.0001, 0.0001)   # tangential 0.3, MuJoCo's default others
+# The pairs' contact time constant: two physics steps (MuJoCo's lower bound) instead of the default
+# 0.02 s, under which the 0.4 kg chip pressed with hundreds of newtons sinks centimetres into the
+# fingertip and the incline.
+PAIR_SOLREF = (0.004, 1.0)
 CHIP_CONTYPE = 2          # the chip meets the lip and the floor dynamically, the rest by pairs
 
 
@@ -92,40 +95,6 @@ def quarter_annulus(inner: float = PART_INNER_RADIUS, outer: float = PART_OUTER_
     return vertices, np.array(faces, dtype=np.int32)
 
 
-def mesh_inertial_frame(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The mesh's centre of mass and principal axes (pos, quat) in its own coordinates, as MuJoCo
-    computes them (compiled once on its own)."""
-    spec = mujoco.MjSpec()
-    mesh = spec.add_mesh()
-    mesh.name = "part"
-    mesh.uservert = vertices.ravel()
-    mesh.userface = faces.ravel()
-    body = spec.worldbody.add_body()
-    body.add_freejoint()
-    geom = body.add_geom()
-    geom.type = mujoco.mjtGeom.mjGEOM_MESH
-    geom.meshname = "part"
-    model = spec.compile()
-    return model.mesh_pos[0].copy(), model.mesh_quat[0].copy()
-
-
-def mesh_geom_pose(frame_pos: np.ndarray, frame_quat: np.ndarray, inertial_pos: np.ndarray,
-                   inertial_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The geom pose that puts the mesh's inertial frame at (frame_pos, frame_quat).
-
-    The authors' poses are of the mesh's inertial frame (MuJoCo 2.0 placed a mesh geom there);
-    MuJoCo 3 places the mesh's own coordinates at the geom pose, so the inverse of the inertial
-    frame is composed in."""
-    frame_quat = frame_quat / np.linalg.norm(frame_quat)
-    inverse = np.empty(4)
-    mujoco.mju_negQuat(inverse, inertial_quat)
-    quat = np.empty(4)
-    mujoco.mju_mulQuat(quat, frame_quat, inverse)
-    offset = np.empty(3)
-    mujoco.mju_rotVecQuat(offset, inertial_pos, quat)
-    return frame_pos - offset, quat
-
-
 def chip_spec() -> mujoco.MjSpec:
     """The Chip model as an ``MjSpec`` (not compiled): the scene file plus the chip's parts and pairs."""
     spec = mujoco.MjSpec.from_file(str(sim_dir("chip") / "chip.xml"))
@@ -136,13 +105,12 @@ def chip_spec() -> mujoco.MjSpec:
     mesh.userface = faces.ravel()
     chip = spec.body(OBJECT_BODY)
     material = "chip"
-    inertial_pos, inertial_quat = mesh_inertial_frame(vertices, faces)
     for i, (pos, quat) in enumerate(PART_POSES):
         geom = chip.add_geom()
         geom.name = f"object0:part{i}"
         geom.type = mujoco.mjtGeom.mjGEOM_MESH
         geom.meshname = mesh.name
-        geom.pos, geom.quat = mesh_geom_pose(np.array(pos), np.array(quat), inertial_pos, inertial_quat)
+        geom.pos, geom.quat = np.array(pos), np.array(quat)
         geom.mass = PART_MASS
         geom.condim = PART_CONDIM
         geom.contype = CHIP_CONTYPE
@@ -155,6 +123,7 @@ def chip_spec() -> mujoco.MjSpec:
             pair.geomname1 = other
             pair.geomname2 = geom.name
             pair.condim = condim
+            pair.solref = np.array(PAIR_SOLREF)
             if friction is not None:
                 pair.friction = np.array(friction)
     return spec

@@ -1,0 +1,24 @@
+"""Chip: a hand on a compliant wrist slides a fragile chip up a 45-degree incline (paper A.4).
+
+``scape/Chip-v0`` (task ``chip``): the scene and hand of ``sim/chip/chip.xml`` and the chip built
+by ``scape.tasks.chip.model``. docs/chip_env.md describes the model, observation, reward,
+uncertainties and demonstrations.
+"""
+from __future__ import annotations
+
+from scape.tasks import Task, gym_maker, register_task
+
+ENV_ID = "scape/Chip-v0"
+
+
+def _record(n: int, seed: int, uncertainties: bool = False):
+    from scape.tasks.chip.demos import record_demos
+
+    return record_demos(n=n, seed=seed, uncertainties=uncertainties, max_attempts=20 * n)
+
+
+register_task(
+    Task(name="chip", gym_id=ENV_ID, version="v0", sr_ref=0.85, k_max=50.0, steps=100_000,
+         make=gym_maker(ENV_ID), record_demos=_record,
+         description="compliant wrist, fragile chip slid up an incline"),
+    entry_point="scape.tasks.chip.env:ChipEnv", max_episode_steps=50)

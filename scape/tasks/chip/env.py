@@ -1,0 +1,299 @@
+"""``scape/Chip-v0``: a hand on a compliant wrist slides a fragile chip up a 45-degree incline.
+
+The model is ``sim/chip/chip.xml`` plus the chip (``scape.tasks.chip.model``). Per policy step
+(dt = 0.04 s) Python moves the two wrist slides' targets (WRJ2 down the incline, WRJ1 along x) and
+sets the wrist hinge's set-point; the C++ loop (``scape._core.MujocoSimulation``) then runs the C++
+``StiffnessController`` and ``mj_step`` 20 times (500 Hz), the GIL released. The controller's task
+map for Chip is the wrist hinge WRJ0 (``ControllerConfig.joint_space``, the grasp entry), so the
+stiffness law, its limits, the force estimate and its 0.05 s filter are those of every task.
+
+docs/chip_env.md holds the observation table, the reward, the uncertainties and the deviations.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from scape import _core
+from scape.tasks.chip import model as chip_model
+from scape.tasks.reward_info import reward_info_arrays
+from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
+
+ENV_ID = "scape/Chip-v0"
+ENV_VERSION = 0
+
+K_MAX = 50.0                     # N m/rad: the wrist servo's kp, the passive stiffness
+K_LIM_MIN = K_MAX / 25.0         # the paper's lower bound of k_lim; the authors' code: 10
+AUTHORS_K_LIM_MIN = 10.0
+FORCE_SCALE = 2.0 * K_MAX        # observation: F / (2 k_max), the authors' F / 100
+SLIDE_STEP = 0.05                # m of slide target per unit action
+SLIDE_LIMIT = 0.5                # m, the slides' ctrlrange: targets are kept inside it
+PHYSICS_STEPS = 20               # per policy step: 20 x 0.002 s = 0.04 s
+POSITION_NOISE = 0.01            # m, U(-1, 1) cm on each coordinate of the observed chip
+KICK_SPEED = 0.5                 # m/s, U(-0.5, 0.5) added to the chip's velocity along x1
+KICK_DISTANCE = 0.03             # m: kicked while the (observed) chip is this close to the grip
+GOAL_VELOCITY_WEIGHT = 5.0       # achieved goal = [chip, 5 x fingertip velocity] (authors' code)
+CHIP_X_RANGE = 0.25              # m: chip x + U(-0.25, 0.25)
+GOAL_X = (1.015 - 0.24, 1.015 + 0.21)   # m, goal x range
+GOAL_UP_SLOPE = 0.30             # m: goal (y, z) = chip's settled (y, z) + U(0, 0.3) (1, 1)
+TRUE_FORCE_TAU = 0.1             # s, the touch sensor's filter (authors' code)
+SETTLE_STEPS = 10
+
+OBSERVATION_LABELS: tuple[str, ...] = (
+    "grip_x", "grip_y", "grip_z", "chip-grip_x", "chip-grip_y", "chip-grip_z", "q_WRJ0",
+    "goal-chip_x", "goal-chip_y", "goal-chip_z", "grip_vx*dt", "grip_vy*dt", "grip_vz*dt",
+    "F/(2k_max)", "k/k_max", "k_lim/k_max",
+)
+GOAL_LABELS = ("x", "y", "z", "5vx", "5vy", "5vz")
+
+
+def chip_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray, force_est: np.ndarray,
+                distance_threshold: float, force_weight: float) -> np.ndarray:
+    """R = r_task + r_safety (paper A.2), vectorised: r_task = 0 where the 6-D goal (chip position
+    and 5 x fingertip velocity) is within ``distance_threshold``, else -1; r_safety =
+    -force_weight |F_est| (N m, the wrist torque estimate)."""
+    distance = np.linalg.norm(np.asarray(achieved_goal) - np.asarray(desired_goal), axis=-1)
+    r_task = -(distance >= distance_threshold).astype(np.float64)
+    return r_task - force_weight * np.linalg.norm(force_est, axis=-1)
+
+
+class ChipEnv(gym.Env):
+    """Goal-conditioned fragile chip sliding with a compliant wrist.
+
+    Args:
+        control: ``"stiffness"`` (action ``[a0, a1, a2, a_k, a_klim]``) or ``"position"``
+            (``[a0, a1, a2]``, k = k_lim = k_max).
+        uncertainties: True/False for all, or a mapping / ``Uncertainties`` per kind (paper A.3:
+            chip position noise, velocity kick along x1 near the fingertip, control failure).
+            ``velocity_perturbation=False`` is the authors' code (no kick on Chip).
+        distance_threshold: goal distance d (m), paper 5 cm.
+        force_weight: alpha of r_safety (per N m), paper 2e-2.
+        fragility_threshold: the chip breaks when the filtered touch force exceeds this (N, 200).
+        k_lim_min: lower bound of k_lim (N m/rad): the paper's k_max/25 (default) or the authors' 10.
+        render_mode: None or ``"rgb_array"``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+    reward_info_keys = ("force_est",)
+    action_names = ("a0", "a1", "a2", "a_k", "a_klim")
+
+    def __init__(self, control: str = "stiffness",
+                 uncertainties: bool | Mapping[str, bool] | Uncertainties = True,
+                 distance_threshold: float = 0.05, force_weight: float = 2e-2,
+                 fragility_threshold: float = 200.0, k_lim_min: float = K_LIM_MIN,
+                 render_mode: str | None = None, render_size: tuple[int, int] = (480, 640)) -> None:
+        super().__init__()
+        if control not in ("stiffness", "position"):
+            raise ValueError(f"control must be 'stiffness' or 'position', got {control!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        for name, value in (("distance_threshold", distance_threshold),
+                            ("fragility_threshold", fragility_threshold)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not (math.isfinite(force_weight) and force_weight >= 0):
+            raise ValueError(f"force_weight must be a finite number >= 0, got {force_weight!r}")
+        if not (math.isfinite(k_lim_min) and 0 < k_lim_min <= K_MAX):
+            raise ValueError(f"k_lim_min must be in (0, {K_MAX:g}], got {k_lim_min!r}")
+        self.control = control
+        self.stiffness = control == "stiffness"
+        self.uncertainties = Uncertainties.from_arg(uncertainties)
+        self.distance_threshold = float(distance_threshold)
+        self.force_weight = float(force_weight)
+        self.fragility_threshold = float(fragility_threshold)
+        self.render_mode = render_mode
+        self._render_size = render_size
+        self._renderer: mujoco.Renderer | None = None
+
+        self.model = chip_model.build_chip_model()
+        self.data = mujoco.MjData(self.model)
+        self.dt = PHYSICS_STEPS * float(self.model.opt.timestep)
+        self._ids()
+        self.controller = _core.StiffnessController(self._controller_config(float(k_lim_min)))
+        self.k_max = float(self.controller.k_max)
+        self.stiffness_command = _core.StiffnessCommand(k_max=K_MAX, k_lim_min=float(k_lim_min))
+        self.simulation = _core.MujocoSimulation(
+            self.model, self.data, self.controller, joint_names=[chip_model.WRIST_HINGE],
+            actuator_names=[chip_model.HINGE_ACTUATOR], actuator_scale=1.0,
+            physics_steps_per_cycle=1, force_sensor=chip_model.TOUCH_SENSOR,
+            force_filter_tau=TRUE_FORCE_TAU, forward_after_step=True)
+        self._settle()
+
+        n_action = 5 if self.stiffness else 3
+        self.action_labels = self.action_names[:n_action]
+        self.observation_labels = OBSERVATION_LABELS if self.stiffness else OBSERVATION_LABELS[:14]
+        self.goal_labels = GOAL_LABELS
+        box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
+        self.observation_space = spaces.Dict({"observation": box(len(self.observation_labels)),
+                                              "achieved_goal": box(len(GOAL_LABELS)),
+                                              "desired_goal": box(len(GOAL_LABELS))})
+        self.goal = np.zeros(3)
+        self._slide_targets = np.zeros(2)
+        self._previous_wrist = (0.0, K_MAX, K_MAX)   # (a2, k, k_lim) last applied
+        self._has_reset = False
+
+    # ----------------------------------------------------------------------------------- set-up
+    def _ids(self) -> None:
+        m = self.model
+        self._chip_qpos = int(m.jnt_qposadr[m.joint(chip_model.OBJECT_JOINT).id])
+        self._chip_dof = int(m.jnt_dofadr[m.joint(chip_model.OBJECT_JOINT).id])
+        self._chip_body = m.body(chip_model.OBJECT_BODY).id
+        self._hinge_qpos = int(m.jnt_qposadr[m.joint(chip_model.WRIST_HINGE).id])
+        self._slide_ctrl = np.array([m.actuator(n).id for n in chip_model.SLIDE_ACTUATORS])
+        self._grip_site = m.site(chip_model.GRIP_SITE).id
+        self._target_site = m.site(chip_model.TARGET_SITE).id
+        # x1 of the paper: the first forearm actuator's direction, WRJ2 (down the incline)
+        self._kick_direction = -chip_model.UP_SLOPE
+
+    def _controller_config(self, k_lim_min: float):
+        m = self.model
+        joint, actuator = m.joint(chip_model.WRIST_HINGE), m.actuator(chip_model.HINGE_ACTUATOR)
+        return _core.ControllerConfig.joint_space(
+            series_stiffness=[float(actuator.gainprm[0])],
+            joint_lower=[float(joint.range[0])], joint_upper=[float(joint.range[1])],
+            actuator_lower=[float(actuator.ctrlrange[0])],
+            actuator_upper=[float(actuator.ctrlrange[1])],
+            k_max=K_MAX, k_lim_min=k_lim_min, dt=float(m.opt.timestep), force_filter_tau=0.05)
+
+    def _settle(self) -> None:
+        """The chip settles against the lip for 10 policy steps, targets at zero; that state is
+        restored at every reset."""
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_forward(self.model, self.data)
+        self._reset_controller()
+        self.data.ctrl[:] = 0.0
+        for _ in range(SETTLE_STEPS):
+            self.simulation.step(np.zeros(1), K_MAX, K_MAX, PHYSICS_STEPS)
+        self.initial_chip = self.data.xpos[self._chip_body].copy()
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self._initial_state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, self.data, self._initial_state, spec)
+
+    def _reset_controller(self) -> None:
+        self.controller.reset()
+        self.stiffness_command.reset()
+        self.simulation.reset_force_filter(0.0)
+        self.simulation.reset_stats()
+
+    def _hinge_q(self) -> float:
+        return float(self.data.qpos[self._hinge_qpos])
+
+    # ------------------------------------------------------------------------------- Gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        rng = self.np_random
+        mujoco.mj_setState(self.model, self.data, self._initial_state,
+                           mujoco.mjtState.mjSTATE_INTEGRATION)
+        self.data.qpos[self._chip_qpos] += rng.uniform(-CHIP_X_RANGE, CHIP_X_RANGE)
+        up = rng.uniform(0.0, GOAL_UP_SLOPE)
+        self.goal = np.array([rng.uniform(*GOAL_X), self.initial_chip[1] + up,
+                              self.initial_chip[2] + up])
+        self.model.site_pos[self._target_site] = self.goal
+        self.data.ctrl[:] = 0.0
+        self._slide_targets = np.zeros(2)
+        mujoco.mj_forward(self.model, self.data)
+        self._reset_controller()
+        self.controller.set_setpoint(np.array([self._hinge_q()]), K_MAX, K_MAX)
+        self._previous_wrist = (0.0, K_MAX, K_MAX)
+        self._has_reset = True
+        return self._observe(rng.uniform(-1.0, 1.0, size=3), control_failure=False)
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if not self._has_reset:
+            raise RuntimeError("call reset() before step()")
+        a = checked_action(action, self.action_space.shape[0], self.control)
+        u = self.np_random.uniform(size=5)  # [control failure, noise x, y, z, kick], fixed count
+        if self.stiffness:
+            k, k_lim = self.stiffness_command.apply(float(a[3]), float(a[4]))
+        else:
+            k, k_lim = K_MAX, K_MAX
+        failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
+        if failed:   # the wrist part repeats; the slides and the stiffness integrators go on
+            a2, k, k_lim = self._previous_wrist
+        else:
+            a2 = float(a[2])
+            self._previous_wrist = (a2, k, k_lim)
+        self._slide_targets = np.clip(self._slide_targets + SLIDE_STEP * a[:2], -SLIDE_LIMIT, SLIDE_LIMIT)
+        self.data.ctrl[self._slide_ctrl] = self._slide_targets
+        x_d = np.clip(self._hinge_q() + a2, -1.0, 1.0)
+        self.simulation.step(np.array([x_d]), k, k_lim, PHYSICS_STEPS)
+        obs, info = self._observe(2.0 * u[1:4] - 1.0, control_failure=failed)
+        if self.uncertainties.velocity_perturbation and info["chip_grip_distance"] < KICK_DISTANCE:
+            # takes effect in the next step, as Block's kick
+            self.data.qvel[self._chip_dof:self._chip_dof + 3] += (
+                KICK_SPEED * (2.0 * u[4] - 1.0) * self._kick_direction)
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"],
+                                           {"force_est": info["force_est"]}))
+        return obs, reward, False, False, info
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
+                       info: Mapping[str, Any] | Any) -> np.ndarray | float:
+        """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 1), N m) or
+        a sequence of per-step info dicts (Stable-Baselines3's HerReplayBuffer: it needs
+        ``copy_info_dict=True``)."""
+        (force,) = reward_info_arrays(info, {"force_est": (1,)}, np.shape(desired_goal)[:-1])
+        reward = chip_reward(achieved_goal, desired_goal, force, self.distance_threshold,
+                             self.force_weight)
+        return float(reward) if np.ndim(reward) == 0 else reward
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            height, width = self._render_size
+            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+            self._camera = mujoco.MjvCamera()
+            self._camera.lookat[:] = (1.0, 0.85, 0.0)
+            self._camera.distance, self._camera.azimuth, self._camera.elevation = 1.1, 180.0, -25.0
+        self._renderer.update_scene(self.data, camera=self._camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ---------------------------------------------------------------------------- internals
+    def _grip_velocity(self) -> np.ndarray:
+        velocity = np.empty(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._grip_site,
+                                 velocity, 0)
+        return velocity[3:]   # linear, world frame
+
+    def _observe(self, noise: np.ndarray, control_failure: bool
+                 ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        d = self.data
+        grip = d.site_xpos[self._grip_site].copy()
+        chip_true = d.xpos[self._chip_body].copy()
+        observed = chip_true + (POSITION_NOISE * noise if self.uncertainties.observation_noise else 0.0)
+        velocity = self._grip_velocity()
+        force = np.asarray(self.controller.force_estimate, dtype=np.float64).copy()   # [F] N m
+        k, k_lim = float(self.controller.k), float(self.controller.k_lim)
+        parts = [grip, observed - grip, [self._hinge_q()], self.goal - observed, velocity * self.dt,
+                 force / FORCE_SCALE]
+        if self.stiffness:
+            parts.append([k / self.k_max, k_lim / self.k_max])
+        achieved = np.concatenate([observed, GOAL_VELOCITY_WEIGHT * velocity])
+        desired = np.concatenate([self.goal, np.zeros(3)])
+        obs = {"observation": np.concatenate(parts), "achieved_goal": achieved, "desired_goal": desired}
+        force_true = float(self.simulation.force_true)
+        info = {
+            "is_success": bool(np.linalg.norm(observed - self.goal) < self.distance_threshold),
+            "is_safe": bool(force_true < self.fragility_threshold),
+            "force_est": force,
+            "force_true": force_true,
+            "force_true_peak": max(float(self.simulation.force_true_peak), force_true),
+            "chip_grip_distance": float(np.linalg.norm(observed - grip)),
+            "object_position": chip_true,
+            "k": k, "k_lim": k_lim, "k_max": self.k_max,
+            "control_failure": bool(control_failure),
+        }
+        return obs, info
