@@ -142,3 +142,55 @@ def test_scape_eval_refuses_bad_video_arguments_in_one_line(policy_file, tmp_pat
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert expected in err, err
     assert not list(tmp_path.glob("*.gif"))  # refused before any episode ran
+
+
+@pytest.mark.parametrize("env_id,action", [
+    ("scape/Chip-v0", np.array([-1.0, 1.0, 0.3, 0.0, 0.0])),
+    ("scape/Block-v0", np.array([1.0, 1.0, 1.0, 1.0, 0.0, 0.0])),
+])
+def test_joint_space_tasks_render_headless_and_show_the_robot_moving(env_id, action):
+    env = gym.make(env_id, render_mode="rgb_array", uncertainties=False)
+    env.reset(seed=0)
+    before = env.render()
+    assert before.shape == (480, 640, 3) and before.dtype == np.uint8
+    assert distinct_colours(before) > 50, "blank or nearly blank frame"
+    for _ in range(5):
+        env.step(action)
+    after = env.render()
+    changed = np.any(before != after, axis=-1).mean()
+    assert changed > 0.005, f"only {changed:.4f} of the pixels changed after the robot moved"
+    assert np.array_equal(env.render(), after)
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def chip_policy_file(tmp_path_factory):
+    """A small untrained SCAPE policy for Chip, exported as scape-train does."""
+    import torch
+
+    from scape.learner.ddpg_bc import AgentConfig, DDPGBC
+    from scape.learner.export import export_policy
+
+    torch.manual_seed(0)
+    agent = DDPGBC(AgentConfig(obs_dim=16, goal_dim=6, action_dim=5, T=50))
+    meta = {"env": "chip", "env_id": "scape/Chip-v0", "env_version": "v0", "control": "stiffness",
+            "method": "scape", "obs_dim": 16, "goal_dim": 6, "action_dim": 5, "k_max": 50.0}
+    path = tmp_path_factory.mktemp("chip_policy") / "policy.pt"
+    export_policy(agent, meta, path)
+    return path
+
+
+def test_scape_eval_writes_a_gif_of_a_chip_episode(chip_policy_file, tmp_path, capsys):
+    from PIL import Image
+
+    from scape.cli.evaluate import main
+
+    video = tmp_path / "chip.gif"
+    rc = main(["--policy", str(chip_policy_file), "--env", "chip", "--episodes", "1", "--video", str(video)])
+    captured = capsys.readouterr()
+    out = captured.out
+    assert rc == 0, captured.err
+    assert f"video {video}: 1 episode(s), 51 frames" in out
+    with Image.open(video) as gif:
+        assert gif.n_frames == 51 and gif.size == (640, 480)
+        assert gif.info["duration"] == 40   # render_fps 25: the policy step of 0.04 s

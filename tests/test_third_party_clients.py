@@ -13,7 +13,7 @@ import scape  # noqa: F401
 from scape.tasks import get_task
 
 sb3 = pytest.importorskip("stable_baselines3")
-TASK_NAMES = ["nufingers", "block"]
+TASK_NAMES = ["nufingers", "block", "chip"]
 
 
 def _model(env, **buffer_kwargs):
