@@ -221,17 +221,18 @@ class ChipEnv(gym.Env):
         else:
             a2 = float(a[2])
             self._previous_wrist = (a2, k, k_lim)
-        self._slide_targets = np.clip(self._slide_targets + SLIDE_STEP * a[:2], -SLIDE_LIMIT, SLIDE_LIMIT)
+        self._slide_targets = np.minimum(np.maximum(self._slide_targets + SLIDE_STEP * a[:2],
+                                                    -SLIDE_LIMIT), SLIDE_LIMIT)
         self.data.ctrl[self._slide_ctrl] = self._slide_targets
-        x_d = np.clip(self._hinge_q() + a2, -1.0, 1.0)
+        x_d = min(max(self._hinge_q() + a2, -1.0), 1.0)
         self.simulation.step(np.array([x_d]), k, k_lim, PHYSICS_STEPS)
         obs, info = self._observe(2.0 * u[1:4] - 1.0, control_failure=failed)
         if self.uncertainties.velocity_perturbation and info["chip_grip_distance"] < KICK_DISTANCE:
             # takes effect in the next step, as Block's kick
             self.data.qvel[self._chip_dof:self._chip_dof + 3] += (
                 KICK_SPEED * (2.0 * u[4] - 1.0) * self._kick_direction)
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"],
-                                           {"force_est": info["force_est"]}))
+        reward = float(chip_reward(obs["achieved_goal"], obs["desired_goal"], info["force_est"],
+                                   self.distance_threshold, self.force_weight))
         return obs, reward, False, False, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
@@ -285,13 +286,14 @@ class ChipEnv(gym.Env):
         desired = np.concatenate([self.goal, np.zeros(3)])
         obs = {"observation": np.concatenate(parts), "achieved_goal": achieved, "desired_goal": desired}
         force_true = float(self.simulation.force_true)
+        to_goal, to_grip = self.goal - observed, observed - grip
         info = {
-            "is_success": bool(np.linalg.norm(observed - self.goal) < self.distance_threshold),
+            "is_success": bool(math.sqrt(to_goal @ to_goal) < self.distance_threshold),
             "is_safe": bool(force_true < self.fragility_threshold),
             "force_est": force,
             "force_true": force_true,
             "force_true_peak": max(float(self.simulation.force_true_peak), force_true),
-            "chip_grip_distance": float(np.linalg.norm(observed - grip)),
+            "chip_grip_distance": math.sqrt(to_grip @ to_grip),
             "object_position": chip_true,
             "k": k, "k_lim": k_lim, "k_max": self.k_max,
             "control_failure": bool(control_failure),
