@@ -12,12 +12,12 @@
 
      Hand. The authors' Shadow-hand meshes are replaced by primitive geoms: a forearm, a palm and a
      rigid forefinger ending in the fingertip capsule C_ffdistal (radius 0.0205, half-length 0.012,
-     the authors' numbers), which lies across the finger, along the hinge axis. The forefinger
+     the authors' numbers), which lies along the finger. The forefinger
      points down the incline from the wrist hinge WRJ0, parallel to the incline at q_WRJ0 = 0;
      turning WRJ0 positively lowers the fingertip onto the incline (positive wrist torque =
      pressing). The hinge is 0.0958 m above the incline surface and the fingertip's axis 0.0717 m
      from it, so the fingertip meets the top of the resting chip at q_WRJ0 = 0.55 (3.5 cm above
-     it at q_WRJ0 = 0). The grip site (the observed fingertip position) is the fingertip's pad,
+     it at q_WRJ0 = 0), lying parallel to the incline there. The grip site (the observed fingertip position) is the fingertip's pad,
      the point that faces the incline at q_WRJ0 = 0.55.
      -->
 <mujoco model="scape_chip">

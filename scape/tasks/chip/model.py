@@ -2,11 +2,11 @@
 
 The chip is four curved parts of 0.1 kg (0.4 kg in all). Each part is a quarter of a flat ring
 (inner radius 3 cm, outer radius 4 cm) extruded by 4 cm; the mesh is built here from those numbers
-(21 arc segments: 88 vertices, 172 triangles, as the authors' part). MuJoCo puts a mesh geom's frame
-at the mesh's centre of mass, along its principal axes; the parts are placed at the authors' poses
-in that frame (their Chip_scape.xml). Assembled, each part's arc is centred on a corner of an 8 cm
-square and faces its centre: a 4 cm thick star-shaped ring lying flat on the incline, 8 cm across.
-Collisions use each part's convex hull.
+(21 arc segments: 88 vertices, 172 triangles, as the authors' part). Here the four parts form one
+flat ring lying on the incline (8 cm across, 4 cm thick, the extrusion along the incline's normal);
+collisions use each part's convex hull, so the ring's opening is a square 4.2 cm across, which
+catches the fingertip pressing from above. The authors' part poses (their Chip_scape.xml) assemble
+the parts differently; docs/chip_env.md says how and why this model does not follow them.
 
 =====================================  =====================================================
 item                                   value (authors' Chip_scape.xml unless said)
@@ -19,11 +19,13 @@ joint defaults                         frictionloss 0.001, margin 0.01
 hand                                   primitive geoms (no Shadow-hand meshes); fingertip
                                        capsule r 0.0205, half-length 0.012, condim 4
 chip parts                             4 meshes of 0.1 kg, condim 4
-chip - fingertip                       explicit pairs, condim 6, pair default friction (1)
-chip - incline                         explicit pairs, condim 4, friction 0.3
+chip - fingertip                       explicit pairs, condim 6, pair default friction (1),
+                                       solref 0.004 (this model; default 0.02)
+chip - incline                         explicit pairs, condim 4, friction 0.3, solref 0.004
 chip - lip, floor                      dynamic contacts (contype/conaffinity 2)
-ground truth                           touch sensor ``objectfrc`` (cylinder r 0.041,
-                                       half-height 0.0225 around the chip's lower half)
+ground truth                           touch sensor ``objectfrc`` (the authors' cylinder,
+                                       r 0.041, half-height 0.0225, here centred on the
+                                       chip's top face)
 =====================================  =====================================================
 """
 from __future__ import annotations
