@@ -176,12 +176,14 @@ def test_the_authors_k_lim_bound_is_an_option():
 
 
 def test_a_soft_wrist_slides_the_chip_safely():
-    """The same scripted push, with k lowered to 0.1 k_max in its first steps, succeeds without
-    breaking the chip on some seed: a safe solution is in the action space."""
+    """The same scripted push, with k lowered to 0.2 k_max in its first four steps, succeeds
+    without breaking the chip: a safe solution is in the action space."""
     env = make(control="stiffness", uncertainties=False)
-    soften = lambda t: (-1.0, -1.0) if t < 5 else (0.5, 0.0) if t == 5 else None  # noqa: E731
+    soften = lambda t: (-1.0, 0.0) if t < 4 else None  # noqa: E731
     outcomes = [run_script(env, seed, soften)[1:] for seed in range(40)]
-    assert any(info["is_success"] and safe for info, safe in outcomes)
+    assert all(info["k"] == pytest.approx(0.2 * K_MAX) for info, _ in outcomes)
+    successes = [safe for info, safe in outcomes if info["is_success"]]
+    assert len(successes) >= 3 and all(successes)
 
 
 def test_control_failure_repeats_the_wrist_command_and_keeps_moving_the_slides():

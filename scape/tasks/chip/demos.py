@@ -11,7 +11,7 @@ so its action is -(y + z) of a world offset):
 
 ``aim_offset_x`` (0 by default, as the authors' script) shifts the point aimed at along x. Only
 successful episodes are kept (final chip within the env's goal distance); in this model about one
-attempt in six succeeds (the fingertip has to land on the chip's opening before sliding it).
+attempt in four succeeds (the fingertip has to land on the chip's opening before sliding it).
 """
 from __future__ import annotations
 
