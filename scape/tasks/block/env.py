@@ -41,6 +41,7 @@ OBJECT_MIN_DISTANCE = 0.1        # m: the object starts at least this far from t
 GOAL_HEIGHT = 0.45               # m: goal z = table height + U(0, 0.45): always in the air
 GRIPPER_QUAT = np.array([1.0, 0.0, 1.0, 0.0]) / math.sqrt(2.0)  # gripper pointing down
 KICK_AXES = {"x": 0, "y": 1}
+_QUAT_OFFSET = np.array([1.0, 0.0, 1.0, 0.0])  # Fetch's mocap quaternion update
 
 OBSERVATION_LABELS: tuple[str, ...] = (
     "grip_x", "grip_y", "grip_z", "obj-grip_x", "obj-grip_y", "obj-grip_z", "q_l", "q_r",
@@ -52,11 +53,13 @@ OBSERVATION_LABELS: tuple[str, ...] = (
 def block_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray, force_est: np.ndarray,
                  distance_threshold: float, force_weight: float) -> np.ndarray:
     """R = r_task + r_safety (paper A.2), vectorised: r_task = 0 where the object is within
-    ``distance_threshold`` of the goal, else -1; r_safety = -force_weight ||F_est|| (N)."""
-    distance = np.linalg.norm(np.asarray(achieved_goal)[..., :3] - np.asarray(desired_goal)[..., :3],
-                              axis=-1)
+    ``distance_threshold`` of the goal, else -1; r_safety = -force_weight ||F_est|| (N).
+    (The norms are np.linalg.norm(axis=-1)'s arithmetic, without its overhead.)"""
+    error = np.asarray(achieved_goal)[..., :3] - np.asarray(desired_goal)[..., :3]
+    distance = np.sqrt(np.add.reduce(error * error, axis=-1))
     r_task = -(distance >= distance_threshold).astype(np.float64)
-    return r_task - force_weight * np.linalg.norm(force_est, axis=-1)
+    force = np.asarray(force_est, dtype=np.float64)
+    return r_task - force_weight * np.sqrt(np.add.reduce(force * force, axis=-1))
 
 
 def authors_block_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray,
@@ -163,6 +166,12 @@ class BlockEnv(gym.Env):
         self._target_site = m.site(block_model.TARGET_SITE).id
         self._gripper_body = m.body(block_model.GRIPPER_BODY).id
         self._mocap = int(m.body_mocapid[m.body(block_model.MOCAP_BODY).id])
+        d = self.data   # views into mjData (its arrays never move), read and written every step
+        self._grip_xpos = d.site_xpos[self._grip_site]
+        self._object_xpos = d.xpos[m.site_bodyid[self._object_site]]
+        self._gripper_xpos, self._gripper_xquat = d.xpos[self._gripper_body], d.xquat[self._gripper_body]
+        self._mocap_pos, self._mocap_quat = d.mocap_pos[self._mocap], d.mocap_quat[self._mocap]
+        self._kick_qvel = self._object_dof + KICK_AXES[self.kick_axis]
 
     def _controller_config(self):
         m = self.model
@@ -236,7 +245,7 @@ class BlockEnv(gym.Env):
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
         a = checked_action(action, self.action_space.shape[0], self.control)
-        u = self.np_random.uniform(size=5)  # [control failure, noise x, y, z, kick], fixed count
+        u = self.np_random.uniform(size=5).tolist()  # [control failure, noise x, y, z, kick], fixed count
         if self.stiffness:
             k, k_lim = self.stiffness_command.apply(float(a[4]), float(a[5]))
         else:
@@ -248,28 +257,33 @@ class BlockEnv(gym.Env):
             g = float(a[3])
             self._previous_finger = (g, k, k_lim)
         self._move_arm(a[:3])
-        x_d = np.clip(self._finger_q() + g, -1.0, 1.0)
+        x_d = np.minimum(np.maximum(self._finger_q() + g, -1.0), 1.0)
         self.simulation.step(x_d, k, k_lim, PHYSICS_STEPS)
-        obs, info = self._observe(2.0 * u[1:4] - 1.0, control_failure=failed)
+        noise = [2.0 * u[1] - 1.0, 2.0 * u[2] - 1.0, 2.0 * u[3] - 1.0]
+        obs, info = self._observe(noise, control_failure=failed)
         if self.uncertainties.velocity_perturbation and info["object_grip_distance"] < KICK_DISTANCE:
             # takes effect in the next step, like the authors' kick applied while observing
-            self.data.qvel[self._object_dof + KICK_AXES[self.kick_axis]] += KICK_SPEED * (2.0 * u[4] - 1.0)
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"],
-                                           {"force_est": info["force_est"]}))
-        return obs, reward, False, False, info
+            self.data.qvel[self._kick_qvel] += KICK_SPEED * (2.0 * u[4] - 1.0)
+        reward = self._reward(obs["achieved_goal"], obs["desired_goal"], info["force_est"])
+        return obs, float(reward), False, False, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
                        info: Mapping[str, Any] | Any) -> np.ndarray | float:
         """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 2), N) or a
         sequence of per-step info dicts (Stable-Baselines3's HerReplayBuffer: it needs
         ``copy_info_dict=True``). With ``goal_includes_force`` the info is not read."""
-        if self.goal_includes_force:
-            reward = authors_block_reward(achieved_goal, desired_goal, self.distance_threshold)
-        else:
+        force = None
+        if not self.goal_includes_force:
             (force,) = reward_info_arrays(info, {"force_est": (2,)}, np.shape(desired_goal)[:-1])
-            reward = block_reward(achieved_goal, desired_goal, force, self.distance_threshold,
-                                  self.force_weight)
+        reward = self._reward(achieved_goal, desired_goal, force)
         return float(reward) if np.ndim(reward) == 0 else reward
+
+    def _reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
+                force_est: np.ndarray | None) -> np.ndarray:
+        if self.goal_includes_force:
+            return authors_block_reward(achieved_goal, desired_goal, self.distance_threshold)
+        return block_reward(achieved_goal, desired_goal, force_est, self.distance_threshold,
+                            self.force_weight)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -292,37 +306,41 @@ class BlockEnv(gym.Env):
     def _move_arm(self, delta: np.ndarray) -> None:
         """The mocap target re-centred on the gripper, moved by 0.05 m per unit action, pointing
         down (Fetch's mocap control)."""
-        d = self.data
-        d.mocap_pos[self._mocap] = d.xpos[self._gripper_body] + MOCAP_STEP * delta
-        quat = d.xquat[self._gripper_body] + np.array([1.0, 0.0, 1.0, 0.0])
-        d.mocap_quat[self._mocap] = quat / np.linalg.norm(quat)
+        self._mocap_pos[:] = self._gripper_xpos + MOCAP_STEP * delta
+        quat = self._gripper_xquat + _QUAT_OFFSET
+        self._mocap_quat[:] = quat / math.sqrt(quat.dot(quat))   # np.linalg.norm's arithmetic
 
-    def _observe(self, noise: np.ndarray, control_failure: bool
+    def _observe(self, noise: list[float], control_failure: bool
                  ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        d = self.data
-        grip = d.site_xpos[self._grip_site].copy()
-        object_true = d.xpos[self.model.site_bodyid[self._object_site]].copy()
-        observed = object_true + (POSITION_NOISE * noise if self.uncertainties.observation_noise else 0.0)
-        force = np.asarray(self.controller.force_estimate, dtype=np.float64).copy()   # [F_l, F_r] N
-        k, k_lim = float(self.controller.k), float(self.controller.k_lim)
-        parts = [grip, observed - grip, self._finger_q(), self.goal - observed, force / FORCE_SCALE]
+        grip = self._grip_xpos.copy()
+        object_true = self._object_xpos.copy()
+        observed = object_true + (POSITION_NOISE * np.array(noise) if self.uncertainties.observation_noise
+                                  else 0.0)
+        force = self.controller.force_estimate   # [F_l, F_r] N, a new array
+        controller, simulation = self.controller, self.simulation
+        k, k_lim = controller.k, controller.k_lim
+        goal_error, to_grip = self.goal - observed, observed - grip
+        n_obs = len(self.observation_labels)
+        vector = np.empty(n_obs)
+        vector[0:3], vector[3:6], vector[6:8] = grip, to_grip, self._finger_q()
+        vector[8:11], vector[11:13] = goal_error, force / FORCE_SCALE
         if self.stiffness:
-            parts.append([k / self.k_max, k_lim / self.k_max])
+            vector[13], vector[14] = k / self.k_max, k_lim / self.k_max
         achieved, desired = observed, self.goal.copy()
         if self.goal_includes_force:
             achieved = np.concatenate([observed, force / FORCE_SCALE])
             desired = np.concatenate([desired, [0.0, 0.0]])
-        obs = {"observation": np.concatenate(parts), "achieved_goal": achieved, "desired_goal": desired}
+        obs = {"observation": vector, "achieved_goal": achieved, "desired_goal": desired}
         squeeze = -float(force.sum())
-        force_true = float(self.simulation.force_true)
+        force_true = simulation.force_true
         info = {
-            "is_success": bool(np.linalg.norm(observed - self.goal) < self.distance_threshold),
-            "is_safe": bool(squeeze < self.fragility_threshold),
+            "is_success": math.sqrt(goal_error.dot(goal_error)) < self.distance_threshold,
+            "is_safe": squeeze < self.fragility_threshold,
             "force_est": force,
             "squeeze_force_est": squeeze,
             "force_true": force_true,
-            "force_true_peak": max(float(self.simulation.force_true_peak), force_true),
-            "object_grip_distance": float(np.linalg.norm(observed - grip)),
+            "force_true_peak": max(simulation.force_true_peak, force_true),
+            "object_grip_distance": math.sqrt(to_grip.dot(to_grip)),
             "object_position": object_true,
             "k": k, "k_lim": k_lim, "k_max": self.k_max,
             "control_failure": bool(control_failure),
