@@ -170,6 +170,7 @@ class NuFingersEnv(gym.Env):
         self.model = mujoco.MjModel.from_xml_path(str(sim_dir() / "nufingers.xml"))
         self.model.opt.timestep = float(physics_timestep)
         self.data = mujoco.MjData(self.model)
+        self._qpos, self._qvel = self.data.qpos, self.data.qvel   # mjData's arrays never move
         control_period = physics_timestep * physics_steps_per_control
         cycles = policy_dt / control_period
         self.n_control_cycles = int(round(cycles))
@@ -325,22 +326,23 @@ class NuFingersEnv(gym.Env):
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
         action = checked_action(action, self.action_space.shape[0], self.control)
-        u = self.np_random.random(3)  # U(0, 1): [control failure, angle noise, velocity kick]
+        u = self.np_random.random(3).tolist()  # U(0, 1): [control failure, angle noise, velocity kick]
         failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
         applied = self._previous_action if failed else action
         self._previous_action = applied
         law_action = applied if self.stiffness else np.concatenate([applied, np.zeros(2)])
         x_d, k, k_lim = self.action_law.apply(law_action)
         if self.uncertainties.velocity_perturbation and self.simulation.force_true > GRASP_FORCE:
-            self.data.qvel[self._object_dof] += VELOCITY_KICK * (2.0 * u[2] - 1.0)
+            self._qvel[self._object_dof] += VELOCITY_KICK * (2.0 * u[2] - 1.0)
         self.simulation.step(x_d, k, k_lim, self.n_control_cycles)
 
         obs, info = self._observe(u[1], control_failure=failed)
         # nufingers_reward for one step, in scalar arithmetic (compute_reward is the vectorised form)
-        f, dq = info["force_est"], info["joint_motion"]
+        f_l, f_r = info["force_est"].tolist()
+        dq = info["joint_motion"]
         reward = (
             (0.0 if info["is_success"] else -1.0)
-            - self.force_weight * math.hypot(f[0], f[1])
+            - self.force_weight * math.hypot(f_l, f_r)
             - self.motion_weight * math.sqrt(float(dq @ dq))
         )
         return obs, reward, False, False, info
@@ -376,18 +378,18 @@ class NuFingersEnv(gym.Env):
     # ---------------------------------------------------------------------------- internals
     @property
     def object_angle(self) -> float:
-        return float(self.data.qpos[self._object_qpos])
+        return float(self._qpos[self._object_qpos])
 
     @property
     def joint_angles(self) -> np.ndarray:
-        return self.data.qpos[self._finger_qpos].copy()
+        return self._qpos[self._finger_qpos].copy()
 
     def _observe(self, u_noise: float, control_failure: bool) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         phi_true = self.object_angle
         noise = ANGLE_NOISE * (2.0 * u_noise - 1.0) if self.uncertainties.observation_noise else 0.0
         phi = phi_true + noise
-        controller = self.controller
-        force = controller.force_estimate
+        controller, simulation = self.controller, self.simulation
+        force = controller.force_estimate   # a new array
         k, k_lim = controller.k, controller.k_lim
         vector, motion = self.observer.observe(self.joint_angles, phi, self.goal, force, k, k_lim)
         obs = {
@@ -395,12 +397,12 @@ class NuFingersEnv(gym.Env):
             "achieved_goal": np.array([phi]),
             "desired_goal": np.array([self.goal]),
         }
-        force_true = self.simulation.force_true
-        force_peak = max(self.simulation.force_true_peak, force_true)
+        force_true = simulation.force_true
+        force_peak = max(simulation.force_true_peak, force_true)
         info = {
             "is_success": bool(abs(phi - self.goal) < self.success_threshold),
-            "is_safe": bool(force_peak < self.fragility_threshold),
-            "force_est": force[[0, 2]].copy(),
+            "is_safe": force_peak < self.fragility_threshold,
+            "force_est": force[0::2].copy(),   # the radial entries [F_l_L, F_l_R]
             "force_true": force_true,
             "force_true_peak": force_peak,
             "joint_motion": motion,

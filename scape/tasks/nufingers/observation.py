@@ -93,22 +93,14 @@ def build_observation(
     force_estimate: the controller's ``[F_l_L, F_t_L, F_l_R, F_t_R]`` (N, N m), of which the radial
     entries are used; k, k_lim, k_max in the controller's stiffness unit.
     """
-    x = task_position
-    obs = np.empty(observation_size(stiffness))
-    obs[0] = 10.0 * x[0] - 1.0
-    obs[1] = 10.0 * x[2] - 1.0
-    obs[2] = x[1]
-    obs[3] = x[3]
-    obs[4] = phi - x[1]
-    obs[5] = phi - x[3]
-    obs[6] = phi_goal - phi
-    obs[7] = 0.1 * force_estimate[0]
-    obs[8] = 0.1 * force_estimate[2]
-    obs[9:13] = joint_motion
+    l_l, theta_l, l_r, theta_r = np.asarray(task_position, dtype=np.float64).tolist()
+    phi, phi_goal = float(phi), float(phi_goal)
+    entries = [10.0 * l_l - 1.0, 10.0 * l_r - 1.0, theta_l, theta_r, phi - theta_l, phi - theta_r,
+               phi_goal - phi, 0.1 * float(force_estimate[0]), 0.1 * float(force_estimate[2]),
+               *np.asarray(joint_motion, dtype=np.float64).tolist()]
     if stiffness:
-        obs[13] = k / k_max
-        obs[14] = k_lim / k_max
-    return obs
+        entries += [float(k) / float(k_max), float(k_lim) / float(k_max)]
+    return np.array(entries)
 
 
 class NuFingersObserver:
