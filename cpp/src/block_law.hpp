@@ -16,6 +16,7 @@ constexpr double kPi = 3.14159265358979323846;
 
 // Angle difference wrapped to (-pi, pi].
 inline double wrap_angle(double angle) noexcept {
+  if (std::abs(angle) < kPi) return angle;  // what std::remainder returns there, without its cost
   double wrapped = std::remainder(angle, 2.0 * kPi);
   if (wrapped <= -kPi) wrapped += 2.0 * kPi;
   return wrapped;

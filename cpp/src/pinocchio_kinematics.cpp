@@ -72,9 +72,9 @@ void FingerKinematics::update(const Vec4& q) noexcept {
   Impl& s = *impl_;
   for (int i = 0; i < kJoints; ++i) s.q_model[s.q_index[i]] = q[i];
   pinocchio::computeJointJacobians(s.model, s.data, s.q_model);  // includes forward kinematics
-  pinocchio::updateFramePlacements(s.model, s.data);
   for (int f = 0; f < kFingers; ++f) {
-    s.position[f] = s.data.oMf[s.frame_ids[f]].translation();
+    // only the two tip frames (the same product oMi[parent] * placement as updateFramePlacements)
+    s.position[f] = pinocchio::updateFramePlacement(s.model, s.data, s.frame_ids[f]).translation();
     s.frame_jacobian.setZero();
     pinocchio::getFrameJacobian(s.model, s.data, s.frame_ids[f], pinocchio::LOCAL_WORLD_ALIGNED,
                                 s.frame_jacobian);
