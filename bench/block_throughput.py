@@ -3,6 +3,7 @@ Fetch pick-and-place env, measured in the same run.
 
     python bench/block_throughput.py [--steps 2000] [--repeats 3]
 
+The method is bench/physics_limit.py's (the env as gymnasium.make returns it, wrappers included).
 Figures, in policy steps per second (one step = 0.04 s = 20 physics steps):
   physics     mujoco.mj_step(model, data, nstep=20) on the Block model from the states the env
               visits (same contacts), targets held: no controller, no Python env;
@@ -15,46 +16,13 @@ Targets: env / physics >= 0.9; fetch / fetch-phys is printed beside it.
 from __future__ import annotations
 
 import argparse
-import time
 
 import gymnasium as gym
-import mujoco
-import numpy as np
 
 import scape  # noqa: F401
+from physics_limit import physics_rate, play, print_ratios, random_actions, visited_states
 
-
-def run_env(env, steps: int) -> tuple[float, list[np.ndarray]]:
-    """Steps/s of random actions, and the integration states visited (recorded untimed first)."""
-    model, data = env.unwrapped.model, env.unwrapped.data
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    env.action_space.seed(0)
-    env.reset(seed=0)
-    states = []
-    for _ in range(steps):
-        state = np.empty(mujoco.mj_stateSize(model, spec))
-        mujoco.mj_getState(model, data, state, spec)
-        states.append(state)
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        if terminated or truncated:
-            env.reset()
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(steps):
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - start), states
-
-
-def physics_rate(env, states: list[np.ndarray], nstep: int = 20) -> float:
-    model, data = env.unwrapped.model, env.unwrapped.data
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    start = time.perf_counter()
-    for state in states:
-        mujoco.mj_setState(model, data, state, spec)
-        mujoco.mj_step(model, data, nstep=nstep)
-    return len(states) / (time.perf_counter() - start)
+PHYSICS_STEPS = {"env": 20, "fetch": 20}   # mj_step per policy step: Block and Fetch both 0.04 s
 
 
 def main() -> None:
@@ -65,21 +33,17 @@ def main() -> None:
     import gymnasium_robotics
 
     gym.register_envs(gymnasium_robotics)
-    block, fetch = gym.make("scape/Block-v0"), gym.make("FetchPickAndPlace-v4")
+    envs = {"env": gym.make("scape/Block-v0"), "fetch": gym.make("FetchPickAndPlace-v4")}
+    actions = {name: random_actions(env, args.steps, seed=0) for name, env in envs.items()}
+    states = {name: visited_states(env, actions[name], seed=0) for name, env in envs.items()}
     best = dict.fromkeys(("physics", "env", "fetch-phys", "fetch"), 0.0)
     for _ in range(args.repeats):  # interleaved, so that load changes hit all figures alike
-        rate, states = run_env(block, args.steps)
-        best["env"] = max(best["env"], rate)
-        best["physics"] = max(best["physics"], physics_rate(block, states))
-        rate, states = run_env(fetch, args.steps)
-        best["fetch"] = max(best["fetch"], rate)
-        best["fetch-phys"] = max(best["fetch-phys"], physics_rate(fetch, states))
-    print(f"{'figure':<12}{'steps/s':>10}{'ratio':>8}")
-    for name, limit in (("physics", "physics"), ("env", "physics"), ("fetch-phys", "fetch-phys"),
-                        ("fetch", "fetch-phys")):
-        print(f"{name:<12}{best[name]:>10.0f}{best[name] / best[limit]:>8.2f}")
-    print(f"env / physics = {best['env'] / best['physics']:.2f} (target 0.9); "
-          f"fetch / its physics = {best['fetch'] / best['fetch-phys']:.2f}")
+        for name, env in envs.items():
+            limit = "physics" if name == "env" else "fetch-phys"
+            best[name] = max(best[name], play(env, actions[name], seed=0))
+            best[limit] = max(best[limit], physics_rate(env, states[name], PHYSICS_STEPS[name]))
+    print_ratios(best, {"physics": "physics", "env": "physics", "fetch-phys": "fetch-phys",
+                        "fetch": "fetch-phys"}, target=0.9)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """Throughput of scape/NuFingers-v0 against the physics limit, measured in the same run.
 
-    python bench/env_throughput.py [--steps 3000]
+    python bench/env_throughput.py [--steps 3000] [--repeats 3]
 
+The method is bench/physics_limit.py's (the env as gymnasium.make returns it, wrappers included).
 Three figures, each in policy steps per second (one step = 0.2 s = 100 physics steps):
   physics   mujoco.mj_step(model, data, nstep=100) on the same model, no controller, no Python env,
             from the states the env visits (so the contacts are the same), motor targets held;
@@ -14,13 +15,13 @@ The target is env / physics >= 0.9.
 from __future__ import annotations
 
 import argparse
-import time
 
 import gymnasium as gym
 import mujoco
 import numpy as np
 
 import scape  # noqa: F401
+from physics_limit import physics_rate, play, print_ratios, random_actions, visited_states
 
 
 class PythonLoopSimulation:
@@ -55,49 +56,11 @@ class PythonLoopSimulation:
         return n_cycles
 
 
-def env_rate(steps: int, python_loop: bool = False) -> float:
+def nufingers(python_loop: bool = False):
     env = gym.make("scape/NuFingers-v0", uncertainties=True)
     if python_loop:
         env.unwrapped.simulation = PythonLoopSimulation(env.unwrapped)
-    env.action_space.seed(0)
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(steps):
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - start)
-
-
-def physics_rate(steps: int) -> float:
-    """mj_step(nstep=100) from the states the env visits (same model, same contacts), with the
-    motor targets held: the states and object parameters are recorded first, then each is restored
-    (mj_setState) and stepped, timed."""
-    env = gym.make("scape/NuFingers-v0", uncertainties=True)
-    u = env.unwrapped
-    model, data, n = u.model, u.data, u.n_control_cycles
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    env.action_space.seed(1)
-    env.reset(seed=1)
-    states, params = [], []
-    for _ in range(steps):
-        state = np.empty(mujoco.mj_stateSize(model, spec))
-        mujoco.mj_getState(model, data, state, spec)
-        states.append(state)
-        params.append(u.object_parameters)
-        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-        if terminated or truncated:
-            env.reset()
-    editor = u._editor
-    start = time.perf_counter()
-    current = None
-    for state, p in zip(states, params):
-        if p is not current:
-            editor.apply(p)
-            current = p
-        mujoco.mj_setState(model, data, state, spec)
-        mujoco.mj_step(model, data, nstep=n)
-    return steps / (time.perf_counter() - start)
+    return env
 
 
 def main() -> None:
@@ -105,16 +68,18 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs per figure")
     args = parser.parse_args()
-    py_steps = max(args.steps // 10, 50)
+    env, env_py = nufingers(), nufingers(python_loop=True)
+    u = env.unwrapped
+    actions = random_actions(env, args.steps, seed=0)
+    py_actions = actions[:max(args.steps // 10, 50)]
+    states = visited_states(env, actions, seed=0, model_parameters=lambda: u.object_parameters)
     best = {"physics": 0.0, "env": 0.0, "env-py": 0.0}
     for _ in range(args.repeats):  # interleaved, so that load changes hit all figures alike
-        best["physics"] = max(best["physics"], physics_rate(args.steps))
-        best["env"] = max(best["env"], env_rate(args.steps))
-        best["env-py"] = max(best["env-py"], env_rate(py_steps, python_loop=True))
-    limit = best["physics"]
-    print(f"{'figure':<10}{'steps/s':>10}{'ratio':>8}")
-    for name, rate in best.items():
-        print(f"{name:<10}{rate:>10.0f}{rate / limit:>8.2f}")
+        best["physics"] = max(best["physics"], physics_rate(env, states, u.n_control_cycles,
+                                                            u._editor.apply))
+        best["env"] = max(best["env"], play(env, actions, seed=0))
+        best["env-py"] = max(best["env-py"], play(env_py, py_actions, seed=0))
+    print_ratios(best, dict.fromkeys(best, "physics"), target=0.9)
 
 
 if __name__ == "__main__":

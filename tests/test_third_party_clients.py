@@ -45,3 +45,23 @@ def test_sb3_her_defaults_get_one_clear_message(name):
     model = _model(env)
     with pytest.raises(MissingRewardInfo, match=r"replay_buffer_kwargs=dict\(copy_info_dict=True\)"):
         model.learn(total_timesteps=200)
+
+
+def _arrays(step_output) -> list[np.ndarray]:
+    obs, info = step_output[0], step_output[-1]
+    return [v for part in (obs, info) for v in part.values() if isinstance(v, np.ndarray)]
+
+
+@pytest.mark.parametrize("name", TASK_NAMES)
+def test_what_step_returns_is_the_callers_own(name):
+    """Replay buffers keep the arrays that step() returns: later steps must not change them."""
+    env = get_task(name).make("stiffness")
+    env.reset(seed=0)
+    kept = _arrays(env.step(env.action_space.sample()))
+    snapshot = [a.copy() for a in kept]
+    data = env.unwrapped.data
+    for _ in range(3):
+        env.step(env.action_space.sample())
+    for a, before in zip(kept, snapshot):
+        np.testing.assert_array_equal(a, before)
+        assert not any(np.shares_memory(a, getattr(data, f)) for f in ("qpos", "xpos", "site_xpos"))
