@@ -1,15 +1,15 @@
 """Throughput of scape/NuFingers-v0 against the physics limit, measured in the same run.
 
-    python bench/env_throughput.py [--steps 3000] [--repeats 3]
+    python bench/env_throughput.py [--steps 1500] [--repeats 3]
 
-The method is bench/physics_limit.py's (the env as gymnasium.make returns it, wrappers included).
-Three figures, each in policy steps per second (one step = 0.2 s = 100 physics steps):
-  physics   mujoco.mj_step(model, data, nstep=100) on the same model, no controller, no Python env,
-            from the states the env visits (so the contacts are the same), motor targets held;
-  env       gymnasium.make("scape/NuFingers-v0"), random actions, uncertainties on, resets included;
-            the C++ loop runs the stiffness controller at every physics step;
-  env-py    the same env, but the controller is called from Python at every physics step
-            (controller.update + mujoco.mj_step(model, data) in a Python loop).
+The method is bench/physics_limit.py's: the env as gymnasium.make returns it (wrappers included),
+random actions, uncertainties on, resets included, timed an episode (75 steps) at a time, each
+episode paired with mujoco.mj_step(model, data, nstep=100) from the states it visited (same
+contacts and object parameters, motor targets held: no controller, no Python env). Steps per
+second (one step = 0.2 s = 100 physics steps) and the median ratio over the pairs, for
+  env     scape/NuFingers-v0: the C++ loop runs the stiffness controller at every physics step;
+  env-py  the same env with the controller called from Python at every physics step
+          (controller.update + mujoco.mj_step(model, data) in a Python loop).
 The target is env / physics >= 0.9.
 """
 from __future__ import annotations
@@ -21,7 +21,9 @@ import mujoco
 import numpy as np
 
 import scape  # noqa: F401
-from physics_limit import physics_rate, play, print_ratios, random_actions, visited_states
+from physics_limit import paired_rates, print_pairs, random_actions, visited_states
+
+EPISODE = 75   # steps
 
 
 class PythonLoopSimulation:
@@ -65,21 +67,22 @@ def nufingers(python_loop: bool = False):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3000)
-    parser.add_argument("--repeats", type=int, default=3, help="best of this many runs per figure")
+    parser.add_argument("--steps", type=int, default=1500)
+    parser.add_argument("--repeats", type=int, default=3, help="plays of the action sequence")
     args = parser.parse_args()
-    env, env_py = nufingers(), nufingers(python_loop=True)
-    u = env.unwrapped
-    actions = random_actions(env, args.steps, seed=0)
-    py_actions = actions[:max(args.steps // 10, 50)]
-    states = visited_states(env, actions, seed=0, model_parameters=lambda: u.object_parameters)
-    best = {"physics": 0.0, "env": 0.0, "env-py": 0.0}
-    for _ in range(args.repeats):  # interleaved, so that load changes hit all figures alike
-        best["physics"] = max(best["physics"], physics_rate(env, states, u.n_control_cycles,
-                                                            u._editor.apply))
-        best["env"] = max(best["env"], play(env, actions, seed=0))
-        best["env-py"] = max(best["env-py"], play(env_py, py_actions, seed=0))
-    print_ratios(best, dict.fromkeys(best, "physics"), target=0.9)
+    envs = {"env": nufingers(), "env-py": nufingers(python_loop=True)}
+    physics_env = nufingers()
+    u, editor = envs["env"].unwrapped, physics_env.unwrapped._editor
+    actions = random_actions(envs["env"], args.steps, seed=0)
+    states = visited_states(envs["env"], actions, seed=0, model_parameters=lambda: u.object_parameters)
+    short = max(args.steps // 10, EPISODE)   # the Python loop is slow: its first episodes only
+    pairs: dict[str, list[tuple[float, float]]] = {name: [] for name in envs}
+    for _ in range(args.repeats):  # interleaved, so that load changes hit both alike
+        for name, env in envs.items():
+            n = args.steps if name == "env" else short
+            pairs[name] += paired_rates(env, physics_env, actions[:n], 0, u.n_control_cycles,
+                                        states[:n], EPISODE, editor.apply)
+    print_pairs(pairs, target=0.9)
 
 
 if __name__ == "__main__":

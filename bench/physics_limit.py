@@ -2,11 +2,12 @@
 
 The env is the one users get from ``gymnasium.make`` (its wrappers included: TimeLimit,
 OrderEnforcing, PassiveEnvChecker). A fixed sequence of random actions is played once untimed, the
-integration state before every step recorded (with the model parameters a reset may change), then
-played again from the same seed, timed, resets included. The physics limit is ``mj_step(nstep=n)``
-from each recorded state (restored with ``mj_setState``, controls held): the same contacts, no
-controller, no Python env. Best of several interleaved repeats, so that load changes hit the
-figures alike.
+integration state before every step recorded (with the model parameters a reset may change). The
+physics limit is ``mj_step(nstep=n)`` from each recorded state (restored with ``mj_setState``,
+controls held) on a second instance of the env's model: the same contacts, no controller, no
+Python env. The sequence is then played again from the same seed, timed in chunks of one episode,
+and each chunk's physics is timed right after it, so that both figures of a pair see the same load;
+the result is the median over the pairs (a shared machine's load moves faster than a whole run).
 """
 from __future__ import annotations
 
@@ -20,23 +21,9 @@ import numpy as np
 SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
-def play(env: Any, actions: list[np.ndarray], seed: int,
-         on_step: Callable[[], None] | None = None) -> float:
-    """Steps/s of ``actions`` from ``reset(seed)``, resets included; ``on_step`` before each step."""
-    env.reset(seed=seed)
-    start = time.perf_counter()
-    for action in actions:
-        if on_step is not None:
-            on_step()
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-    return len(actions) / (time.perf_counter() - start)
-
-
 def visited_states(env: Any, actions: list[np.ndarray], seed: int,
                    model_parameters: Callable[[], Any] = lambda: None) -> list[tuple[np.ndarray, Any]]:
-    """(integration state, model parameters) before each step of ``play(env, actions, seed)``."""
+    """(integration state, model parameters) before each step of ``actions`` from reset(seed)."""
     model, data = env.unwrapped.model, env.unwrapped.data
     states: list[tuple[np.ndarray, Any]] = []
 
@@ -45,7 +32,12 @@ def visited_states(env: Any, actions: list[np.ndarray], seed: int,
         mujoco.mj_getState(model, data, state, SPEC)
         states.append((state, model_parameters()))
 
-    play(env, actions, seed, on_step=record)
+    env.reset(seed=seed)
+    for action in actions:
+        record()
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
     return states
 
 
@@ -64,14 +56,35 @@ def physics_rate(env: Any, states: list[tuple[np.ndarray, Any]], nstep: int,
     return len(states) / (time.perf_counter() - start)
 
 
+def paired_rates(env: Any, physics_env: Any, actions: list[np.ndarray], seed: int, nstep: int,
+                 states: list[tuple[np.ndarray, Any]], chunk: int,
+                 apply_parameters: Callable[[Any], None] = lambda p: None) -> list[tuple[float, float]]:
+    """(env steps/s, physics steps/s) for each chunk of ``actions``, timed back to back."""
+    pairs = []
+    env.reset(seed=seed)
+    for start in range(0, len(actions), chunk):
+        begin = time.perf_counter()
+        for action in actions[start:start + chunk]:
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+        env_rate = min(chunk, len(actions) - start) / (time.perf_counter() - begin)
+        pairs.append((env_rate, physics_rate(physics_env, states[start:start + chunk], nstep,
+                                             apply_parameters)))
+    return pairs
+
+
+def print_pairs(pairs: dict[str, list[tuple[float, float]]], target: float) -> None:
+    """Per figure: median env and physics steps/s and the median ratio of the pairs."""
+    print(f"{'figure':<8}{'env steps/s':>13}{'physics steps/s':>17}{'ratio':>8}{'pairs':>7}")
+    for name, rows in pairs.items():
+        env_rates, physics_rates = np.array(rows).T
+        ratio = float(np.median(env_rates / physics_rates))
+        print(f"{name:<8}{np.median(env_rates):>13.0f}{np.median(physics_rates):>17.0f}"
+              f"{ratio:>8.2f}{len(rows):>7}")
+    print(f"target: env / physics >= {target} (median over pairs)")
+
+
 def random_actions(env: Any, steps: int, seed: int) -> list[np.ndarray]:
     env.action_space.seed(seed)
     return [env.action_space.sample() for _ in range(steps)]
-
-
-def print_ratios(best: dict[str, float], limits: dict[str, str], target: float) -> None:
-    """One line per figure: steps/s and the ratio to its limit (``limits[name]``)."""
-    print(f"{'figure':<12}{'steps/s':>10}{'ratio':>8}")
-    for name, limit in limits.items():
-        print(f"{name:<12}{best[name]:>10.0f}{best[name] / best[limit]:>8.2f}")
-    print(f"target: env / physics >= {target}")
