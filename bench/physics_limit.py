@@ -2,9 +2,9 @@
 
 The env is the one users get from ``gymnasium.make`` (its wrappers included: TimeLimit,
 OrderEnforcing, PassiveEnvChecker). A fixed sequence of random actions is played once untimed, the
-integration state before every step recorded (with the model parameters a reset may change). The
-physics limit is ``mj_step(nstep=n)`` from each recorded state (restored with ``mj_setState``,
-controls held) on a second instance of the env's model: the same contacts, no controller, no
+integration state at the start of every step's physics recorded (with the model parameters a reset
+may change). The physics limit is ``mj_step(nstep=n)`` from each recorded state (restored with
+``mj_setState``, controls held) on a second instance of the env's model: the same contacts, no controller, no
 Python env. The sequence is then played again from the same seed, timed in chunks of one episode,
 and each chunk's physics is timed right after it, so that both figures of a pair see the same load;
 the result is the median over the pairs (a shared machine's load moves faster than a whole run).
@@ -21,10 +21,27 @@ import numpy as np
 SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
+class _RecordingSimulation:
+    """Stands in for an env's C++ simulation loop: records the state at the start of each step()."""
+
+    def __init__(self, simulation: Any, record: Callable[[], None]) -> None:
+        self._simulation, self._record = simulation, record
+
+    def step(self, *args: Any) -> Any:
+        self._record()
+        return self._simulation.step(*args)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._simulation, name)
+
+
 def visited_states(env: Any, actions: list[np.ndarray], seed: int,
                    model_parameters: Callable[[], Any] = lambda: None) -> list[tuple[np.ndarray, Any]]:
-    """(integration state, model parameters) before each step of ``actions`` from reset(seed)."""
-    model, data = env.unwrapped.model, env.unwrapped.data
+    """(integration state, model parameters) of each step of ``actions`` from reset(seed), taken
+    where the physics starts: inside an env with a C++ loop (``.simulation``) just before it runs
+    (set-point, mocap and kicks applied), else before ``env.step``."""
+    u = env.unwrapped
+    model, data = u.model, u.data
     states: list[tuple[np.ndarray, Any]] = []
 
     def record() -> None:
@@ -32,12 +49,20 @@ def visited_states(env: Any, actions: list[np.ndarray], seed: int,
         mujoco.mj_getState(model, data, state, SPEC)
         states.append((state, model_parameters()))
 
+    simulation = getattr(u, "simulation", None)
+    if simulation is not None:
+        u.simulation = _RecordingSimulation(simulation, record)
     env.reset(seed=seed)
-    for action in actions:
-        record()
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
+    try:
+        for action in actions:
+            if simulation is None:
+                record()
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+    finally:
+        if simulation is not None:
+            u.simulation = simulation
     return states
 
 
