@@ -69,7 +69,7 @@ sweep: $(BUILT)
 	$(VENV)/bin/scape-sweep --netns $(ARGS)
 
 bench: $(BUILT)
-	for b in bench/*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+	for b in $$(grep -l "__main__" bench/*.py); do echo "== $$b"; $(PY) $$b || exit 1; done   # not the shared modules
 
 clean:
 	rm -rf build $(VENV)
