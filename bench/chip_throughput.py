@@ -2,91 +2,59 @@
 
     python bench/chip_throughput.py [--steps 2000] [--repeats 3]
 
-Figures, in policy steps per second (one step = 0.04 s = 20 physics steps):
-  physics     mujoco.mj_step(model, data, nstep=20) on the Chip model from the states the env
-              visits (same contacts), targets held: no controller, no Python env;
-  env         gymnasium.make("scape/Chip-v0"), the scripted push with random stiffness actions
-              (the fingertip on the chip most of the time), uncertainties on, resets included; the
-              C++ loop runs the stiffness controller at each of the 20 physics steps.
+The method is bench/physics_limit.py's: the env as gymnasium.make returns it (wrappers included),
+uncertainties on, resets included, timed an episode (50 steps) at a time, each episode paired with
+mujoco.mj_step(model, data, nstep=20) from the states it visited (same contacts, targets held: no
+controller, no Python env). The actions are those of the scripted push with random stiffness
+actions (the fingertip on the chip most of the time), recorded once and then replayed from the same
+seed. The C++ loop runs the stiffness controller at each of the 20 physics steps.
 Target: env / physics >= 0.9.
 """
 from __future__ import annotations
 
 import argparse
-import time
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 
 import scape  # noqa: F401
+from physics_limit import paired_rates, print_pairs, visited_states
 from scape.tasks.chip.demos import ChipDemoScript
 
+PHYSICS_STEPS = 20   # mj_step per policy step (0.04 s)
+EPISODE = 50         # steps
 
-class Driver:
-    """The scripted push (restarted at every reset) plus random stiffness actions."""
 
-    def __init__(self, env: gym.Env, seed: int) -> None:
-        self.env, self.rng, self.script = env, np.random.default_rng(seed), ChipDemoScript()
-
-    def reset(self, seed: int | None = None):
-        self.act = self.script.start()
-        self.obs, self.info = self.env.reset(seed=seed)
-
-    def step(self) -> None:
-        action = np.append(self.act(self.obs, self.info), self.rng.uniform(-1, 1, size=2))
-        self.obs, _, terminated, truncated, self.info = self.env.step(action)
+def scripted_actions(env: gym.Env, steps: int, seed: int) -> list[np.ndarray]:
+    """The scripted push (restarted at every reset) plus random stiffness actions, from reset(seed)."""
+    rng, script = np.random.default_rng(seed), ChipDemoScript()
+    act = script.start()
+    obs, info = env.reset(seed=seed)
+    actions = []
+    for _ in range(steps):
+        action = np.append(act(obs, info), rng.uniform(-1, 1, size=2)).astype(np.float32)
+        actions.append(action)
+        obs, _, terminated, truncated, info = env.step(action)
         if terminated or truncated:
-            self.reset()
-
-
-def run_env(env: gym.Env, steps: int) -> tuple[float, list[np.ndarray]]:
-    """Steps/s, and the integration states visited (recorded in an untimed pass first)."""
-    model, data = env.unwrapped.model, env.unwrapped.data
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    driver = Driver(env, 0)
-    driver.reset(seed=0)
-    states = []
-    for _ in range(steps):
-        state = np.empty(mujoco.mj_stateSize(model, spec))
-        mujoco.mj_getState(model, data, state, spec)
-        states.append(state)
-        driver.step()
-    driver = Driver(env, 0)
-    driver.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(steps):
-        driver.step()
-    return steps / (time.perf_counter() - start), states
-
-
-def physics_rate(env: gym.Env, states: list[np.ndarray], nstep: int = 20) -> float:
-    model, data = env.unwrapped.model, env.unwrapped.data
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    start = time.perf_counter()
-    for state in states:
-        mujoco.mj_setState(model, data, state, spec)
-        mujoco.mj_step(model, data, nstep=nstep)
-    return len(states) / (time.perf_counter() - start)
+            act = script.start()
+            obs, info = env.reset()
+    return actions
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
-    parser.add_argument("--repeats", type=int, default=3, help="best of this many runs per figure")
+    parser.add_argument("--repeats", type=int, default=3, help="plays of the action sequence")
     args = parser.parse_args()
     if args.steps < 1 or args.repeats < 1:
         parser.error("--steps and --repeats must be at least 1")
-    env = gym.make("scape/Chip-v0")
-    best = dict.fromkeys(("physics", "env"), 0.0)
-    for _ in range(args.repeats):  # interleaved, so that load changes hit both figures alike
-        rate, states = run_env(env, args.steps)
-        best["env"] = max(best["env"], rate)
-        best["physics"] = max(best["physics"], physics_rate(env, states))
-    print(f"{'figure':<12}{'steps/s':>10}{'ratio':>8}")
-    for name in ("physics", "env"):
-        print(f"{name:<12}{best[name]:>10.0f}{best[name] / best['physics']:>8.2f}")
-    print(f"env / physics = {best['env'] / best['physics']:.2f} (target 0.9)")
+    env, physics_env = gym.make("scape/Chip-v0"), gym.make("scape/Chip-v0")
+    actions = scripted_actions(env, args.steps, seed=0)
+    states = visited_states(env, actions, seed=0)
+    pairs: list[tuple[float, float]] = []
+    for _ in range(args.repeats):
+        pairs += paired_rates(env, physics_env, actions, 0, PHYSICS_STEPS, states, EPISODE)
+    print_pairs({"env": pairs}, target=0.9)
 
 
 if __name__ == "__main__":
