@@ -1,10 +1,7 @@
 // Python bindings of the CAN side: the MIT and sensor-board codecs (for tests and tools) and the
-// hardware loop (SocketCAN transport + CanBackend + StiffnessController on the real-time thread).
-#include <atomic>
-#include <chrono>
+// library's HardwareLoop (telemetry and statistics as dicts); nothing here runs control logic.
 #include <memory>
 #include <stdexcept>
-#include <thread>
 #include <string>
 #include <vector>
 
@@ -14,19 +11,20 @@
 
 #include "scape/can/can_backend.hpp"
 #include "scape/can/can_transport.hpp"
+#include "scape/can/hardware_loop.hpp"
 #include "scape/can/mit_protocol.hpp"
 #include "scape/can/sensor_board_protocol.hpp"
 #include "scape/realtime_loop.hpp"
 #include "scape/stiffness_controller.hpp"
+#include "can_config.hpp"
 
 namespace py = pybind11;
 
 namespace scape::bindings {
-namespace {
 
 using namespace scape::can;
 
-Range to_range(const py::dict& d, const char* key) {
+static Range to_range(const py::dict& d, const char* key) {
   if (!d.contains(key)) throw py::value_error(std::string("ranges is missing '") + key + "'");
   auto t = d[key].cast<std::pair<double, double>>();
   return Range{t.first, t.second};
@@ -40,33 +38,6 @@ MitRanges to_ranges(const py::dict& d) {
   r.kp = to_range(d, "kp");
   r.kd = to_range(d, "kd");
   return r;
-}
-
-CanFrame to_frame(uint32_t id, const py::bytes& data) {
-  const std::string s = data;
-  if (s.size() > 8) throw py::value_error("a classic CAN frame has at most 8 data bytes");
-  CanFrame f;
-  f.id = id;
-  f.len = static_cast<uint8_t>(s.size());
-  for (size_t i = 0; i < s.size(); ++i) f.data[i] = static_cast<uint8_t>(s[i]);
-  return f;
-}
-
-py::bytes frame_bytes(const CanFrame& f) {
-  return py::bytes(reinterpret_cast<const char*>(f.data), f.len);
-}
-
-template <size_t N>
-py::list to_list(const double (&v)[N]) {
-  py::list out;
-  for (size_t i = 0; i < N; ++i) out.append(v[i]);
-  return out;
-}
-
-py::list to_list(const int (&v)[4]) {
-  py::list out;
-  for (int x : v) out.append(x);
-  return out;
 }
 
 CanBackendConfig to_backend_config(const py::dict& d) {
@@ -103,235 +74,117 @@ CanBackendConfig to_backend_config(const py::dict& d) {
   return c;
 }
 
-// A stand-in robot on the in-process loopback bus, for timing the loop on machines without
-// SocketCAN: ideal motors (the shaft is where the last command put it; a reply to every command at
-// once) and a sensor board with fixed joint angles (a joint frame after each command to the last
-// motor, an object frame every object_divider-th). Its own thread polls the bus every 50 us.
-class LoopbackRobot {
- public:
-  LoopbackRobot(std::shared_ptr<LoopbackBus> bus, const CanBackendConfig& config, const std::vector<double>& q,
-                const std::vector<double>& motor_positions, int object_divider)
-      : config_(config), object_divider_(object_divider < 1 ? 1 : object_divider) {
-    std::vector<uint32_t> ids;
-    for (const auto& m : config_.motors) ids.push_back(m.can_id);
-    port_ = bus->endpoint(ids);
-    for (int i = 0; i < 4; ++i) {
-      joints_.q[i] = q.at(i);
-      position_[i] = motor_positions.at(i);
-    }
-    thread_ = std::thread([this] { run(); });
-  }
-  ~LoopbackRobot() {
-    stop_ = true;
-    if (thread_.joinable()) thread_.join();
-  }
-  uint64_t frames_sent() const noexcept { return sent_.load(); }
+namespace {
 
- private:
-  void run() noexcept {
-    CanFrame rx[64];
-    while (!stop_.load(std::memory_order_relaxed)) {
-      const int n = port_->receive(rx, 64);
-      for (int k = 0; k < n; ++k) handle(rx[k]);
-      std::this_thread::sleep_for(std::chrono::microseconds(50));
-    }
-  }
-  void send(const CanFrame& f) noexcept {
-    if (port_->send(f)) sent_.fetch_add(1, std::memory_order_relaxed);
-  }
-  void handle(const CanFrame& f) noexcept {
-    int i = 0;
-    while (i < 4 && config_.motors[i].can_id != f.id) ++i;
-    if (i == 4) return;
-    const CanMotorConfig& m = config_.motors[i];
-    MitSpecial which;
-    MitCommand cmd;
-    if (is_special(f, which)) {
-      if (which == MitSpecial::kEnterMotorMode) enabled_[i] = true;
-      if (which == MitSpecial::kExitMotorMode) enabled_[i] = false;
-    } else if (decode_command(f, m.ranges, cmd)) {
-      if (enabled_[i] && cmd.kp > 0.0) position_[i] = cmd.position;
-    } else {
-      return;
-    }
-    MitReply r;
-    r.motor_id = static_cast<uint8_t>(m.can_id);
-    r.position = position_[i];
-    r.temperature = 30.0;
-    CanFrame out;
-    encode_reply(config_.host_id, r, m.ranges, m.extended_reply, out);
-    send(out);
-    if (i == 3) {  // one sensor cycle per command round
-      joints_.counter = static_cast<uint8_t>((joints_.counter + 1) & 0x0F);
-      encode_sensor_joints(config_.joints_id, joints_, out);
-      send(out);
-      if (++rounds_ % object_divider_ == 0) {
-        object_.counter = static_cast<uint8_t>(object_.counter + 1);
-        encode_sensor_object(config_.object_id, object_, out);
-        send(out);
-      }
-    }
-  }
+CanFrame to_frame(uint32_t id, const py::bytes& data) {
+  const std::string s = data;
+  if (s.size() > 8) throw py::value_error("a classic CAN frame has at most 8 data bytes");
+  CanFrame f;
+  f.id = id;
+  f.len = static_cast<uint8_t>(s.size());
+  for (size_t i = 0; i < s.size(); ++i) f.data[i] = static_cast<uint8_t>(s[i]);
+  return f;
+}
 
-  CanBackendConfig config_;
-  int object_divider_;
-  std::unique_ptr<LoopbackBus::Endpoint> port_;
-  SensorJoints joints_{};
-  SensorObject object_{};
-  double position_[4] = {};
-  bool enabled_[4] = {false, false, false, false};
-  uint64_t rounds_ = 0;
-  std::atomic<uint64_t> sent_{0};
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
+py::bytes frame_bytes(const CanFrame& f) {
+  return py::bytes(reinterpret_cast<const char*>(f.data), f.len);
+}
 
-// Everything the hardware loop needs, owned together so Python holds one object.
-class HardwareLoop {
- public:
-  HardwareLoop(const std::string& interface, const py::dict& backend_config, const ControllerConfig& controller,
-               double rate_hz, bool realtime, double setpoint_timeout_s, double safe_k)
-      : config_(to_backend_config(backend_config)) {
-    transport_ = std::make_unique<SocketCanTransport>(
-        interface, std::vector<uint32_t>{config_.host_id, config_.joints_id, config_.object_id});
-    build(controller, rate_hz, realtime, setpoint_timeout_s, safe_k);
-  }
-  // The same loop over the in-process loopback bus against LoopbackRobot (benchmarks, no SocketCAN).
-  HardwareLoop(const py::dict& backend_config, const ControllerConfig& controller, double rate_hz, bool realtime,
-               double setpoint_timeout_s, double safe_k, const std::vector<double>& q,
-               const std::vector<double>& motor_positions, int object_divider)
-      : config_(to_backend_config(backend_config)) {
-    if (q.size() != 4 || motor_positions.size() != 4)
-      throw py::value_error("q and motor_positions need 4 entries each");
-    bus_ = LoopbackBus::create();
-    transport_ = bus_->endpoint({config_.host_id, config_.joints_id, config_.object_id});
-    robot_ = std::make_unique<LoopbackRobot>(bus_, config_, q, motor_positions, object_divider);
-    build(controller, rate_hz, realtime, setpoint_timeout_s, safe_k);
-  }
+template <size_t N>
+py::list to_list(const double (&v)[N]) {
+  py::list out;
+  for (size_t i = 0; i < N; ++i) out.append(v[i]);
+  return out;
+}
 
-  void build(const ControllerConfig& controller, double rate_hz, bool realtime, double setpoint_timeout_s,
-             double safe_k) {
-    backend_ = std::make_unique<CanBackend>(*transport_, config_);
-    ControllerConfig cc = controller;
-    cc.dt = 1.0 / rate_hz;
-    controller_ = std::make_unique<StiffnessController>(cc);
-    task_ = std::make_unique<CanControlTask>(*backend_, *controller_,
-                                             CanTaskOptions{1.0 / rate_hz, setpoint_timeout_s, safe_k});
-    RealtimeOptions opt;
-    opt.rate_hz = rate_hz;
-    opt.realtime = realtime;
-    loop_ = std::make_unique<RealtimeLoop>(*task_, opt);
-  }
-  ~HardwareLoop() {
-    stop();
-    robot_.reset();
-  }
+py::list to_list(const int (&v)[4]) {
+  py::list out;
+  for (int x : v) out.append(x);
+  return out;
+}
 
-  void start() { loop_->start(); }
-  void stop() {
-    loop_->request_stop();
-    loop_->join();
-  }
+// Python's view of the library's HardwareLoop: the telemetry and statistics as dicts.
+py::dict telemetry_dict(const CanTelemetry& t, const TransportStats& ts) {
+  py::dict d;
+  d["time"] = static_cast<double>(t.time_ns) * 1e-9;
+  d["cycle"] = t.cycle;
+  d["state"] = to_string(static_cast<BackendState>(t.state));
+  d["fault"] = to_string(static_cast<CanFault>(t.fault));
+  d["fault_motor"] = t.fault_motor;
+  d["fault_detail"] = t.fault_detail;
+  d["q"] = to_list(t.q);
+  d["motor_position"] = to_list(t.motor_position);
+  d["motor_velocity"] = to_list(t.motor_velocity);
+  d["motor_torque"] = to_list(t.motor_torque);
+  d["motor_temperature"] = to_list(t.motor_temperature);
+  d["motor_error"] = to_list(t.motor_error);
+  d["actuator_position"] = to_list(t.actuator_position);
+  d["actuator_command"] = to_list(t.actuator_command);
+  d["motor_command"] = to_list(t.motor_command);
+  d["x"] = to_list(t.x);
+  d["x_d"] = to_list(t.x_d);
+  d["force"] = to_list(t.force);
+  d["k"] = t.k;
+  d["k_lim"] = t.k_lim;
+  d["object_angle"] = t.object_angle;
+  d["object_force"] = t.object_force;
+  d["watchdog"] = t.watchdog;
+  d["setpoint_age"] = t.setpoint_age_s;
+  d["setpoints"] = t.setpoints;
+  d["replies_lost"] = t.replies_lost;
+  d["sensor_frames_lost"] = t.sensor_frames_lost;
+  d["invalid_frames"] = t.invalid_frames;
+  d["error_frames"] = t.error_frames;
+  d["commands_clamped"] = t.commands_clamped;
+  d["send_failures"] = t.send_failures;
+  d["rx_dropped"] = ts.rx_dropped;
+  d["latency_last_us"] = to_list(t.latency_last_us);
+  d["latency_max_us"] = to_list(t.latency_max_us);
+  d["latency_mean_us"] = to_list(t.latency_mean_us);
+  return d;
+}
 
-  void set_setpoint(const std::vector<double>& x_d, double k, double k_lim) {
-    if (x_d.size() != 4) throw py::value_error("x_d must have 4 entries [l_L, theta_L, l_R, theta_R]");
-    Setpoint s;
-    for (int i = 0; i < 4; ++i) s.x_d[i] = x_d[i];
-    s.k = k;
-    s.k_lim = k_lim;
-    task_->set_setpoint(s);
-  }
+py::dict stats_dict(const HardwareLoop& h) {
+  const LoopStats& s = h.loop_stats();
+  const RealtimeLoop& loop = h.realtime_loop();
+  const TransportStats& ts = h.transport_stats();
+  py::dict d;
+  py::array_t<uint64_t> hist(LoopStats::kBins);
+  auto hv = hist.mutable_unchecked<1>();
+  for (int i = 0; i < LoopStats::kBins; ++i) hv(i) = s.period_histogram[i].load(std::memory_order_relaxed);
+  py::array_t<uint64_t> lat(CanBackend::kLatencyBins);
+  auto lv = lat.mutable_unchecked<1>();
+  for (int i = 0; i < CanBackend::kLatencyBins; ++i)
+    lv(i) = h.backend().latency_histogram()[i].load(std::memory_order_relaxed);
+  d["rate_hz"] = loop.options().rate_hz;
+  d["period_ns"] = loop.period_ns();
+  d["cycles"] = s.cycles.load();
+  d["deadline_misses"] = s.deadline_misses.load();
+  d["skipped_periods"] = s.skipped_periods.load();
+  d["period_min_ns"] = s.period_min_ns.load();
+  d["period_max_ns"] = s.period_max_ns.load();
+  d["period_sum_ns"] = s.period_sum_ns.load();
+  d["period_sq_sum_ns"] = s.period_sq_sum_ns.load();
+  d["wake_latency_max_ns"] = s.wake_latency_max_ns.load();
+  d["compute_max_ns"] = s.compute_max_ns.load();
+  d["period_histogram"] = hist;
+  d["period_bin_ns"] = LoopStats::kBinNs;
+  d["latency_histogram"] = lat;
+  d["latency_bin_us"] = 10.0;
+  d["tx_frames"] = ts.tx_frames;
+  d["tx_failed"] = ts.tx_failed;
+  d["rx_frames"] = ts.rx_frames;
+  d["rx_error_frames"] = ts.rx_error_frames;
+  d["rx_dropped"] = ts.rx_dropped;
+  d["realtime_scheduling"] = loop.realtime_scheduling();
+  d["memory_locked"] = loop.memory_locked();
+  d["realtime_warning"] = loop.realtime_warning();
+  return d;
+}
 
-  py::dict telemetry() const {
-    const CanTelemetry t = task_->telemetry();
-    py::dict d;
-    d["time"] = static_cast<double>(t.time_ns) * 1e-9;
-    d["cycle"] = t.cycle;
-    d["state"] = to_string(static_cast<BackendState>(t.state));
-    d["fault"] = to_string(static_cast<CanFault>(t.fault));
-    d["fault_motor"] = t.fault_motor;
-    d["fault_detail"] = t.fault_detail;
-    d["q"] = to_list(t.q);
-    d["motor_position"] = to_list(t.motor_position);
-    d["motor_velocity"] = to_list(t.motor_velocity);
-    d["motor_torque"] = to_list(t.motor_torque);
-    d["motor_temperature"] = to_list(t.motor_temperature);
-    d["motor_error"] = to_list(t.motor_error);
-    d["actuator_position"] = to_list(t.actuator_position);
-    d["actuator_command"] = to_list(t.actuator_command);
-    d["motor_command"] = to_list(t.motor_command);
-    d["x"] = to_list(t.x);
-    d["x_d"] = to_list(t.x_d);
-    d["force"] = to_list(t.force);
-    d["k"] = t.k;
-    d["k_lim"] = t.k_lim;
-    d["object_angle"] = t.object_angle;
-    d["object_force"] = t.object_force;
-    d["watchdog"] = t.watchdog;
-    d["setpoint_age"] = t.setpoint_age_s;
-    d["setpoints"] = t.setpoints;
-    d["replies_lost"] = t.replies_lost;
-    d["sensor_frames_lost"] = t.sensor_frames_lost;
-    d["invalid_frames"] = t.invalid_frames;
-    d["error_frames"] = t.error_frames;
-    d["commands_clamped"] = t.commands_clamped;
-    d["send_failures"] = t.send_failures;
-    d["rx_dropped"] = transport_->stats().rx_dropped;
-    d["latency_last_us"] = to_list(t.latency_last_us);
-    d["latency_max_us"] = to_list(t.latency_max_us);
-    d["latency_mean_us"] = to_list(t.latency_mean_us);
-    return d;
-  }
-
-  py::dict stats() const {
-    const LoopStats& s = loop_->stats();
-    py::dict d;
-    py::array_t<uint64_t> hist(LoopStats::kBins);
-    auto h = hist.mutable_unchecked<1>();
-    for (int i = 0; i < LoopStats::kBins; ++i) h(i) = s.period_histogram[i].load(std::memory_order_relaxed);
-    py::array_t<uint64_t> lat(CanBackend::kLatencyBins);
-    auto l = lat.mutable_unchecked<1>();
-    for (int i = 0; i < CanBackend::kLatencyBins; ++i) l(i) = backend_->latency_histogram()[i].load(std::memory_order_relaxed);
-    d["rate_hz"] = loop_->options().rate_hz;
-    d["period_ns"] = loop_->period_ns();
-    d["cycles"] = s.cycles.load();
-    d["deadline_misses"] = s.deadline_misses.load();
-    d["skipped_periods"] = s.skipped_periods.load();
-    d["period_min_ns"] = s.period_min_ns.load();
-    d["period_max_ns"] = s.period_max_ns.load();
-    d["period_sum_ns"] = s.period_sum_ns.load();
-    d["period_sq_sum_ns"] = s.period_sq_sum_ns.load();
-    d["wake_latency_max_ns"] = s.wake_latency_max_ns.load();
-    d["compute_max_ns"] = s.compute_max_ns.load();
-    d["period_histogram"] = hist;
-    d["period_bin_ns"] = LoopStats::kBinNs;
-    d["latency_histogram"] = lat;
-    d["latency_bin_us"] = 10.0;
-    d["tx_frames"] = transport_->stats().tx_frames;
-    d["tx_failed"] = transport_->stats().tx_failed;
-    d["rx_frames"] = transport_->stats().rx_frames;
-    d["rx_error_frames"] = transport_->stats().rx_error_frames;
-    d["rx_dropped"] = transport_->stats().rx_dropped;
-    d["realtime_scheduling"] = loop_->realtime_scheduling();
-    d["memory_locked"] = loop_->memory_locked();
-    d["realtime_warning"] = loop_->realtime_warning();
-    return d;
-  }
-
-  bool running() const { return loop_->running(); }
-  std::string state() const { return to_string(backend_->state()); }
-  std::string fault() const { return to_string(backend_->fault()); }
-
- private:
-  CanBackendConfig config_;
-  std::shared_ptr<LoopbackBus> bus_;
-  std::unique_ptr<CanTransport> transport_;
-  std::unique_ptr<CanBackend> backend_;
-  std::unique_ptr<StiffnessController> controller_;
-  std::unique_ptr<CanControlTask> task_;
-  std::unique_ptr<RealtimeLoop> loop_;
-  std::unique_ptr<LoopbackRobot> robot_;  // loopback only; declared last, so destroyed first
-};
+HardwareLoopOptions loop_options(double rate_hz, bool realtime, double setpoint_timeout_s, double safe_k) {
+  return HardwareLoopOptions{rate_hz, realtime, setpoint_timeout_s, safe_k};
+}
 
 }  // namespace
 
@@ -451,36 +304,54 @@ void bind_can(py::module_& m) {
         },
         py::arg("data"));
 
+  py::class_<LoopbackBus, std::shared_ptr<LoopbackBus>>(m, "LoopbackBus", R"doc(
+An in-process CAN bus: every frame one endpoint sends reaches every other endpoint whose id filter
+accepts it. For a HardwareLoop and an EmulatedRobot in one process where there is no SocketCAN.)doc")
+      .def(py::init([] { return LoopbackBus::create(); }));
+
   py::class_<HardwareLoop>(m, "HardwareLoop", R"doc(
-The hardware control loop: SocketCAN transport, CanBackend (four MIT motors + sensor board) and the
-StiffnessController on a real-time thread. backend_config is scape.can.motor_config.backend_config(cfg).
-Set-points go through a lock-free buffer; telemetry() and stats() read the running loop.
+The hardware control loop (cpp/include/scape/can/hardware_loop.hpp): a CAN transport, CanBackend (four
+MIT motors + sensor board) and the StiffnessController, run by a real-time thread (start/stop) or in
+lock-step with an EmulatedRobot on a synthetic clock (scape._core.step_lockstep). backend_config is
+scape.can.motor_config.backend_config(cfg). Set-points go through a lock-free buffer; telemetry() and
+stats() read the running loop.
 )doc")
-      .def(py::init<const std::string&, const py::dict&, const ControllerConfig&, double, bool, double, double>(),
+      .def(py::init([](const std::string& interface, const py::dict& backend_config, const ControllerConfig& controller,
+                       double rate_hz, bool realtime, double setpoint_timeout_s, double safe_k) {
+             return std::make_unique<HardwareLoop>(interface, to_backend_config(backend_config), controller,
+                                                   loop_options(rate_hz, realtime, setpoint_timeout_s, safe_k));
+           }),
            py::arg("interface"), py::arg("backend_config"), py::arg("controller_config"), py::arg("rate_hz") = 500.0,
            py::arg("realtime") = true, py::arg("setpoint_timeout_s") = 0.5, py::arg("safe_k") = 0.04)
       .def_static(
           "loopback",
-          [](const py::dict& backend_config, const ControllerConfig& controller, double rate_hz, bool realtime,
-             double setpoint_timeout_s, double safe_k, const std::vector<double>& q,
-             const std::vector<double>& motor_positions, int object_divider) {
-            return std::make_unique<HardwareLoop>(backend_config, controller, rate_hz, realtime, setpoint_timeout_s,
-                                                  safe_k, q, motor_positions, object_divider);
+          [](std::shared_ptr<LoopbackBus> bus, const py::dict& backend_config, const ControllerConfig& controller,
+             double rate_hz, bool realtime, double setpoint_timeout_s, double safe_k) {
+            return std::make_unique<HardwareLoop>(bus, to_backend_config(backend_config), controller,
+                                                  loop_options(rate_hz, realtime, setpoint_timeout_s, safe_k));
           },
-          py::arg("backend_config"), py::arg("controller_config"), py::arg("rate_hz") = 500.0,
+          py::arg("bus"), py::arg("backend_config"), py::arg("controller_config"), py::arg("rate_hz") = 500.0,
           py::arg("realtime") = true, py::arg("setpoint_timeout_s") = 0.5, py::arg("safe_k") = 0.04,
-          py::arg("q"), py::arg("motor_positions"), py::arg("object_divider") = 5,
-          "The same loop over the in-process loopback bus against a C++ stand-in robot (ideal motors at "
-          "motor_positions, joints fixed at q): for timing the loop where there is no SocketCAN.")
+          "The same loop on an endpoint of an in-process LoopbackBus (an EmulatedRobot on the same bus).")
       .def("start", &HardwareLoop::start, "Start the thread: enter motor mode, start-up check, then control.")
       .def("stop", &HardwareLoop::stop, py::call_guard<py::gil_scoped_release>(),
            "Stop the thread; every motor gets exit-motor-mode.")
-      .def("set_setpoint", &HardwareLoop::set_setpoint, py::arg("x_d"), py::arg("k"), py::arg("k_lim"))
-      .def("telemetry", &HardwareLoop::telemetry)
-      .def("stats", &HardwareLoop::stats)
+      .def("finish_steps", &HardwareLoop::finish_steps, "End a lock-step run: exit motor mode on every motor.")
+      .def("set_setpoint",
+           [](HardwareLoop& h, const std::vector<double>& x_d, double k, double k_lim) {
+             if (x_d.size() != 4) throw py::value_error("x_d must have 4 entries [l_L, theta_L, l_R, theta_R]");
+             Setpoint s;
+             for (int i = 0; i < 4; ++i) s.x_d[i] = x_d[i];
+             s.k = k;
+             s.k_lim = k_lim;
+             h.set_setpoint(s);
+           },
+           py::arg("x_d"), py::arg("k"), py::arg("k_lim"))
+      .def("telemetry", [](const HardwareLoop& h) { return telemetry_dict(h.telemetry(), h.transport_stats()); })
+      .def("stats", &stats_dict)
       .def_property_readonly("running", &HardwareLoop::running)
-      .def_property_readonly("state", &HardwareLoop::state)
-      .def_property_readonly("fault", &HardwareLoop::fault);
+      .def_property_readonly("state", [](const HardwareLoop& h) { return std::string(to_string(h.backend().state())); })
+      .def_property_readonly("fault", [](const HardwareLoop& h) { return std::string(to_string(h.backend().fault())); });
 }
 
 }  // namespace scape::bindings

@@ -30,34 +30,12 @@ T* address_of(const py::object& obj, const char* what) {
   return reinterpret_cast<T*>(address);
 }
 
-int id_of(const mjModel* m, mjtObj type, const std::string& name, const char* kind) {
-  const int id = mj_name2id(m, type, name.c_str());
-  if (id < 0) throw py::value_error(std::string("the model has no ") + kind + " named '" + name + "'");
-  return id;
-}
-
 // actuator_scale: one number for every actuator, or one per actuator.
 std::vector<double> scales_of(const py::object& scale, std::size_t n) {
   if (py::isinstance<py::float_>(scale) || py::isinstance<py::int_>(scale))
     return std::vector<double>(n, scale.cast<double>());
   const DofVec v = to_dof(scale, "actuator_scale", static_cast<int>(n));
   return std::vector<double>(v.data(), v.data() + v.size());
-}
-
-MujocoBackendConfig backend_config(const mjModel* m, const std::vector<std::string>& joint_names,
-                                   const std::vector<std::string>& actuator_names, const py::object& actuator_scale,
-                                   int physics_steps_per_cycle, const std::string& force_sensor,
-                                   double force_filter_tau) {
-  if (actuator_names.size() != joint_names.size())
-    throw py::value_error("actuator_names must have one name per joint");
-  MujocoBackendConfig c;
-  for (const auto& name : joint_names) c.joint_ids.push_back(id_of(m, mjOBJ_JOINT, name, "joint"));
-  for (const auto& name : actuator_names) c.actuator_ids.push_back(id_of(m, mjOBJ_ACTUATOR, name, "actuator"));
-  c.actuator_scale = scales_of(actuator_scale, joint_names.size());
-  c.physics_steps_per_cycle = physics_steps_per_cycle;
-  c.force_sensor_id = force_sensor.empty() ? -1 : id_of(m, mjOBJ_SENSOR, force_sensor, "sensor");
-  c.force_filter_tau = force_filter_tau;
-  return c;
 }
 
 // Keeps the Python model, data and controller alive as long as the C++ simulation lives.
@@ -71,8 +49,8 @@ class PySimulation {
     const auto* m = address_of<const mjModel>(model_obj_, "MjModel");
     sim_ = std::make_unique<MujocoSimulation>(
         m, address_of<mjData>(data_obj_, "MjData"), controller_obj_.cast<StiffnessController&>(),
-        backend_config(m, joint_names, actuator_names, actuator_scale, physics_steps_per_cycle, force_sensor,
-                       force_filter_tau),
+        mujoco_backend_config(m, joint_names, actuator_names, scales_of(actuator_scale, joint_names.size()),
+                              physics_steps_per_cycle, force_sensor, force_filter_tau),
         forward_after_step);
   }
 

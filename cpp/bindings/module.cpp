@@ -9,6 +9,7 @@ namespace scape::bindings {
 void bind_controller(py::module_& m);
 void bind_simulation(py::module_& m);
 void bind_can(py::module_& m);
+void bind_robot(py::module_& m);
 }  // namespace scape::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -19,4 +20,5 @@ PYBIND11_MODULE(_core, m) {
   scape::bindings::bind_controller(m);
   scape::bindings::bind_simulation(m);
   scape::bindings::bind_can(m);
+  scape::bindings::bind_robot(m);
 }

@@ -12,7 +12,29 @@ namespace scape {
 
 namespace {
 [[noreturn]] void bad(const std::string& what) { throw std::invalid_argument("MujocoBackend: " + what); }
+
+int id_of(const mjModel* m, mjtObj type, const std::string& name, const char* kind) {
+  const int id = mj_name2id(m, type, name.c_str());
+  if (id < 0) throw std::invalid_argument(std::string("the model has no ") + kind + " named '" + name + "'");
+  return id;
+}
 }  // namespace
+
+MujocoBackendConfig mujoco_backend_config(const mjModel* m, const std::vector<std::string>& joint_names,
+                                          const std::vector<std::string>& actuator_names,
+                                          const std::vector<double>& actuator_scale, int physics_steps_per_cycle,
+                                          const std::string& force_sensor, double force_filter_tau) {
+  if (m == nullptr) bad("model must not be null");
+  if (actuator_names.size() != joint_names.size()) bad("actuator_names must have one name per joint");
+  MujocoBackendConfig c;
+  for (const auto& name : joint_names) c.joint_ids.push_back(id_of(m, mjOBJ_JOINT, name, "joint"));
+  for (const auto& name : actuator_names) c.actuator_ids.push_back(id_of(m, mjOBJ_ACTUATOR, name, "actuator"));
+  c.actuator_scale = actuator_scale;
+  c.physics_steps_per_cycle = physics_steps_per_cycle;
+  c.force_sensor_id = force_sensor.empty() ? -1 : id_of(m, mjOBJ_SENSOR, force_sensor, "sensor");
+  c.force_filter_tau = force_filter_tau;
+  return c;
+}
 
 MujocoBackend::MujocoBackend(const mjModel* model, mjData* data, const MujocoBackendConfig& config)
     : model_(model), data_(data), config_(config), size_(static_cast<int>(config.joint_ids.size())) {

@@ -1,5 +1,6 @@
-// The hardware loop without hardware: CanBackend + CanControlTask against emulated motors on the
-// in-process loopback bus, stepped cycle by cycle; RealtimeLoop timing with a trivial task.
+// The hardware loop without hardware: CanBackend + CanControlTask against the robot stand-in
+// (EmulatedRobot) on the in-process loopback bus, stepped cycle by cycle in lock-step; RealtimeLoop
+// timing with a trivial task.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -10,127 +11,12 @@
 
 #include "scape/can/can_backend.hpp"
 #include "scape/realtime_loop.hpp"
+#include "robot_rig.hpp"
 
 using namespace scape;
 using namespace scape::can;
 
-namespace {
-
-const double kQ0[4] = {0.537, -1.72, -0.537, -1.72};
-constexpr double kC = 0.01575, kRm = 0.0285;
-
-// Tendon displacement of the routing T1_L = c q1L, T2_L = c (q1L + q2L), T1_R = c q1R, T2_R = c (-q1R + q2R).
-void tendons(const double q[4], double a[4]) {
-  a[0] = kC * q[0];
-  a[1] = kC * (q[0] + q[1]);
-  a[2] = kC * q[2];
-  a[3] = kC * (-q[2] + q[3]);
-}
-
-// Four MIT motors and the sensor board: a perfect position servo, joints at rest.
-struct FakeRobot {
-  std::unique_ptr<LoopbackBus::Endpoint> port;
-  CanBackendConfig config;
-  double motor[4] = {};
-  double q[4] = {};
-  bool enabled[4] = {};
-  bool silent[4] = {};
-  uint8_t error[4] = {};
-  uint8_t counter = 0;
-  std::vector<CanFrame> received;
-  int exits[4] = {};
-
-  FakeRobot(std::shared_ptr<LoopbackBus> bus, const CanBackendConfig& c) : config(c) {
-    port = bus->endpoint({1, 2, 3, 4});
-    for (int i = 0; i < 4; ++i) q[i] = kQ0[i];
-    double a[4];
-    tendons(q, a);
-    for (int i = 0; i < 4; ++i) motor[i] = a[i] / kRm;
-  }
-  void step() {
-    CanFrame in[64];
-    int n;
-    while ((n = port->receive(in, 64)) > 0) {
-      for (int k = 0; k < n; ++k) {
-        const CanFrame& f = in[k];
-        received.push_back(f);
-        const int i = static_cast<int>(f.id) - 1;
-        MitSpecial which;
-        if (is_special(f, which)) {
-          if (which == MitSpecial::kEnterMotorMode) enabled[i] = true;
-          if (which == MitSpecial::kExitMotorMode) {
-            enabled[i] = false;
-            ++exits[i];
-          }
-        } else {
-          MitCommand cmd;
-          if (decode_command(f, config.motors[i].ranges, cmd) && enabled[i] && cmd.kp > 0) motor[i] = cmd.position;
-        }
-        if (silent[i]) continue;
-        MitReply r;
-        r.motor_id = static_cast<uint8_t>(f.id);
-        r.position = motor[i];
-        r.temperature = 30;
-        r.error = error[i];
-        CanFrame out;
-        encode_reply(config.host_id, r, config.motors[i].ranges, true, out);
-        port->send(out);
-      }
-    }
-    SensorJoints s;
-    for (int i = 0; i < 4; ++i) s.q[i] = q[i];
-    s.counter = counter++ & 0xF;
-    CanFrame out;
-    encode_sensor_joints(config.joints_id, s, out);
-    port->send(out);
-  }
-  // Commands with a non-zero kp (torque applied) received so far.
-  int torque_commands() const {
-    int n = 0;
-    for (const CanFrame& f : received) {
-      MitCommand c;
-      if (decode_command(f, config.motors[f.id - 1].ranges, c) && c.kp > 0) ++n;
-    }
-    return n;
-  }
-};
-
-CanBackendConfig backend_config() {
-  CanBackendConfig c;
-  for (int i = 0; i < 4; ++i) {
-    c.motors[i].can_id = static_cast<uint32_t>(i + 1);
-    c.motors[i].joint_min = (i % 2 == 0) ? -1.5 : -2.5;
-    c.motors[i].joint_max = (i % 2 == 0) ? 1.5 : 0.0;
-  }
-  c.startup_timeout_cycles = 50;
-  return c;
-}
-
-struct Rig {
-  Rig() = default;
-  explicit Rig(const CanBackendConfig& c) : config(c) {}
-
-  std::shared_ptr<LoopbackBus> bus = LoopbackBus::create();
-  CanBackendConfig config = backend_config();
-  FakeRobot robot{bus, config};
-  std::unique_ptr<LoopbackBus::Endpoint> host = bus->endpoint({0x000, 0x010, 0x011});
-  CanBackend backend{*host, config};
-  StiffnessController controller{nufingers_config(SCAPE_SOURCE_DIR "/hardware/nufingers/nufingers.urdf", 0.002)};
-  CanTaskOptions options{0.002, 0.05, 0.04};
-  CanControlTask task{backend, controller, options};
-  uint64_t cycle = 0;
-  int64_t now = 1'000'000'000;
-
-  void run(int n) {
-    for (int k = 0; k < n; ++k) {
-      task.cycle(now, cycle++);
-      robot.step();
-      now += 2'000'000;
-    }
-  }
-};
-
-}  // namespace
+using namespace scape::test;
 
 TEST(Seqlock, StoresAndLoadsConsistently) {
   struct Big {
@@ -220,12 +106,13 @@ TEST(CanBackend, StartupThenRunsWithConfiguredGains) {
   Rig rig;
   rig.run(3);
   EXPECT_EQ(rig.backend.state(), BackendState::kRunning);
-  for (bool e : rig.robot.enabled) EXPECT_TRUE(e);
-  rig.robot.received.clear();
+  for (bool e : rig.robot->status().enabled) EXPECT_TRUE(e);
+  rig.tap.clear();
   rig.run(200);
+  rig.tap.drain();
   ASSERT_EQ(rig.backend.state(), BackendState::kRunning) << to_string(rig.backend.fault());
   int commands = 0;
-  for (const CanFrame& f : rig.robot.received) {
+  for (const CanFrame& f : rig.tap.frames) {
     MitCommand c;
     ASSERT_TRUE(decode_command(f, rig.config.motors[f.id - 1].ranges, c));
     EXPECT_NEAR(c.kp, 100.0, 0.2);
@@ -238,36 +125,37 @@ TEST(CanBackend, StartupThenRunsWithConfiguredGains) {
   EXPECT_EQ(commands, 4 * 200);
   // Holding: with no set-point the motors stay where they were.
   const CanTelemetry t = rig.task.telemetry();
-  for (int i = 0; i < 4; ++i) EXPECT_NEAR(t.motor_command[i], rig.robot.motor[i], 0.01);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(t.motor_command[i], rig.robot->status().motor_position[i], 0.01);
   EXPECT_EQ(t.replies_lost, 0u);
   EXPECT_EQ(t.sensor_frames_lost, 0u);
 }
 
 TEST(CanBackend, NoTorqueBeforeEveryMotorAnswers) {
   Rig rig;
-  rig.robot.silent[2] = true;
+  rig.inject(RobotFaultKind::kDrop, 2);
   rig.run(60);
   EXPECT_EQ(rig.backend.state(), BackendState::kFaulted);
   EXPECT_EQ(rig.backend.fault(), CanFault::kStartupTimeout);
   EXPECT_EQ(rig.backend.fault_motor(), 2);
-  EXPECT_EQ(rig.robot.torque_commands(), 0);
-  for (int i = 0; i < 4; ++i) EXPECT_GE(rig.robot.exits[i], 1);
+  EXPECT_EQ(rig.tap.torque_commands(), 0);
+  for (int i = 0; i < 4; ++i) EXPECT_GE(rig.tap.exits(i), 1);
 }
 
 TEST(CanBackend, StartupRefusesAMotorOutsideItsRange) {
   Rig rig;
-  rig.robot.motor[1] = 4.0;  // calibrated range is [-3, 3]
+  rig.model.d->ctrl[1] = 4.0;  // the pulley of motor 1; calibrated range is [-3, 3]
+  rig.robot->reset();
   rig.run(5);
   EXPECT_EQ(rig.backend.fault(), CanFault::kOutOfRange);
   EXPECT_EQ(rig.backend.fault_motor(), 1);
-  EXPECT_EQ(rig.robot.torque_commands(), 0);
+  EXPECT_EQ(rig.tap.torque_commands(), 0);
 }
 
 TEST(CanBackend, ReplyTimeoutExitsMotorModeOnAllMotorsWithinAFewCycles) {
   Rig rig;
   rig.run(20);
   ASSERT_EQ(rig.backend.state(), BackendState::kRunning);
-  rig.robot.silent[3] = true;
+  rig.inject(RobotFaultKind::kDrop, 3);
   int cycles = 0;
   while (rig.backend.state() == BackendState::kRunning && cycles < 50) {
     rig.run(1);
@@ -278,19 +166,19 @@ TEST(CanBackend, ReplyTimeoutExitsMotorModeOnAllMotorsWithinAFewCycles) {
   EXPECT_LE(cycles, rig.config.reply_timeout_cycles + 2);
   rig.run(5);
   for (int i = 0; i < 4; ++i) {
-    EXPECT_FALSE(rig.robot.enabled[i]);
-    EXPECT_EQ(rig.robot.exits[i], rig.config.exit_repeats);
+    EXPECT_FALSE(rig.robot->status().enabled[i]);
+    EXPECT_EQ(rig.tap.exits(i), rig.config.exit_repeats);
   }
   // No torque commands after the fault.
-  rig.robot.received.clear();
+  rig.tap.clear();
   rig.run(10);
-  EXPECT_EQ(rig.robot.torque_commands(), 0);
+  EXPECT_EQ(rig.tap.torque_commands(), 0);
 }
 
 TEST(CanBackend, MotorErrorCodeTrips) {
   Rig rig;
   rig.run(10);
-  rig.robot.error[0] = static_cast<uint8_t>(MitError::kOverTemperature);
+  rig.inject(RobotFaultKind::kError, 0, static_cast<double>(MitError::kOverTemperature));
   rig.run(3);
   EXPECT_EQ(rig.backend.fault(), CanFault::kMotorError);
   EXPECT_EQ(rig.backend.fault_detail(), 1);
@@ -300,11 +188,11 @@ TEST(CanBackend, MotorErrorCodeTrips) {
 TEST(CanBackend, SensorSilenceTrips) {
   Rig rig;
   rig.run(10);
-  // Drop the sensor board by replacing the robot's steps with motor replies only.
-  rig.robot.port.reset();
-  auto port = rig.bus->endpoint({1, 2, 3, 4});
-  for (int k = 0; k < 10 && rig.backend.state() == BackendState::kRunning; ++k) rig.task.cycle(rig.now += 2'000'000, rig.cycle++);
-  EXPECT_EQ(rig.backend.state(), BackendState::kFaulted);
+  rig.inject(RobotFaultKind::kSensorSilence, -1);
+  int cycles = 0;
+  for (; cycles < 20 && rig.backend.state() == BackendState::kRunning; ++cycles) rig.run(1);
+  EXPECT_EQ(rig.backend.fault(), CanFault::kSensorTimeout);
+  EXPECT_LE(cycles, rig.config.sensor_timeout_cycles + 2);
 }
 
 TEST(CanBackend, SetpointStiffnessIsClampedAndWatchdogFallsBack) {
@@ -348,9 +236,9 @@ TEST(CanBackend, OrderlyShutdownExitsMotorMode) {
   Rig rig;
   rig.run(10);
   rig.task.finish(rig.now);
-  rig.robot.step();
+  rig.robot->advance(0.002);
   EXPECT_EQ(rig.backend.state(), BackendState::kStopped);
-  for (int i = 0; i < 4; ++i) EXPECT_FALSE(rig.robot.enabled[i]);
+  for (int i = 0; i < 4; ++i) EXPECT_FALSE(rig.robot->status().enabled[i]);
 }
 
 TEST(CanBackend, RealtimeThreadEndToEnd) {
@@ -361,21 +249,14 @@ TEST(CanBackend, RealtimeThreadEndToEnd) {
   patient.reply_timeout_cycles = 100;
   patient.sensor_timeout_cycles = 100;
   Rig rig(patient);
-  std::atomic<bool> stop{false};
   RealtimeLoop loop(rig.task, RealtimeOptions{500.0, false});
-  std::thread robot([&] {
-    while (!stop) {
-      rig.robot.step();
-      std::this_thread::sleep_for(std::chrono::microseconds(500));
-    }
-  });
+  rig.robot->start();
   loop.start();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   const CanTelemetry t = rig.task.telemetry();
   loop.request_stop();
   loop.join();
-  stop = true;
-  robot.join();
+  rig.robot->stop();
   EXPECT_EQ(t.state, static_cast<int>(BackendState::kRunning)) << to_string(static_cast<CanFault>(t.fault));
   EXPECT_GT(loop.stats().cycles.load(), 50u);
   EXPECT_EQ(rig.backend.state(), BackendState::kStopped);

@@ -101,6 +101,36 @@ def load_policy(spec: str):
     return policy
 
 
+class PolicyDriver:
+    """The policy side of a deployment, one call per policy step: the observation from the loop's
+    telemetry (scape.tasks.nufingers.observation), the policy, the action law, the new set-point
+    sent to the loop. scape-deploy and scape-transfer both drive the C++ loop through it."""
+
+    def __init__(self, policy, goal: float):
+        from scape import _core
+
+        self.policy = policy
+        self.goal = float(goal)
+        self.law = _core.ActionLaw(1.0)
+        self.law.reset()
+        self.q_prev: np.ndarray | None = None
+        self.steps = 0
+
+    def step(self, loop, t: dict) -> None:
+        from scape.tasks.nufingers.observation import build_observation
+
+        q = np.array(t["q"])
+        if self.q_prev is None:
+            self.q_prev = q
+        obs = build_observation(np.array(t["x"]), q - self.q_prev, t["object_angle"], self.goal,
+                                np.array(t["force"]), t["k"], t["k_lim"], 1.0, True)
+        self.q_prev = q
+        action = np.clip(np.asarray(self.policy(obs, np.array([self.goal])), dtype=np.float64), -1.0, 1.0)
+        x_d, k, k_lim = self.law.apply(action)
+        loop.set_setpoint(list(np.asarray(x_d)), float(k), float(k_lim))
+        self.steps += 1
+
+
 class SensorClock:
     """The robot's time from the sensor board's joint frames: a raw CAN socket of its own that
     receives only the joint frame id; ``time()`` = frames counted / sensor rate. The board sends one
@@ -300,7 +330,6 @@ def main(argv: list[str] | None = None) -> int:
     from scape import _core
     from scape.can.bus_log import BusLogger
     from scape.can.motor_config import MotorConfigError, backend_config, load_motor_config
-    from scape.tasks.nufingers.observation import build_observation
     from scape.tasks.nufingers.robot import nufingers_controller_config
 
     try:
@@ -355,13 +384,10 @@ def main(argv: list[str] | None = None) -> int:
         stop["signal"] = signum
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
-    law = _core.ActionLaw(1.0)
-    law.reset()
-    goal = np.array([args.goal])
+    driver = PolicyDriver(policy, args.goal)
     result = "completed"
     t = loop.telemetry()
     elapsed = 0.0
-    policy_steps = 0
     try:
         loop.start()
         t_start = time.monotonic()
@@ -373,7 +399,6 @@ def main(argv: list[str] | None = None) -> int:
         if t["state"] != "running":
             result = f"start-up failed: {t['fault']} (motor {t['fault_motor']})"
         else:
-            q_prev = np.array(t["q"])
             t_run = time.monotonic()
             clock_start = clock.time() if clock else 0.0
 
@@ -383,7 +408,6 @@ def main(argv: list[str] | None = None) -> int:
             next_policy = 0.0
             next_status = 0.0
             wall_limit = args.duration * SENSOR_CLOCK_WALL_FACTOR + 5.0
-            x_d, k, k_lim = law.apply(np.zeros(4))
             while stop["signal"] is None:
                 elapsed = run_time()
                 if elapsed >= args.duration - CLOCK_EPS:
@@ -398,14 +422,7 @@ def main(argv: list[str] | None = None) -> int:
                     result = f"fault: {t['fault']} (motor {t['fault_motor']}, detail {t['fault_detail']})"
                     break
                 if elapsed >= next_policy - CLOCK_EPS:
-                    q = np.array(t["q"])
-                    obs = build_observation(np.array(t["x"]), q - q_prev, t["object_angle"], args.goal,
-                                            np.array(t["force"]), t["k"], t["k_lim"], 1.0, True)
-                    q_prev = q
-                    action = np.clip(np.asarray(policy(obs, goal), dtype=np.float64), -1.0, 1.0)
-                    x_d, k, k_lim = law.apply(action)
-                    loop.set_setpoint(list(np.asarray(x_d)), float(k), float(k_lim))
-                    policy_steps += 1
+                    driver.step(loop, t)
                     next_policy += POLICY_DT
                     if next_policy <= elapsed:  # never a burst of steps to catch up: the next one a full step on
                         next_policy = elapsed + POLICY_DT
@@ -441,7 +458,7 @@ def main(argv: list[str] | None = None) -> int:
         "rate_hz": 1e9 * (cycles - 1) / s["period_sum_ns"] if s["period_sum_ns"] > 0 else 0.0,
         "deadline_misses": s["deadline_misses"], "replies_lost": t["replies_lost"],
         "invalid_frames": t["invalid_frames"], "realtime_warning": s["realtime_warning"],
-        "policy_clock": args.policy_clock, "run_time": round(elapsed, 3), "policy_steps": policy_steps,
+        "policy_clock": args.policy_clock, "run_time": round(elapsed, 3), "policy_steps": driver.steps,
     }
     print("scape-deploy: summary " + json.dumps(summary), flush=True)
     if result.startswith(("fault", "start-up", "too slow")):

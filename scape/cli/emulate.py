@@ -1,18 +1,22 @@
 """scape-emulate: the NuFingers robot in software on a CAN bus (four MIT motors + sensor board).
 
     scape-emulate --can vcan0 [--latency 0.0005] [--backlash 0.002] [--friction 0.05]
+                  [--torque-limit 5] [--joint-noise 0.001] [--object-noise 0.01]
                   [--fault drop:T2_L@2.0] [--fault silence@5] [--duration 30] [--control stdin]
 
-With ``--control stdin`` one emulator serves many runs: it reads one command per line on stdin and
-answers each with one line ``scape-emulate: ok {JSON status}`` (or ``scape-emulate: error ...``):
-``reset [SPEC ...]`` (home posture, motors off, fault clock stopped until the next
-enter-motor-mode, counters zero, the given faults replace the old ones), ``status``, ``quit``.
-End of input also ends it.
+The robot is the C++ stand-in (``scape._core.EmulatedRobot``) on its own thread: the physics paced
+to real time (its simulated clock slows down where the machine cannot keep up), the bus served
+between physics steps. With ``--control stdin`` one emulator serves many runs: it reads one command
+per line on stdin and answers each with one line ``scape-emulate: ok {JSON status}`` (or
+``scape-emulate: error ...``): ``reset [SPEC ...]`` (home posture, motors off, fault clock stopped
+until the next enter-motor-mode, counters zero, the given faults replace the old ones), ``status``,
+``quit``. End of input also ends it.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 import time
@@ -21,12 +25,16 @@ import time
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="scape-emulate", description=__doc__.split("\n\n")[0])
     p.add_argument("--can", required=True, help="SocketCAN interface, e.g. vcan0")
-    p.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan)")
     p.add_argument("--motors", default=None, help="motor map (default hardware/nufingers/motors.yaml)")
-    p.add_argument("--sensor-rate", type=float, default=None, help="joint frames per second (default: the board's bus.sensor_board.rate_hz in the motor map)")
+    p.add_argument("--sensor-rate", type=float, default=None,
+                   help="joint frames per second (default: the board's bus.sensor_board.rate_hz in the motor map)")
     p.add_argument("--latency", type=float, default=0.0, help="reply latency (s)")
     p.add_argument("--backlash", type=float, default=0.0, help="backlash between rotor and pulley (rad)")
     p.add_argument("--friction", type=float, default=0.0, help="Coulomb friction on the rotor (N m)")
+    p.add_argument("--torque-limit", type=float, default=0.0, help="motor torque limit (N m; 0: the motor model's)")
+    p.add_argument("--encoder-resolution", type=float, default=0.0, help="rad per count of the motor encoder")
+    p.add_argument("--joint-noise", type=float, default=0.0, help="joint encoder noise, standard deviation (rad)")
+    p.add_argument("--object-noise", type=float, default=0.0, help="object angle noise, standard deviation (rad)")
     p.add_argument("--object-angle", type=float, default=0.0, help="initial object angle (rad)")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                    help="KIND[:MOTOR][=VALUE][@START[+DURATION]]; KIND: drop, delay (VALUE s), corrupt, "
@@ -65,33 +73,40 @@ def serve(emulator, args) -> None:
             print(f"scape-emulate: error {error}", flush=True)
 
 
+def check_numbers(args) -> None:
+    for name in ("latency", "backlash", "friction", "torque_limit", "encoder_resolution", "joint_noise",
+                 "object_noise"):
+        value = getattr(args, name)
+        if not math.isfinite(value) or value < 0:
+            raise ValueError(f"--{name.replace('_', '-')} = {value:g} must be a number >= 0")
+    if not (math.isfinite(args.physics_dt) and 0 < args.physics_dt <= 0.01):
+        raise ValueError(f"--physics-dt = {args.physics_dt:g} must be in (0, 0.01] s")
+    if args.sensor_rate is not None and not (math.isfinite(args.sensor_rate) and args.sensor_rate > 0):
+        raise ValueError(f"--sensor-rate = {args.sensor_rate:g} must be a positive number")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    import can
-
-    from scape.can.emulator import Emulator, Fault, MotorEffects, SocketCanLink
+    from scape.can.emulator import EmulatedNuFingers, Fault, RobotDynamics
     from scape.can.motor_config import ACTUATOR_NAMES, MotorConfigError, load_motor_config
 
     try:
+        check_numbers(args)
         config = load_motor_config(args.motors)
         faults = [Fault.parse(f, ACTUATOR_NAMES) for f in args.fault]
     except (MotorConfigError, ValueError) as error:
         print(f"scape-emulate: {error}", file=sys.stderr)
         return 2
+    dynamics = RobotDynamics(latency=args.latency, backlash=args.backlash, friction=args.friction,
+                             torque_limit=args.torque_limit, encoder_resolution=args.encoder_resolution,
+                             joint_noise=args.joint_noise, object_noise=args.object_noise)
     try:
-        # SocketCAN: a raw socket of the emulator's own (no per-frame python-can objects: cheaper
-        # where the CPU is slow); any other python-can interface through python-can.
-        if args.interface == "socketcan":
-            bus = SocketCanLink(args.can)
-        else:
-            bus = can.Bus(interface=args.interface, channel=args.can, receive_own_messages=False)
-    except (OSError, can.CanError, ValueError) as error:
-        print(f"scape-emulate: cannot open {args.interface} bus {args.can}: {error}", file=sys.stderr)
+        emulator = EmulatedNuFingers(config, interface=args.can, dynamics=dynamics, faults=faults,
+                                     sensor_rate_hz=args.sensor_rate, physics_dt=args.physics_dt, seed=args.seed,
+                                     object_angle=args.object_angle, max_lag=args.max_lag)
+    except (RuntimeError, ValueError) as error:
+        print(f"scape-emulate: cannot open SocketCAN bus {args.can}: {error}", file=sys.stderr)
         return 2
-    effects = MotorEffects(latency=args.latency, backlash=args.backlash, coulomb_friction=args.friction)
-    emulator = Emulator(bus, config, effects=effects, faults=faults, sensor_rate_hz=args.sensor_rate,
-                        seed=args.seed, object_angle=args.object_angle,
-                        physics_dt=args.physics_dt, max_lag=args.max_lag)
     stop = {"flag": False}
 
     def on_signal(signum, frame):  # noqa: ARG001
@@ -103,8 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     emulator.start()
     print(f"scape-emulate: NuFingers on {args.can} (motors {', '.join(hex(i) for i in config.motor_ids)}, "
-          f"sensor board 0x{config.bus.joints_id:03x}/0x{config.bus.object_id:03x}), {len(faults)} fault(s)",
-          flush=True)
+          f"sensor board 0x{config.bus.joints_id:03x}/0x{config.bus.object_id:03x} at {emulator.sensor_rate_hz:g} Hz), "
+          f"{len(faults)} fault(s)", flush=True)
     t0 = time.monotonic()
     last = t0
     try:
@@ -118,7 +133,6 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         emulator.stop()
         print(f"scape-emulate: done {emulator.status()}", flush=True)
-        bus.shutdown()
     return 0
 
 

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <array>
+#include <string>
 #include <vector>
 
 #include <mujoco/mujoco.h>
@@ -32,6 +33,14 @@ struct MujocoBackendConfig {
   int force_sensor_id = -1;
   double force_filter_tau = 0.05;
 };
+
+// The config from the model's names: joints and actuators (one per joint, same order), a scale for
+// every actuator, an optional sensor (empty name: none). Throws std::invalid_argument naming the
+// first name the model lacks.
+MujocoBackendConfig mujoco_backend_config(const mjModel* model, const std::vector<std::string>& joint_names,
+                                          const std::vector<std::string>& actuator_names,
+                                          const std::vector<double>& actuator_scale, int physics_steps_per_cycle,
+                                          const std::string& force_sensor, double force_filter_tau);
 
 class MujocoBackend : public SteppedBackend {
  public:
