@@ -3,10 +3,12 @@
     PYTHONPATH=. python bench/can_loop.py [--seconds 10] [--rate 500] [--transport auto|loopback|vcan|both]
                                           [--can vcan0] [--motors FILE] [--json FILE]
 
-``vcan``: the loop on a SocketCAN bus (vcan0) against ``scape-emulate`` (the Python emulator, its own
-process). ``loopback``: the same C++ loop (CanBackend, StiffnessController, RealtimeLoop) over the
-in-process loopback transport against a C++ stand-in robot (ideal motors, fixed joints): the loop's
-own timing where there is no SocketCAN. ``auto``: vcan where the kernel has it, else loopback.
+Both transports run the same C++ loop (CanBackend, StiffnessController, RealtimeLoop) against the
+C++ robot stand-in (four MIT motors driving the MuJoCo NuFingers through the series springs, and the
+sensor board, on its own thread paced to real time). ``vcan``: on a SocketCAN bus (vcan0), the
+robot in a ``scape-emulate`` process of its own. ``loopback``: on the in-process loopback bus, the
+robot in this process: the loop's timing where there is no SocketCAN. ``auto``: vcan where the
+kernel has it, else loopback.
 
 Reported per run: achieved rate, period jitter |period - nominal| p50/p99/max (10 us histogram bins;
 max exact), deadline misses, bus load as a fraction of 1 Mbit/s (frames counted by the host,
@@ -103,14 +105,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--transport", choices=("auto", "loopback", "vcan", "both"), default="auto")
     p.add_argument("--can", default="vcan0")
     p.add_argument("--motors", default=None, help="motor map (default hardware/nufingers/motors.yaml)")
-    p.add_argument("--physics-dt", default="0.002", help="emulator physics step (s), vcan only")
+    p.add_argument("--physics-dt", default="0.002", help="the robot stand-in's physics step (s)")
     p.add_argument("--no-realtime", action="store_true")
     p.add_argument("--json", default=None, help="write the results here")
     args = p.parse_args(argv)
 
     from scape import _core
     from scape.can.motor_config import backend_config, load_motor_config
-    from scape.tasks.nufingers.env import NuFingersEnv
+    from scape.can.emulator import EmulatedNuFingers
     from scape.tasks.nufingers.robot import nufingers_controller_config
 
     config = load_motor_config(args.motors)
@@ -120,11 +122,6 @@ def main(argv: list[str] | None = None) -> int:
     if "vcan" in kinds and not vcan_ok:
         print(f"can_loop: no SocketCAN interface {args.can} here", file=sys.stderr)
         return 2
-    env = NuFingersEnv(uncertainties=False, domain_randomisation=False)
-    q = [float(v) for v in env.home_q]
-    routing = np.asarray(env.controller_config.routing)
-    tendon = np.concatenate([routing[0] @ env.home_q[0:2], routing[1] @ env.home_q[2:4]])
-    motors = [m.motor_from_tendon(float(t)) for m, t in zip(config.motors, tendon)]
     law = _core.ActionLaw(1.0)
     law.reset()
     setpoint = (list(np.asarray(law.setpoint)), 1.0, 1.0)
@@ -136,10 +133,12 @@ def main(argv: list[str] | None = None) -> int:
             realtime = not args.no_realtime
             emulator = None
             if kind == "loopback":
-                loop = _core.HardwareLoop.loopback(bc, cc, rate_hz=rate, realtime=realtime,
+                bus = _core.LoopbackBus()
+                robot = EmulatedNuFingers(config, bus=bus, sensor_rate_hz=rate, physics_dt=float(args.physics_dt))
+                robot.start()
+                loop = _core.HardwareLoop.loopback(bus, bc, cc, rate_hz=rate, realtime=realtime,
                                                    setpoint_timeout_s=config.loop.setpoint_timeout_s,
-                                                   safe_k=config.loop.safe_k, q=q, motor_positions=motors,
-                                                   object_divider=config.bus.object_divider)
+                                                   safe_k=config.loop.safe_k)
             else:
                 # -P where PYTHONPATH is set: scape from there, not from the working directory
                 cmd = [sys.executable, *(["-P"] if os.environ.get("PYTHONPATH") else []), "-m", "scape.cli.emulate",
@@ -154,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
             telemetry = drive(loop, args.seconds, setpoint, config.loop.startup_timeout_s + 2.0)
             results.append(summarise(kind, loop.stats(), telemetry, args.seconds, rate))
             del loop
+            if kind == "loopback":
+                robot.stop()
             if emulator is not None:
                 emulator.terminate()
                 emulator.communicate(timeout=30)

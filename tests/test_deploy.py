@@ -68,27 +68,27 @@ def test_a_wrong_policy_is_refused(tmp_path, capsys):
 
 
 def test_the_hardware_loop_runs_over_the_loopback_bus():
-    """The C++ loop (start-up check, control, orderly stop) against the C++ stand-in robot."""
+    """The C++ loop on its real-time thread (start-up check, control, orderly stop) against the C++
+    robot stand-in on its own thread, over the in-process loopback bus."""
     import time
 
     from scape import _core
+    from scape.can.emulator import EmulatedNuFingers
     from scape.can.motor_config import backend_config, load_motor_config
-    from scape.tasks.nufingers.env import NuFingersEnv
     from scape.tasks.nufingers.robot import nufingers_controller_config
 
     config = load_motor_config()
-    env = NuFingersEnv(uncertainties=False, domain_randomisation=False)
-    routing = np.asarray(env.controller_config.routing)
-    tendon = np.concatenate([routing[0] @ env.home_q[0:2], routing[1] @ env.home_q[2:4]])
-    motors = [m.motor_from_tendon(float(t)) for m, t in zip(config.motors, tendon)]
     rate = 200.0
-    # The stand-in robot runs in an ordinary thread: on a shared machine it can stall for tens of
-    # ms. This test is about start-up, control and stop; the timeouts have their own C++ tests.
+    bus = _core.LoopbackBus()
+    robot = EmulatedNuFingers(config, bus=bus, sensor_rate_hz=rate)
+    # The robot runs in an ordinary thread: on a shared machine it can stall for tens of ms. This
+    # test is about start-up, control and stop; the timeouts have their own C++ tests.
     patient = dict(backend_config(config, rate_hz=rate), reply_timeout_cycles=100,
                    sensor_timeout_cycles=100)
-    loop = _core.HardwareLoop.loopback(patient, nufingers_controller_config(1 / rate),
-                                       rate_hz=rate, realtime=False, q=list(env.home_q), motor_positions=motors)
+    loop = _core.HardwareLoop.loopback(bus, patient, nufingers_controller_config(1 / rate),
+                                       rate_hz=rate, realtime=False)
     loop.set_setpoint([0.04, 0.0, 0.04, 0.0], 1.0, 1.0)
+    robot.start()
     loop.start()
     end = time.monotonic() + 10.0
     while loop.telemetry()["state"] != "running" and time.monotonic() < end:
@@ -96,10 +96,15 @@ def test_the_hardware_loop_runs_over_the_loopback_bus():
     time.sleep(0.3)
     t = loop.telemetry()
     loop.stop()
+    time.sleep(0.05)
+    robot.stop()
     assert t["state"] == "running", t["fault"]
     assert loop.state == "stopped"
     s = loop.stats()
     assert s["cycles"] > 20 and s["tx_frames"] > 4 * 20
+    status = robot.status()
+    assert status["commands"] > 4 * 20 and status["sim_time"] > 0.2
+    assert not any(status["enabled"])  # the orderly stop reached the robot
 
 
 def one_line_error(capsys) -> str:
@@ -162,16 +167,19 @@ def test_goals_at_the_ends_of_the_range_are_accepted(goal):
     assert check_goal(goal) == goal
 
 
-def test_a_loop_faster_than_the_sensor_board_is_refused_naming_both_rates(capsys):
-    """motors_vm.yaml's board sends 50 joint frames/s: a 500 Hz loop would trip sensor_timeout."""
-    from pathlib import Path
+def test_a_loop_faster_than_the_sensor_board_is_refused_naming_both_rates(tmp_path, capsys):
+    """A board that sends 50 joint frames/s: a 500 Hz loop would trip sensor_timeout."""
+    from scape.paths import hardware_dir
 
-    motors = str(Path(__file__).parent / "hil" / "motors_vm.yaml")
+    text = (hardware_dir() / "motors.yaml").read_text()
+    assert "    rate_hz: 500            # joint frames" in text
+    motors = tmp_path / "motors_slow_board.yaml"
+    motors.write_text(text.replace("    rate_hz: 500            # joint frames", "    rate_hz: 50             # joint frames"))
     for mode in (["--dry-run"], []):
-        rc = main(mode + ["--can", "vcan0", "--policy", "scripted:rotate", "--motors", motors, "--rate", "500"])
+        rc = main(mode + ["--can", "vcan0", "--policy", "scripted:rotate", "--motors", str(motors), "--rate", "500"])
         assert rc == 2
         line = one_line_error(capsys)
-        assert "500 Hz" in line and "50 Hz" in line and "sensor board" in line and "motors_vm.yaml" in line, line
+        assert "500 Hz" in line and "50 Hz" in line and "sensor board" in line and "motors_slow_board.yaml" in line, line
 
 
 def test_a_motor_map_whose_own_loop_rate_outruns_its_board_is_refused(tmp_path, capsys):

@@ -1,5 +1,6 @@
-"""Drive the emulator and the deployment on vcan0: one emulator process for the whole suite (reset
-and faults over its stdin), the deployment in this process through scape.cli.deploy.main."""
+"""Drive the robot stand-in and the deployment on vcan0: one ``scape-emulate`` process (the C++
+stand-in) for the whole suite (reset and faults over its stdin), the deployment in this process
+through scape.cli.deploy.main."""
 from __future__ import annotations
 
 import contextlib
@@ -13,17 +14,26 @@ import time
 from pathlib import Path
 
 IN_VM = os.environ.get("SCAPE_HIL_IN_VM") == "1"
-# The VM emulates its CPU (several times slower): the Python emulator cannot answer 4 motors at
-# 100 Hz there, so a lower loop rate and the timeouts of motors_vm.yaml (in cycles).
-RATE_HZ = 50 if IN_VM else 500
-SLOW = 4.0 if IN_VM else 1.0
 IFACE = "vcan0"
-# The deployments' policy clock (scape-deploy --policy-clock): sensor, the emulator's simulated time.
-# For comparisons (docs/hil.md): SCAPE_HIL_POLICY_CLOCK=wall (real-time pacing), SCAPE_HIL_PHYSICS_DT
-# (the VM's emulator physics step, default 0.005 s).
-POLICY_CLOCK = os.environ.get("SCAPE_HIL_POLICY_CLOCK", "sensor")
-VM_PHYSICS_DT = os.environ.get("SCAPE_HIL_PHYSICS_DT", "0.005")
+# In the VM the motor map tests/hil/motors_vm.yaml (its loop rate, sensor board rate and timeouts),
+# on a kernel with vcan the robot's own hardware/nufingers/motors.yaml.
 MOTORS = str(Path(__file__).with_name("motors_vm.yaml")) if IN_VM else None
+# The emulated CPU is several times slower: scheduling allowances in the VM are this many times larger.
+SLOW = 4.0 if IN_VM else 1.0
+# The deployments' policy clock (scape-deploy --policy-clock): sensor, the robot stand-in's simulated
+# time. SCAPE_HIL_POLICY_CLOCK=wall paces it by real time; SCAPE_HIL_PHYSICS_DT sets the stand-in's
+# physics step (default 0.002 s, the env's).
+POLICY_CLOCK = os.environ.get("SCAPE_HIL_POLICY_CLOCK", "sensor")
+PHYSICS_DT = os.environ.get("SCAPE_HIL_PHYSICS_DT", "0.002")
+
+
+def _rate() -> float:
+    from scape.can.motor_config import load_motor_config
+
+    return load_motor_config(MOTORS).loop.rate_hz
+
+
+RATE_HZ = _rate()
 
 
 def _python(module: str, *args: str) -> list[str]:
@@ -46,9 +56,9 @@ class EmulatorServer:
     """``scape-emulate --control stdin``: started once, reset before every case."""
 
     def __init__(self):
-        args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin"]
-        if IN_VM:
-            args += ["--motors", MOTORS, "--physics-dt", VM_PHYSICS_DT]  # 0.01 s: contacts go unstable
+        args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin", "--physics-dt", PHYSICS_DT]
+        if MOTORS:
+            args += ["--motors", MOTORS]
         self.proc = subprocess.Popen(_python("scape.cli.emulate", *args), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
         self.ready = False
