@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import time
@@ -140,8 +139,8 @@ def main(argv: list[str] | None = None) -> int:
                                                    setpoint_timeout_s=config.loop.setpoint_timeout_s,
                                                    safe_k=config.loop.safe_k)
             else:
-                # -P where PYTHONPATH is set: scape from there, not from the working directory
-                cmd = [sys.executable, *(["-P"] if os.environ.get("PYTHONPATH") else []), "-m", "scape.cli.emulate",
+                # -P: scape as installed (or from PYTHONPATH), never the source tree in the working directory
+                cmd = [sys.executable, "-P", "-m", "scape.cli.emulate",
                        "--can", args.can, "--sensor-rate", str(rate), "--physics-dt", args.physics_dt] + (["--motors", args.motors] if args.motors else [])
                 emulator = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
                 line = emulator.stdout.readline()

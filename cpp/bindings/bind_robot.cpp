@@ -27,7 +27,7 @@ T* address_of(const py::object& obj, const char* what) {
 }
 
 EmulatedRobotConfig robot_config(const py::dict& backend, double sensor_rate_hz, int object_divider, uint64_t seed,
-                                 double max_lag) {
+                                 double max_lag, double poll_interval) {
   const CanBackendConfig c = to_backend_config(backend);
   EmulatedRobotConfig r;
   for (int i = 0; i < 4; ++i) {
@@ -42,6 +42,7 @@ EmulatedRobotConfig robot_config(const py::dict& backend, double sensor_rate_hz,
   r.object_divider = object_divider;
   r.seed = seed;
   r.max_lag = max_lag;
+  r.poll_interval = poll_interval;
   return r;
 }
 
@@ -49,9 +50,10 @@ EmulatedRobotConfig robot_config(const py::dict& backend, double sensor_rate_hz,
 class PyRobot {
  public:
   PyRobot(py::object model, py::object data, const py::dict& backend, const py::object& bus,
-          const std::string& interface, double sensor_rate_hz, int object_divider, uint64_t seed, double max_lag)
+          const std::string& interface, double sensor_rate_hz, int object_divider, uint64_t seed, double max_lag,
+          double poll_interval)
       : model_(std::move(model)), data_(std::move(data)) {
-    const EmulatedRobotConfig c = robot_config(backend, sensor_rate_hz, object_divider, seed, max_lag);
+    const EmulatedRobotConfig c = robot_config(backend, sensor_rate_hz, object_divider, seed, max_lag, poll_interval);
     const std::vector<uint32_t> ids(c.motor_ids.begin(), c.motor_ids.end());
     std::unique_ptr<CanTransport> transport;
     if (!bus.is_none()) {
@@ -137,10 +139,10 @@ interface (interface=). backend_config: scape.can.motor_config.backend_config(cf
 lock-step (HardwareLoop.step_with, advance) or on its own thread paced to real time (start/stop).
 reset() takes the posture from data (qpos, and ctrl = pulley angles).)doc")
       .def(py::init<py::object, py::object, const py::dict&, const py::object&, const std::string&, double, int,
-                    uint64_t, double>(),
+                    uint64_t, double, double>(),
            py::arg("model"), py::arg("data"), py::arg("backend_config"), py::arg("bus") = py::none(),
            py::arg("interface") = "", py::arg("sensor_rate_hz") = 500.0, py::arg("object_divider") = 5,
-           py::arg("seed") = 0, py::arg("max_lag") = 0.02)
+           py::arg("seed") = 0, py::arg("max_lag") = 0.02, py::arg("poll_interval") = 50e-6)
       .def("reset", [](PyRobot& r) { r.robot().reset(); })
       .def("set_effects", [](PyRobot& r, const RobotEffects& e) { r.robot().set_effects(e); }, py::arg("effects"))
       .def("set_faults",

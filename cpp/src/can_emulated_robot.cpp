@@ -8,8 +8,6 @@
 namespace scape::can {
 
 namespace {
-constexpr int64_t kPollNs = 50'000;  // the thread's bus poll while waiting for the next physics step
-
 int64_t monotonic_ns() noexcept {
   timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -41,6 +39,8 @@ EmulatedRobot::EmulatedRobot(std::unique_ptr<CanTransport> transport, const mjMo
   if (!transport_ || !model_ || !data_) throw std::invalid_argument("robot: transport, model and data are required");
   if (!(config.sensor_rate_hz > 0.0) || config.object_divider < 1 || !(config.force_filter_tau > 0.0))
     throw std::invalid_argument("robot: sensor_rate_hz and force_filter_tau must be > 0, object_divider >= 1");
+  if (!(config.poll_interval > 0.0) || config.poll_interval > 0.01)
+    throw std::invalid_argument("robot: poll_interval must be in (0, 0.01] s");
   for (int i = 0; i < 4; ++i) {
     qpos_[i] = model->jnt_qposadr[id_of(model, mjOBJ_JOINT, config.joints[i], "joint")];
     actuator_[i] = id_of(model, mjOBJ_ACTUATOR, config.actuators[i], "actuator");
@@ -279,6 +279,7 @@ bool EmulatedRobot::advance(double seconds) noexcept {
 void EmulatedRobot::run_thread() noexcept {
   const int64_t step_ns = static_cast<int64_t>(std::llround(model_->opt.timestep * 1e9));
   const int64_t max_lag_ns = static_cast<int64_t>(std::llround(config_.max_lag * 1e9));
+  const int64_t poll_ns = static_cast<int64_t>(std::llround(config_.poll_interval * 1e9));
   int64_t next_step = now_ns();
   while (!stop_.load(std::memory_order_relaxed)) {
     serve_bus();
@@ -293,7 +294,7 @@ void EmulatedRobot::run_thread() noexcept {
       }
       continue;  // read the bus again before the next step
     }
-    int64_t wake = next_step < now + kPollNs ? next_step : now + kPollNs;
+    int64_t wake = next_step < now + poll_ns ? next_step : now + poll_ns;
     if (n_pending_ > 0 && pending_[0].due_ns < wake) wake = pending_[0].due_ns;
     sleep_until(wake + wall_start_ns_);
   }

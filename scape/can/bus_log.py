@@ -21,7 +21,13 @@ class BusLogger:
         self.notifier = can.Notifier(self.bus, [self.writer], timeout=0.05)
 
     def close(self) -> None:
+        """Stops recording after writing every frame still queued on the socket (a slow machine's
+        reader can lag the bus by many frames)."""
         self.notifier.stop(timeout=1.0)
+        msg = self.bus.recv(timeout=0.0)
+        while msg is not None:
+            self.writer.on_message_received(msg)
+            msg = self.bus.recv(timeout=0.0)
         self.writer.stop()  # flushes and closes the file
         self.bus.shutdown()
 

@@ -82,12 +82,13 @@ class RobotDynamics:
 
 class EmulatedNuFingers:
     """The stand-in on a bus: ``bus`` a ``scape._core.LoopbackBus`` (in process) or ``interface`` a
-    SocketCAN interface (vcan0). ``physics_dt``: the model's timestep (s)."""
+    SocketCAN interface (vcan0). ``physics_dt``: the model's timestep (s); ``poll_interval``: how often
+    (s) the robot's own thread reads the bus between physics steps (the extra reply latency at most)."""
 
     def __init__(self, config: MotorConfig, *, bus=None, interface: str = "", dynamics: RobotDynamics | None = None,
                  faults: list[Fault] | None = None, sensor_rate_hz: float | None = None,
                  physics_dt: float = 0.002, seed: int = 0, object_angle: float = 0.0, max_lag: float = 0.02,
-                 domain_randomisation: bool = False):
+                 poll_interval: float = 50e-6, domain_randomisation: bool = False):
         from scape import _core
         from scape.tasks.nufingers.env import NuFingersEnv
 
@@ -101,7 +102,8 @@ class EmulatedNuFingers:
         self.sensor_rate_hz = float(sensor_rate_hz or config.bus.sensor_rate_hz)
         self.robot = _core.EmulatedRobot(self.env.model, self.env.data, backend_config(config), bus=bus,
                                          interface=interface, sensor_rate_hz=self.sensor_rate_hz,
-                                         object_divider=config.bus.object_divider, seed=seed, max_lag=max_lag)
+                                         object_divider=config.bus.object_divider, seed=seed, max_lag=max_lag,
+                                         poll_interval=poll_interval)
         self.set_dynamics(dynamics or RobotDynamics())
         self.reset(object_angle=object_angle, faults=faults)
 

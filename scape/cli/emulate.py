@@ -44,6 +44,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--physics-dt", type=float, default=0.002, help="physics step (s)")
     p.add_argument("--max-lag", type=float, default=0.02,
                    help="s the physics may fall behind real time before its simulated clock slows down instead")
+    p.add_argument("--poll-interval", type=float, default=50e-6,
+                   help="s between the robot's bus polls while it waits for a physics step (default 5e-5)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--control", choices=("none", "stdin"), default="none",
                    help="stdin: take reset/status/quit commands on stdin (one emulator for many runs)")
@@ -81,6 +83,8 @@ def check_numbers(args) -> None:
             raise ValueError(f"--{name.replace('_', '-')} = {value:g} must be a number >= 0")
     if not (math.isfinite(args.physics_dt) and 0 < args.physics_dt <= 0.01):
         raise ValueError(f"--physics-dt = {args.physics_dt:g} must be in (0, 0.01] s")
+    if not (math.isfinite(args.poll_interval) and 0 < args.poll_interval <= 0.01):
+        raise ValueError(f"--poll-interval = {args.poll_interval:g} must be in (0, 0.01] s")
     if args.sensor_rate is not None and not (math.isfinite(args.sensor_rate) and args.sensor_rate > 0):
         raise ValueError(f"--sensor-rate = {args.sensor_rate:g} must be a positive number")
 
@@ -103,7 +107,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         emulator = EmulatedNuFingers(config, interface=args.can, dynamics=dynamics, faults=faults,
                                      sensor_rate_hz=args.sensor_rate, physics_dt=args.physics_dt, seed=args.seed,
-                                     object_angle=args.object_angle, max_lag=args.max_lag)
+                                     object_angle=args.object_angle, max_lag=args.max_lag,
+                                     poll_interval=args.poll_interval)
     except (RuntimeError, ValueError) as error:
         print(f"scape-emulate: cannot open SocketCAN bus {args.can}: {error}", file=sys.stderr)
         return 2

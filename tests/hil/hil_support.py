@@ -22,9 +22,11 @@ MOTORS = str(Path(__file__).with_name("motors_vm.yaml")) if IN_VM else None
 SLOW = 4.0 if IN_VM else 1.0
 # The deployments' policy clock (scape-deploy --policy-clock): sensor, the robot stand-in's simulated
 # time. SCAPE_HIL_POLICY_CLOCK=wall paces it by real time; SCAPE_HIL_PHYSICS_DT sets the stand-in's
-# physics step (default 0.002 s, the env's).
+# physics step (default 0.002 s, the env's; in the VM 0.005 s: mj_step is the emulated CPU's
+# slowest part), SCAPE_HIL_POLL its bus poll while waiting (in the VM 0.5 ms: each wake-up is dear).
 POLICY_CLOCK = os.environ.get("SCAPE_HIL_POLICY_CLOCK", "sensor")
-PHYSICS_DT = os.environ.get("SCAPE_HIL_PHYSICS_DT", "0.002")
+PHYSICS_DT = os.environ.get("SCAPE_HIL_PHYSICS_DT", "0.005" if IN_VM else "0.002")
+POLL = os.environ.get("SCAPE_HIL_POLL", "0.0005" if IN_VM else "0.00005")
 
 
 def _rate() -> float:
@@ -56,7 +58,8 @@ class EmulatorServer:
     """``scape-emulate --control stdin``: started once, reset before every case."""
 
     def __init__(self):
-        args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin", "--physics-dt", PHYSICS_DT]
+        args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin", "--physics-dt", PHYSICS_DT,
+                "--poll-interval", POLL]
         if MOTORS:
             args += ["--motors", MOTORS]
         self.proc = subprocess.Popen(_python("scape.cli.emulate", *args), stdin=subprocess.PIPE,

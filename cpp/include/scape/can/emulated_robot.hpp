@@ -66,6 +66,7 @@ struct EmulatedRobotConfig {
   int object_divider = 5;         // one object frame per this many joint frames
   double force_filter_tau = 0.05; // s, ground-truth force filter (as the environment's)
   double max_lag = 0.02;          // s the thread's physics may fall behind before its clock slows
+  double poll_interval = 50e-6;   // s between the thread's bus polls while it waits for a physics step
   uint64_t seed = 0;              // sensor noise
   std::array<std::string, 4> joints{"left_joint1", "left_joint2", "right_joint1", "right_joint2"};
   std::array<std::string, 4> actuators{"T1_L", "T2_L", "T1_R", "T2_R"};
