@@ -9,6 +9,20 @@ from scape.can import frames
 from scape.can.motor_config import MotorConfig
 
 
+def grow_receive_buffer(bus, size: int = 8 << 20) -> None:
+    """A large kernel receive queue for a SocketCAN bus (SO_RCVBUFFORCE where permitted, else up to
+    the system's limit): a reader that falls behind then loses no frames, it only writes them late."""
+    import socket
+
+    sock = getattr(bus, "socket", None)
+    if sock is None:
+        return
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, getattr(socket, "SO_RCVBUFFORCE", 33), size)
+    except OSError:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, size)
+
+
 class BusLogger:
     """Records every frame on a bus to a candump file (a second socket on the same interface)."""
 
@@ -16,19 +30,25 @@ class BusLogger:
         import can
 
         self.path = Path(path)
+        self.interface = interface
         self.bus = can.Bus(interface=bustype, channel=interface, receive_own_messages=False)
+        grow_receive_buffer(self.bus)
         self.writer = can.CanutilsLogWriter(str(self.path), channel=interface)
         self.notifier = can.Notifier(self.bus, [self.writer], timeout=0.05)
 
     def close(self) -> None:
         """Stops recording after writing every frame still queued on the socket (a slow machine's
         reader can lag the bus by many frames)."""
-        self.notifier.stop(timeout=1.0)
+        import can
+
+        self.notifier.stop(timeout=1.0)  # also stops (flushes and closes) the writer
         msg = self.bus.recv(timeout=0.0)
-        while msg is not None:
-            self.writer.on_message_received(msg)
-            msg = self.bus.recv(timeout=0.0)
-        self.writer.stop()  # flushes and closes the file
+        if msg is not None:
+            tail = can.CanutilsLogWriter(str(self.path), channel=self.interface, append=True)
+            while msg is not None:
+                tail.on_message_received(msg)
+                msg = self.bus.recv(timeout=0.0)
+            tail.stop()
         self.bus.shutdown()
 
 

@@ -1,7 +1,7 @@
 # The motor map of the HIL VM (emulated CPU, several times slower than the host): the same motors and
-# bus as hardware/nufingers/motors.yaml, with the loop and the sensor board at 100 Hz, the highest rate
-# the VM's loop holds with the C++ robot stand-in (docs/hil.md), and timeouts of 20 cycles (200 ms)
-# for the VM's scheduling stalls of tens of ms (the robot's own: 500 Hz, 5 cycles = 10 ms).
+# bus as hardware/nufingers/motors.yaml, with the loop and the sensor board at 50 Hz (the VM's loop does
+# not hold 100 Hz beside a deployment on the loaded machine, docs/hil.md), and timeouts of 20 cycles
+# (400 ms) for the VM's scheduling stalls of tens of ms (the robot's own: 500 Hz, 5 cycles = 10 ms).
 # NuFingers motor map: the four joint motors (MIT mode) and the sensor board on one CAN bus.
 # Loaded and validated by scape.can.motor_config.load_motor_config. Orders as everywhere:
 # motors/actuators [T1_L, T2_L, T1_R, T2_R]; joints [L1, L2, R1, R2].
@@ -15,7 +15,7 @@ bus:
     joints_id: 0x010        # SENSOR_JOINTS, every cycle
     object_id: 0x011        # SENSOR_OBJECT, every object_divider-th cycle
     object_divider: 5
-    rate_hz: 100            # joint frames (SENSOR_JOINTS) per second; the loop needs one per cycle,
+    rate_hz: 50             # joint frames (SENSOR_JOINTS) per second; the loop needs one per cycle,
                             # so loop.rate_hz (and scape-deploy --rate) must not exceed it
 
 # Scaling ranges of the MIT fields per motor model (they must match the motor firmware).
@@ -31,7 +31,7 @@ models:
 
 # Timing and safety of the hardware loop.
 loop:
-  rate_hz: 100
+  rate_hz: 50
   reply_timeout_cycles: 20         # a motor silent this long trips a fault -> exit motor mode on all
   sensor_timeout_cycles: 20        # same for the sensor board's joint frame
   setpoint_timeout_s: 2.0          # no new set-point this long: stiffness -> safe_k, hold position
