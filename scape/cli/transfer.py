@@ -87,17 +87,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def start_loop(loop, robot, rate: float, startup_s: float, lockstep: bool) -> dict:
-    """Enter motor mode and pass the start-up check; the telemetry after it."""
+    """Enter motor mode and pass the start-up check; the telemetry after it (lock-step: within the
+    start-up timeout's cycles; real time: within the timeout + 2 s, as scape-deploy waits)."""
     from scape import _core
 
     end = time.monotonic() + startup_s + 2.0
-    for _ in range(int(startup_s * rate) + 2):
+    for _ in range(int(startup_s * rate) + 2 if lockstep else 1 << 30):
         if lockstep:
             _core.step_lockstep(loop, robot.robot, 1)
         else:
             time.sleep(0.01)
         t = loop.telemetry()
-        if t["state"] not in ("idle", "starting") or time.monotonic() > end:
+        if t["state"] not in ("idle", "starting") or (not lockstep and time.monotonic() > end):
             return t
     return loop.telemetry()
 
