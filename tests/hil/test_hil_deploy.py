@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
+from pathlib import Path
 import os
 import signal
 import sys
@@ -254,3 +256,24 @@ def test_sigterm_stops_in_order(emulator, tmp_path):
     assert min(exits) - t_signal < 0.2 * SLOW, "exit-motor-mode came late after the signal"
     audit_clean(tmp_path / "bus.log")
     assert wait_for(lambda: not any(emulator.status()["enabled"]), 5.0 * SLOW), emulator.status()
+
+
+TRANSFER_IFACE = "vcan1"  # a bus of its own: the suite's stand-in answers every motor id on vcan0
+
+
+def test_transfer_over_vcan_reaches_the_goal(tmp_path):
+    """scape-transfer over SocketCAN in real time: its own stand-in (in this process) on vcan1, one
+    episode with a fresh object, goal and robot dynamics, the scripted policy reaches the goal."""
+    if not Path("/sys/class/net", TRANSFER_IFACE).exists():
+        if IN_VM:
+            pytest.fail(f"the HIL VM has no {TRANSFER_IFACE} (tests/hil/vm/init.sh creates it)")
+        pytest.skip(f"no {TRANSFER_IFACE} on this kernel: ip link add dev {TRANSFER_IFACE} type vcan")
+    from scape.cli.transfer import main as transfer
+
+    out = tmp_path / "transfer.json"
+    rc = transfer(["--policy", "scripted:rotate", "--bus", TRANSFER_IFACE, "--episodes", "1", "--sim-episodes", "0",
+                   "--no-realtime", "--json", str(out), *(["--motors", MOTORS] if MOTORS else [])])
+    assert rc == 0
+    (episode,) = json.loads(out.read_text())["episodes"]
+    assert episode["fault"] is None and episode["overall_success"], episode
+    assert 0.3 < episode["force_peak"] < FRAGILITY_THRESHOLD, episode  # it did grasp, and gently

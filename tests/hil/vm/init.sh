@@ -25,8 +25,8 @@ case "${scape_repo:-}" in
 esac
 mkdir -p /newroot/tmp/out
 mount -t 9p -o trans=virtio,version=9p2000.L,msize=262144 out /newroot/tmp/out || echo "hil-vm: no results share"
-chroot /newroot /bin/sh -c 'ip link set up lo; ip link add dev vcan0 type vcan && ip link set up vcan0' \
-  || echo "hil-vm: vcan0 could not be created"
+chroot /newroot /bin/sh -c 'ip link set up lo; for i in vcan0 vcan1; do ip link add dev $i type vcan && ip link set up $i; done' \
+  || echo "hil-vm: vcan0/vcan1 could not be created"
 chroot /newroot /bin/sh -c 'cd /tmp && HOME=/tmp /bin/sh /tmp/out/run.sh > /tmp/out/console.log 2>&1; echo $? > /tmp/out/rc'
 sync
 poweroff -f
