@@ -1,5 +1,7 @@
-# motors.yaml with rates and timeouts sized for the HIL VM (emulated CPU, several times slower): the loop
-# and the emulated sensor board at 50 Hz; same motors.
+# The motor map of the HIL VM (emulated CPU, several times slower than the host): the same motors and
+# bus as hardware/nufingers/motors.yaml, with the loop and the sensor board at 50 Hz (the VM's loop does
+# not hold 100 Hz beside a deployment on the loaded machine, docs/hil.md), and timeouts of 20 cycles
+# (400 ms) for the VM's scheduling stalls of tens of ms (the robot's own: 500 Hz, 5 cycles = 10 ms).
 # NuFingers motor map: the four joint motors (MIT mode) and the sensor board on one CAN bus.
 # Loaded and validated by scape.can.motor_config.load_motor_config. Orders as everywhere:
 # motors/actuators [T1_L, T2_L, T1_R, T2_R]; joints [L1, L2, R1, R2].
