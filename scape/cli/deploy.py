@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from scape.tasks.nufingers import ROBOT_ENV_IDS
 from scape.tasks.nufingers.env import ENV_ID, GOAL_MAX, GOAL_MIN, check_goal
 from scape.tasks.nufingers.observation import observation_size
 
@@ -96,8 +97,9 @@ def load_policy(spec: str):
     policy = TorchPolicy(Path(spec))
     meta = policy.metadata
     env_id = meta.get("env_id") or meta.get("env")
-    if env_id not in (ENV_ID, "nufingers", "NuFingers-v0"):
-        raise ValueError(f"policy {spec}: trained for {env_id!r}, not {ENV_ID}")
+    if env_id not in ROBOT_ENV_IDS + ("nufingers", "NuFingers-v0"):
+        raise ValueError(f"policy {spec}: trained for {env_id!r}, not for the robot "
+                         f"({', '.join(ROBOT_ENV_IDS)})")
     return policy
 
 
