@@ -23,10 +23,12 @@ from gymnasium import spaces
 from scape import _core
 from scape.tasks.block import model as block_model
 from scape.tasks.reward_info import reward_info_arrays
+from scape.tasks.scene_view import FreeCamera, SceneView
 from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/Block-v0"
 ENV_VERSION = 0
+CAMERA = FreeCamera(lookat=(1.3, 0.75, 0.55), distance=1.0, azimuth=150.0, elevation=-20.0)
 
 K_MAX = block_model.FINGER_KP    # N/m: the passive stiffness of the finger servos
 K_LIM_MIN = K_MAX / 25.0         # the paper's lower bound of k_lim (the authors' code: 10, the same)
@@ -124,10 +126,9 @@ class BlockEnv(gym.Env):
         self.kick_axis = kick_axis
         self.goal_includes_force = bool(goal_includes_force)
         self.render_mode = render_mode
-        self._render_size = render_size
-        self._renderer: mujoco.Renderer | None = None
 
         self.model = block_model.build_block_model()
+        self._view = SceneView(self.model, render_size, CAMERA)
         self.data = mujoco.MjData(self.model)
         self.dt = PHYSICS_STEPS * float(self.model.opt.timestep)
         self._ids()
@@ -288,19 +289,10 @@ class BlockEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        if self._renderer is None:
-            height, width = self._render_size
-            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
-            self._camera = mujoco.MjvCamera()
-            self._camera.lookat[:] = (1.3, 0.75, 0.55)
-            self._camera.distance, self._camera.azimuth, self._camera.elevation = 1.0, 150.0, -20.0
-        self._renderer.update_scene(self.data, camera=self._camera)
-        return self._renderer.render()
+        return self._view.render(self.data)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._view.close()
 
     # ---------------------------------------------------------------------------- internals
     def _move_arm(self, delta: np.ndarray) -> None:

@@ -23,10 +23,12 @@ from gymnasium import spaces
 from scape import _core
 from scape.tasks.chip import model as chip_model
 from scape.tasks.reward_info import reward_info_arrays
+from scape.tasks.scene_view import FreeCamera, SceneView
 from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/Chip-v0"
 ENV_VERSION = 0
+CAMERA = FreeCamera(lookat=(1.0, 0.85, 0.0), distance=1.1, azimuth=180.0, elevation=-25.0)
 
 K_MAX = 50.0                     # N m/rad: the wrist servo's kp, the passive stiffness
 K_LIM_MIN = K_MAX / 25.0         # the paper's lower bound of k_lim; the authors' code: 10
@@ -108,10 +110,9 @@ class ChipEnv(gym.Env):
         self.force_weight = float(force_weight)
         self.fragility_threshold = float(fragility_threshold)
         self.render_mode = render_mode
-        self._render_size = render_size
-        self._renderer: mujoco.Renderer | None = None
 
         self.model = chip_model.build_chip_model()
+        self._view = SceneView(self.model, render_size, CAMERA)
         self.data = mujoco.MjData(self.model)
         self.dt = PHYSICS_STEPS * float(self.model.opt.timestep)
         self._ids()
@@ -248,19 +249,10 @@ class ChipEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        if self._renderer is None:
-            height, width = self._render_size
-            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
-            self._camera = mujoco.MjvCamera()
-            self._camera.lookat[:] = (1.0, 0.85, 0.0)
-            self._camera.distance, self._camera.azimuth, self._camera.elevation = 1.1, 180.0, -25.0
-        self._renderer.update_scene(self.data, camera=self._camera)
-        return self._renderer.render()
+        return self._view.render(self.data)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._view.close()
 
     # ---------------------------------------------------------------------------- internals
     def _grip_velocity(self) -> np.ndarray:

@@ -38,6 +38,7 @@ from scape.tasks.nufingers.randomisation import (
 from scape.paths import sim_dir
 from scape.tasks.nufingers.robot import controller_config, load_nufingers
 from scape.tasks.reward_info import reward_info_arrays
+from scape.tasks.scene_view import SceneView
 from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/NuFingers-v0"
@@ -164,10 +165,9 @@ class NuFingersEnv(gym.Env):
         self.motion_weight = float(motion_weight)
         self.fragility_threshold = float(fragility_threshold)
         self.render_mode = render_mode
-        self._render_size = render_size
-        self._renderer: mujoco.Renderer | None = None
 
         self.model = mujoco.MjModel.from_xml_path(str(sim_dir() / "nufingers.xml"))
+        self._view = SceneView(self.model, render_size, "top")
         self.model.opt.timestep = float(physics_timestep)
         self.data = mujoco.MjData(self.model)
         self._qpos, self._qvel = self.data.qpos, self.data.qvel   # mjData's arrays never move
@@ -364,16 +364,10 @@ class NuFingersEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
-        if self._renderer is None:
-            height, width = self._render_size
-            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
-        self._renderer.update_scene(self.data, camera="top")
-        return self._renderer.render()
+        return self._view.render(self.data)
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        self._view.close()
 
     # ---------------------------------------------------------------------------- internals
     @property
