@@ -102,3 +102,27 @@ def test_a_text_file_is_not_a_policy(tmp_path, capsys):
     assert main(["--policy", str(path)]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "not a TorchScript file" in err
+
+
+def test_scape_report_builds_the_transfer_table_from_the_runs_json(tmp_path, rotate_policy):
+    """docs/transfer.md's table is scape-report's: the row carries what scape-transfer measured."""
+    from scape.cli import report as report_cli
+
+    run = tmp_path / "runs" / "nufingers" / "scripted_s0"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"train": {"env": "nufingers", "method": "scripted",
+                                                           "seed": 0}}))
+    assert main(["--policy", rotate_policy, "--episodes", "2", "--sim-episodes", "1",
+                 "--json", str(run / "transfer.json")]) == 0
+    page = tmp_path / "transfer.md"
+    page.write_text("before\n<!-- scape-report: transfer -->\nold\n<!-- /scape-report: transfer -->\nafter\n")
+    assert report_cli.main([str(tmp_path / "runs"), "--transfer", "--out", str(tmp_path / "out"),
+                            "--into", str(page)]) == 0
+    text = page.read_text()
+    assert "old" not in text and text.startswith("before") and text.endswith("after\n")
+    row = [line for line in text.splitlines() if line.startswith("| scripted |")]
+    assert len(row) == 1 and "1.00 [0.34, 1.00] (n 2)" in row[0]   # 2 of 2 goals on the robot
+    assert (tmp_path / "out" / "transfer.md").read_text() in text
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert report_cli.main([str(empty), "--transfer", "--out", str(tmp_path / "o2")]) == 2

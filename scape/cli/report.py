@@ -2,6 +2,7 @@
 
     scape-report RUN_OR_FOLDER... --out DIR [--into FILE.md [--name NAME]] [--no-plots]
                  [--threshold 0.9]
+    scape-report RUN_OR_FOLDER... --transfer --out DIR [--into docs/transfer.md]
 
 Each argument is a run directory or a folder searched for them (e.g. a sweep's ``runs/``). Runs
 are grouped by env; for each env the report writes ``table.md`` (``scape.report.tables`` lists the
@@ -9,6 +10,8 @@ columns) and the figures of ``scape-plot`` (success, exploration, force, stiffne
 ``DIR`` (one env) or ``DIR/<env>/`` (several). ``--into FILE.md`` also replaces the table between
 the lines ``<!-- scape-report: NAME -->`` and ``<!-- /scape-report: NAME -->`` of that file
 (NAME: ``--name``, default the env), so a results page carries generated tables only.
+``--transfer`` writes ``DIR/transfer.md`` instead, one table over the runs that hold a
+``scape-transfer --json`` result (``scape.report.transfer``; default NAME ``transfer``).
 """
 from __future__ import annotations
 
@@ -33,6 +36,32 @@ def replace_section(document: str, name: str, text: str) -> str:
     head, rest = document.split(begin, 1)
     _, tail = rest.split(end, 1)
     return f"{head}{begin}\n{text}{end}{tail}"
+
+
+def transfer_report(paths: list[Path], out: Path, into: Path | None = None,
+                    name: str | None = None) -> list[Path]:
+    """``transfer.md`` (and the ``--into`` section, default name ``transfer``) from the runs'
+    ``scape-transfer --json`` files (``scape.report.transfer``)."""
+    from scape.report.transfer import transfer_table
+    from scape.run_dir import RunDirError, find_runs
+
+    try:
+        text = transfer_table(find_runs(paths))
+    except RunDirError as error:
+        raise ReportError(str(error)) from None
+    if text is None:
+        raise ReportError("no run directory with a transfer.json (scape-transfer --json "
+                          "RUN/transfer.json) in " + " ".join(str(p) for p in paths))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "transfer.md").write_text(text)
+    written = [out / "transfer.md"]
+    if into is not None:
+        try:
+            into.write_text(replace_section(into.read_text(), name or "transfer", text))
+        except ReportError as error:
+            raise ReportError(f"{into} {error}") from None
+        written.append(into)
+    return written
 
 
 def report(paths: list[Path], out: Path, plots: bool = True, threshold: float = 0.9,
@@ -89,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threshold", type=float, default=0.9,
                    help="success of the 'first overall >= X' column (default 0.9)")
     p.add_argument("--no-plots", action="store_true", help="tables only")
+    p.add_argument("--transfer", action="store_true",
+                   help="the transfer table (docs/transfer.md) from the runs' scape-transfer --json files")
     args = p.parse_args(argv)
     try:
         out = Path(args.out)
@@ -99,8 +130,11 @@ def main(argv: list[str] | None = None) -> int:
             raise ReportError(f"--into {into} is not a file")
         if not 0.0 <= args.threshold <= 1.0:
             raise ReportError(f"--threshold must be within [0, 1], got {args.threshold}")
-        written = report([Path(r) for r in args.runs], out, not args.no_plots, args.threshold,
-                         into, args.name)
+        if args.transfer:
+            written = transfer_report([Path(r) for r in args.runs], out, into, args.name)
+        else:
+            written = report([Path(r) for r in args.runs], out, not args.no_plots, args.threshold,
+                             into, args.name)
     except ReportError as error:
         print(f"scape-report: error: {error}", file=sys.stderr)
         return 2
