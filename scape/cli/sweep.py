@@ -91,10 +91,6 @@ def _check(args: argparse.Namespace) -> None:
 _REEXECUTED = "SCAPE_SWEEP_IN_NETNS"
 
 
-def _interrupt(signum: int, frame) -> None:
-    raise KeyboardInterrupt
-
-
 def _into_loopback_namespace(argv: list[str]) -> None:
     """Run this same command again inside a loopback-only network namespace (no-op once inside)."""
     import os
@@ -139,7 +135,10 @@ def main(argv: list[str] | None = None) -> int:
                             eval_episodes=args.eval_episodes, address=args.address,
                             num_cpus=args.cpus, loopback_only=args.netns)
         out.mkdir(parents=True, exist_ok=True)
-        signal.signal(signal.SIGTERM, _interrupt)   # as Ctrl-C: stop the trials, keep checkpoints
+        from scape.sweep.run import request_stop
+
+        for signum in (signal.SIGINT, signal.SIGTERM):   # stop the trials, keep checkpoints
+            signal.signal(signum, request_stop)
         return run_sweep(trials, opts)
     except (SweepError, NamespaceError) as error:
         print(f"scape-sweep: error: {error}", file=sys.stderr)

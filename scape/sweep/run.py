@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,6 +48,17 @@ def _activity(trial: Trial, out: Path, started: float, current: str) -> str:
     if current == "queued" and log.is_file() and log.stat().st_mtime >= started:
         return "training"
     return current
+
+
+_stop_requested = threading.Event()
+
+
+def request_stop(signum: int, frame: object) -> None:
+    """The sweep's SIGINT and SIGTERM handler: Ctrl-C. The flag outlives the KeyboardInterrupt,
+    which a signal arriving inside one of Ray's calls may not carry out of it; the wait loop
+    checks the flag after every poll."""
+    _stop_requested.set()
+    raise KeyboardInterrupt
 
 
 def run_sweep(trials: list[Trial], opts: SweepOptions) -> int:
@@ -109,6 +121,8 @@ def _wait(refs: dict, activity: dict, board: ProgressBoard, out: Path, started: 
                 activity[t] = _activity(t, out, started, activity[t])
             board.update(activity)
             ready, pending = ray.wait(pending, num_returns=1, timeout=poll_s)
+            if _stop_requested.is_set():
+                raise KeyboardInterrupt
             for ref in ready:
                 trial = refs[ref]
                 try:
