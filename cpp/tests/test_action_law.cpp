@@ -1,4 +1,4 @@
-// The NuFingers incremental action rule (SCAPE_SPEC B.3.3 steps 1-3, with clipped accumulators).
+// The NuFingers incremental action rule (the authors' NuFingers env code, steps 1-3, with clipped accumulators).
 #include <gtest/gtest.h>
 
 #include <cmath>

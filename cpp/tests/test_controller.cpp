@@ -133,7 +133,7 @@ TEST(StiffnessController, RejectsBadConfig) {
 }
 
 TEST(StiffnessController, PassiveStiffnessAtInitialPose) {
-  // SCAPE_SPEC B.3.3: about 43 N/m radial and 0.115 N m/rad angular at the initial pose.
+  // the authors' NuFingers controller: about 43 N/m radial and 0.115 N m/rad angular at the initial pose.
   StiffnessController ctrl(config());
   Vec4 cmd;
   ASSERT_TRUE(ctrl.update(initial_q(), Vec4::Zero(), cmd));

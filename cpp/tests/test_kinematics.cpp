@@ -57,7 +57,7 @@ TEST(FingerKinematics, MatchesAnalyticOracleAtRandomJointAngles) {
 }
 
 TEST(FingerKinematics, InitialPoseAndSpecPlanarFormulas) {
-  // SCAPE_SPEC B.3.2: planar frame x = world +y, y = world -x, origin at joint 1;
+  // the authors' NuFingers kinematics: planar frame x = world +y, y = world -x, origin at joint 1;
   // P_L = (-L1 sin q1 - L2 sin(q1 + q2), L1 cos q1 + L2 cos(q1 + q2)), P_R uses q1 - q2.
   scape::FingerKinematics kin(kUrdf);
   Vec4 q;

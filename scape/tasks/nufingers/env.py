@@ -54,7 +54,7 @@ ANGLE_NOISE = 0.02  # rad, U(-0.02, 0.02) on the observed object angle, every st
 VELOCITY_KICK = 0.5  # rad/s, U(-0.5, 0.5) added to the object's angular velocity, every grasped step
 TRANSMISSIONS = ("series_spring", "stiff_servo")
 # "stiff_servo": the tendon is driven by the motor's position loop directly. The authors' simulation
-# uses kp 100 at gear 1/Rm (SCAPE_SPEC B.5 item 13), the gains of the NuFingers motors' MIT loop
+# uses kp 100 at gear 1/Rm (the authors' Nufingers_scape.xml), the gains of the NuFingers motors' MIT loop
 # (hardware/nufingers/motors.yaml): kp / Rm^2, about 1.23e5 N/m of tendon.
 SERVO_KP = 100.0  # N m/rad
 SERVO_KD = 1.0    # N m s/rad
