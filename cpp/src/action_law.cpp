@@ -1,4 +1,4 @@
-// The NuFingers incremental action rule (the authors' NuFingers env code, steps 1-3), with clipped accumulators.
+// The NuFingers incremental action rule (the authors' env code, steps 1-3), with clipped accumulators.
 #include "scape/action_law.hpp"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// The NuFingers incremental action rule (the authors' NuFingers env code, steps 1-3, with clipped accumulators).
+// The NuFingers incremental action rule (the authors' env code, steps 1-3, clipped accumulators).
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// The paper's incremental action rule for NuFingers (the authors' NuFingers env code, steps 1-3): a policy action in
+// The paper's incremental action rule for NuFingers (the authors' env code, steps 1-3): a policy action in
 // [-1, 1]^n (n = 2: [a_l, a_theta]; n = 4: [a_l, a_theta, a_k, a_klim]) moves clipped accumulators
 // (L, Theta) and the stiffness pair (k, k_lim) (StiffnessCommand); the result is the controller set-point.
 #pragma once

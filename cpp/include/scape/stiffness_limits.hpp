@@ -34,7 +34,7 @@ class StiffnessLimits {
   double k_lim_min_;
 };
 
-// Incremental stiffness command (the authors' NuFingers env code, step 3): per action, with a_k and a_klim clipped to
+// Incremental stiffness command (the authors' env code, step 3): per action, with a_k and a_klim clipped to
 // [-1, 1],  k_lim <- clamp(k_lim + 0.2 k_max a_klim)  and then  k <- clamp(k + 0.2 k_max a_k), using
 // StiffnessLimits::clamp. Starts at k = k_lim = k_max.
 class StiffnessCommand {
