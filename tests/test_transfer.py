@@ -28,6 +28,22 @@ class Rotate(torch.nn.Module):  # (no postponed annotations in this file: TorchS
         return torch.stack([a_l, a_t, ones, ones], dim=1) + 0.0 * desired_goal
 
 
+class RotatePosition(torch.nn.Module):
+    """The same rotate rule as a position-control policy: 13 observations, actions [a_l, a_theta]
+    (the stiffness version's a_k = a_klim = 1 keep k at k_max, which position control does)."""
+    metadata_json: str
+
+    def __init__(self):
+        super().__init__()
+        self.metadata_json = json.dumps({"env_id": "scape/NuFingers-v0", "env": "nufingers", "control": "position",
+                                         "method": "scripted:rotate", "obs_dim": 13, "action_dim": 2, "k_max": 1.0})
+        self.rotate = Rotate()
+
+    def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
+        padded = torch.cat([observation, torch.ones_like(observation[:, :2])], dim=1)
+        return self.rotate(padded, desired_goal)[:, :2]
+
+
 @pytest.fixture(scope="module")
 def rotate_policy(tmp_path_factory):
     path = tmp_path_factory.mktemp("policy") / "policy.pt"
@@ -126,3 +142,14 @@ def test_scape_report_builds_the_transfer_table_from_the_runs_json(tmp_path, rot
     empty = tmp_path / "empty"
     empty.mkdir()
     assert report_cli.main([str(empty), "--transfer", "--out", str(tmp_path / "o2")]) == 2
+
+
+def test_a_position_control_policy_runs_with_its_own_observation(tmp_path, rotate_policy):
+    """13 observations in, 2 actions out, k at k_max: the same episodes as the stiffness version."""
+    path = tmp_path / "position.pt"
+    torch.jit.save(torch.jit.script(RotatePosition()), str(path))
+    rc, position = transfer(tmp_path, "--policy", str(path), "--episodes", "2", "--sim-episodes", "0")
+    assert rc == 0
+    _, stiffness = transfer(tmp_path, "--policy", rotate_policy, "--episodes", "2", "--sim-episodes", "0")
+    assert position["summary"]["robot"]["overall_success"][0] == 1.0
+    assert [e["phi"] for e in position["episodes"]] == pytest.approx([e["phi"] for e in stiffness["episodes"]])

@@ -113,6 +113,8 @@ class PolicyDriver:
 
         self.policy = policy
         self.goal = float(goal)
+        # a position-control policy sees no [k, k_lim] and acts on [a_l, a_theta] (k stays k_max)
+        self.stiffness = policy.metadata.get("control", "stiffness") == "stiffness"
         self.law = _core.ActionLaw(1.0)
         self.law.reset()
         self.q_prev: np.ndarray | None = None
@@ -125,7 +127,7 @@ class PolicyDriver:
         if self.q_prev is None:
             self.q_prev = q
         obs = build_observation(np.array(t["x"]), q - self.q_prev, t["object_angle"], self.goal,
-                                np.array(t["force"]), t["k"], t["k_lim"], 1.0, True)
+                                np.array(t["force"]), t["k"], t["k_lim"], 1.0, self.stiffness)
         self.q_prev = q
         action = np.clip(np.asarray(self.policy(obs, np.array([self.goal])), dtype=np.float64), -1.0, 1.0)
         x_d, k, k_lim = self.law.apply(action)
@@ -252,10 +254,14 @@ def deploy_rate_problem(args, config) -> str | None:
 
 
 def check_policy(policy, goal: float) -> None:
-    """One call on a neutral observation: the policy must return 4 finite numbers."""
-    action = np.asarray(policy(np.zeros(OBS_DIM), np.array([goal])), dtype=np.float64).reshape(-1)
-    if action.shape != (4,) or not np.isfinite(action).all():
-        raise ValueError(f"policy returned {action!r} for a {OBS_DIM}-entry observation; expected 4 finite numbers")
+    """One call on a neutral observation: the policy must return finite numbers, 4 in stiffness
+    control, 2 in position control (its metadata's ``control``)."""
+    stiffness = policy.metadata.get("control", "stiffness") == "stiffness"
+    obs_dim, action_dim = observation_size(stiffness), 4 if stiffness else 2
+    action = np.asarray(policy(np.zeros(obs_dim), np.array([goal])), dtype=np.float64).reshape(-1)
+    if action.shape != (action_dim,) or not np.isfinite(action).all():
+        raise ValueError(f"policy returned {action!r} for a {obs_dim}-entry observation; expected "
+                         f"{action_dim} finite numbers")
 
 
 def dry_run(args, config, policy) -> int:
