@@ -27,11 +27,10 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
     """Success rates of the policy over ``episodes`` episodes on ``env_name`` (None: the env it was
     trained on, from its metadata); with ``video`` the first
     ``video_episodes`` of them are rendered into that file (``result["video"]``: path, frames)."""
-    import numpy as np
     import torch
 
     from scape.learner.export import PolicyLoadError, load_policy
-    from scape.learner.rollout import run_episode, wilson_interval
+    from scape.learner.rollout import evaluation_summary, run_episode
     from scape.learner.trainer import _episode_length
     from scape.tasks import UnknownTaskError, get_task
     from scape.video import FrameRecorder, VideoError, render_fps, write_video
@@ -87,16 +86,7 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
         raise EvalError(f"--video: {error}") from None
     finally:
         env.close()
-    task = sum(r["task_success"] for r in rows)
-    overall = sum(r["overall_success"] for r in rows)
-    safe_steps = sum(r["safety_success"] for r in rows) * T
-    return {"episodes": episodes, "seed": seed, "meta": meta,
-            "task": (task / episodes, wilson_interval(task, episodes)),
-            "safety": (safe_steps / (episodes * T), wilson_interval(safe_steps, episodes * T)),
-            "overall": (overall / episodes, wilson_interval(overall, episodes)),
-            "mean_force_true": float(np.nanmean([r["mean_force_true"] for r in rows])),
-            "mean_force_est": float(np.nanmean([r["mean_force_est"] for r in rows])),
-            "mean_k": float(np.nanmean([r["mean_k"] for r in rows])), "video": video_info}
+    return {**evaluation_summary(rows, T), "seed": seed, "meta": meta, "video": video_info}
 
 
 def main(argv: list[str] | None = None) -> int:

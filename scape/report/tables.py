@@ -27,6 +27,8 @@ from scape.run_dir import EvalResult, metric_columns, read_config, read_eval, re
 
 SETTLED_FROM_EPOCH = 4     # exploration safety "epochs 4+": after the first, demo-driven epochs
 LAST_EPOCHS = 5
+TABLE_METRICS = ("env_steps", "wall_time_s", "eval_overall_success", "explore_safety_success",
+                 "mean_force_est", "mean_force_true", "mean_k")
 
 
 @dataclass(frozen=True)
@@ -47,9 +49,11 @@ def summarize(run: Path) -> RunSummary | None:
     if not rows:
         return None
     cfg = read_config(run)
+    # a column the run does not log (e.g. a peer learner's exploration figures) reads as NaN: "-"
+    metrics = {**{c: [math.nan] * len(rows) for c in TABLE_METRICS}, **metric_columns(rows)}
     return RunSummary(run, str(cfg.get("env", "?")), str(cfg.get("method", "?")),
                       int(cfg.get("seed", 0)), int(cfg.get("test_episodes", 10)),
-                      metric_columns(rows), rows[-1].get("regulator_source", ""), read_eval(run))
+                      metrics, rows[-1].get("regulator_source", ""), read_eval(run))
 
 
 def _num(value: float) -> str:
@@ -105,6 +109,6 @@ def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
                  _min(m["explore_safety_success"]),
                  _min(m["explore_safety_success"][SETTLED_FROM_EPOCH - 1:]),
                  _num(m["mean_force_est"][-1]), _num(m["mean_force_true"][-1]),
-                 _num(m["mean_k"][-1]), s.regulator]
+                 _num(m["mean_k"][-1]), s.regulator or "-"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
