@@ -68,7 +68,7 @@ pytest: $(BUILT)
 sweep: $(BUILT)
 	$(VENV)/bin/scape-sweep --netns $(ARGS)
 
-bench: $(BUILT)
+bench: $(BUILT)   # the quick benchmarks; the peer learners of bench/peers/ are training runs
 	for b in $$(grep -l "__main__" bench/*.py); do echo "== $$b"; $(PY) $$b || exit 1; done   # not the shared modules
 
 clean:

@@ -1,4 +1,4 @@
-"""bench/peer_sac_her.py: SB3's SAC + HER trained and scored as a run directory that scape-report
+"""bench/peers/sac_her.py: SB3's SAC + HER trained and scored as a run directory that scape-report
 reads beside the learner's runs; resume continues it and refuses a different budget."""
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from scape.report.tables import summarize, table
 from scape.run_dir import read_eval, read_metrics
 
 pytest.importorskip("stable_baselines3")
-SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "peer_sac_her.py"
+SCRIPT = Path(__file__).resolve().parents[1] / "bench" / "peers" / "sac_her.py"
 
 
 def _peer(out: Path, steps: int, *extra: str) -> subprocess.CompletedProcess:

@@ -1,6 +1,6 @@
 """The peer a user would pick instead: Stable-Baselines3's SAC + HerReplayBuffer, as a run directory.
 
-    python bench/peer_sac_her.py --env nufingers --out runs/peers/nufingers/sb3-sac-her_s0
+    python bench/peers/sac_her.py --env nufingers --out runs/peers/nufingers/sb3-sac-her_s0
                                  [--steps 100000] [--seed 0] [--resume]
                                  [--cycles 20] [--eval-episodes 100]
 
@@ -130,7 +130,7 @@ def run(env_name: str, out: Path, steps: int, seed: int, resume: bool, cycles: i
     (out / "config.json").write_text(json.dumps({"train": {
         "env": task.name, "method": METHOD, "seed": seed, "steps": epochs * epoch_steps,
         "cycles": cycles, "test_episodes": TEST_EPISODES, "threads": 1},
-        "peer": "stable-baselines3 SAC + HerReplayBuffer (bench/peer_sac_her.py)"}, indent=2) + "\n")
+        "peer": "stable-baselines3 SAC + HerReplayBuffer (bench/peers/sac_her.py)"}, indent=2) + "\n")
     wall = float(rows[-1]["wall_time_s"]) if rows else 0.0
     test_rng = np.random.default_rng(seed + 1)
     for _ in range(done):   # the test seeds of the epochs already run
@@ -201,7 +201,7 @@ def main() -> None:
         result = run(args.env, Path(args.out), args.steps, args.seed, args.resume, args.cycles,
                      args.eval_episodes)
     except (ModuleNotFoundError, UnknownTaskError) as error:
-        sys.exit(f"peer_sac_her: {error}")
+        sys.exit(f"peers/sac_her.py: {error}")
     o = result["overall"]
     print(f"{METHOD} {args.env} seed {args.seed}: {result['env_steps']} env steps, overall "
           f"{o['rate']:.2f} [{o['low']:.2f}, {o['high']:.2f}] on {result['episodes']} episodes")
