@@ -36,6 +36,9 @@ def test_peer_run_is_a_run_directory_that_resumes(tmp_path):
     other_budget = _peer(run, 300, "--resume")
     assert other_budget.returncode != 0 and "same --env, --steps" in other_budget.stderr
     assert len(read_metrics(run)) == 2
+    finished = _peer(run, 150, "--resume")     # a finished run: evaluated again, rows kept
+    assert finished.returncode == 0, finished.stderr
+    assert [int(r["epoch"]) for r in read_metrics(run)] == [1, 2]
 
     text = table([summarize(run)])
     assert "| sb3-sac-her | 0 | 150 |" in text

@@ -90,12 +90,79 @@ def _rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+def _rewrite_rows(path: Path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _start_or_resume(out: Path, env_name: str, train_env, steps: int, seed: int, T: int,
+                     resume: bool):
+    """(the SAC model, the epochs it has done): a new one, or the run in ``out`` continued."""
+    from stable_baselines3 import SAC
+
+    metrics, checkpoint = out / "metrics.csv", out / "sac.zip"
+    rows = _rows(metrics)
+    if not (resume and checkpoint.exists()):
+        if rows or checkpoint.exists():
+            raise SystemExit(f"{out} already holds a run; --resume continues it")
+        return _sac(train_env, steps, seed, T), []
+    stored = json.loads((out / "config.json").read_text())["train"]
+    if stored["steps"] != steps or stored["env"] != env_name:
+        raise SystemExit(f"{out} is a run of {stored['steps']} env steps on {stored['env']}; "
+                         "resume it with the same --env, --steps and --cycles")
+    model = SAC.load(checkpoint, env=train_env, device="cpu")
+    # checkpoints are taken at the end of an episode: no trajectory to cut
+    model.load_replay_buffer(out / "replay.pkl", truncate_last_traj=False)
+    done = int(model.num_timesteps // (stored["cycles"] * T))
+    rows = [r for r in rows if int(r["epoch"]) <= done]
+    _rewrite_rows(metrics, rows)
+    return model, rows
+
+
+class _EveryEpoch:
+    """At the end of every epoch: the test episodes into metrics.csv, a line of progress, and
+    every CHECKPOINT_EVERY epochs SB3's model and replay buffer (a BaseCallback's _on_step)."""
+
+    def __init__(self, out: Path, label: str, test_env: LastObservation, T: int, epoch_steps: int,
+                 epochs: int, seed: int, rows: list[dict]):
+        self.out, self.label, self.test_env, self.T = out, label, test_env, T
+        self.epoch_steps, self.epochs = epoch_steps, epochs
+        self.wall = float(rows[-1]["wall_time_s"]) if rows else 0.0
+        self.test_rng = np.random.default_rng(seed + 1)
+        for _ in rows:   # the test seeds of the epochs already run
+            self.test_rng.integers(0, 2**31 - 1, TEST_EPISODES)
+        self.start = time.perf_counter()
+
+    def __call__(self, model) -> None:
+        from scape.learner.rollout import mean_metrics
+
+        if model.num_timesteps % self.epoch_steps:
+            return
+        seeds = self.test_rng.integers(0, 2**31 - 1, TEST_EPISODES)
+        ev = mean_metrics(_episodes(model, self.test_env, self.T, seeds), "eval_")
+        now = time.perf_counter()
+        self.wall += now - self.start
+        self.start = now
+        epoch = model.num_timesteps // self.epoch_steps
+        _append_row(self.out / "metrics.csv", {
+            "epoch": epoch, "stage": 1, "env_steps": model.num_timesteps,
+            "wall_time_s": round(self.wall, 3),
+            **{k: ev[k] for k in ("eval_task_success", "eval_safety_success", "eval_overall_success")},
+            **{k: ev["eval_" + k] for k in ("mean_force_est", "mean_force_true", "mean_k", "mean_k_lim")}})
+        print(f"{self.label}: epoch {epoch}/{self.epochs}, {model.num_timesteps} env steps, "
+              f"{self.wall:.0f} s, test overall {ev['eval_overall_success']:.2f}", flush=True)
+        if epoch % CHECKPOINT_EVERY == 0 or epoch == self.epochs:
+            model.save(self.out / "sac.zip")
+            model.save_replay_buffer(self.out / "replay.pkl")
+
+
 def run(env_name: str, out: Path, steps: int, seed: int, resume: bool, cycles: int = CYCLES,
         eval_episodes: int = EVAL_EPISODES) -> dict:
-    from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from scape.learner.rollout import evaluation_summary, mean_metrics
+    from scape.learner.rollout import evaluation_summary
     from scape.learner.trainer import _episode_length
     from scape.run_dir import eval_to_json
     from scape.tasks import get_task
@@ -106,63 +173,17 @@ def run(env_name: str, out: Path, steps: int, seed: int, resume: bool, cycles: i
     epoch_steps = cycles * T
     epochs = max(1, steps // epoch_steps)
     out.mkdir(parents=True, exist_ok=True)
-    metrics, checkpoint = out / "metrics.csv", out / "sac.zip"
-    rows = _rows(metrics)
-    if resume and checkpoint.exists():
-        stored = json.loads((out / "config.json").read_text())["train"]
-        if stored["steps"] != epochs * epoch_steps or stored["env"] != task.name:
-            raise SystemExit(f"{out} is a run of {stored['steps']} env steps on {stored['env']}; "
-                             "resume it with the same --env, --steps and --cycles")
-        model = SAC.load(checkpoint, env=train_env, device="cpu")
-        # checkpoints are taken at the end of an episode: no trajectory to cut
-        model.load_replay_buffer(out / "replay.pkl", truncate_last_traj=False)
-        done = int(model.num_timesteps // epoch_steps)
-        rows = [r for r in rows if int(r["epoch"]) <= done]
-        with open(metrics, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=COLUMNS)
-            writer.writeheader()
-            writer.writerows(rows)
-    else:
-        if rows or checkpoint.exists():
-            raise SystemExit(f"{out} already holds a run; --resume continues it")
-        model = _sac(train_env, epochs * epoch_steps, seed, T)
-        done = 0
+    model, rows = _start_or_resume(out, task.name, train_env, epochs * epoch_steps, seed, T, resume)
     (out / "config.json").write_text(json.dumps({"train": {
         "env": task.name, "method": METHOD, "seed": seed, "steps": epochs * epoch_steps,
         "cycles": cycles, "test_episodes": TEST_EPISODES, "threads": 1},
         "peer": "stable-baselines3 SAC + HerReplayBuffer (bench/peers/sac_her.py)"}, indent=2) + "\n")
-    wall = float(rows[-1]["wall_time_s"]) if rows else 0.0
-    test_rng = np.random.default_rng(seed + 1)
-    for _ in range(done):   # the test seeds of the epochs already run
-        test_rng.integers(0, 2**31 - 1, TEST_EPISODES)
+    every_epoch = _EveryEpoch(out, f"{METHOD} {task.name} seed {seed}", test_env, T, epoch_steps,
+                              epochs, seed, rows)
 
     class EveryEpoch(BaseCallback):
-        def __init__(self):
-            super().__init__()
-            self.start = time.perf_counter()
-
         def _on_step(self) -> bool:
-            nonlocal wall
-            if self.num_timesteps % epoch_steps:
-                return True
-            evals = _episodes(self.model, test_env, T, test_rng.integers(0, 2**31 - 1, TEST_EPISODES))
-            ev = mean_metrics(evals, "eval_")
-            now = time.perf_counter()
-            wall += now - self.start
-            self.start = now
-            epoch = self.num_timesteps // epoch_steps
-            _append_row(metrics, {"epoch": epoch, "stage": 1, "env_steps": self.num_timesteps,
-                                  "wall_time_s": round(wall, 3),
-                                  **{k: ev[k] for k in ("eval_task_success", "eval_safety_success",
-                                                        "eval_overall_success")},
-                                  **{k: ev["eval_" + k] for k in ("mean_force_est", "mean_force_true",
-                                                                  "mean_k", "mean_k_lim")}})
-            print(f"{METHOD} {task.name} seed {seed}: epoch {epoch}/{epochs}, "
-                  f"{self.num_timesteps} env steps, {wall:.0f} s, test overall "
-                  f"{ev['eval_overall_success']:.2f}", flush=True)
-            if epoch % CHECKPOINT_EVERY == 0 or epoch == epochs:
-                self.model.save(checkpoint)
-                self.model.save_replay_buffer(out / "replay.pkl")
+            every_epoch(self.model)
             return True
 
     remaining = epochs * epoch_steps - model.num_timesteps
