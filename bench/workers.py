@@ -4,7 +4,8 @@
 
 Each worker has its own env and generator and acts with the learner's numpy actor (3 x 256, the
 exploration noise of training), as ``scape-train --workers N`` collects: ``workers.Workers`` runs
-them on threads (the C++ control loop releases the GIL while it steps MuJoCo). For comparison the
+them on threads, one per CPU at most (the C++ control loop releases the GIL while it steps MuJoCo);
+with more workers than CPUs also on one thread per worker, what that cap avoids. For comparison the
 same episodes in N worker processes (a ``multiprocessing`` pool whose processes hold their env and
 actor; the actor's weights are not sent per collection, so this is an upper bound for processes).
 Figures are all workers' env steps per second of wall time, the best of ``--repeats`` interleaved
@@ -53,11 +54,12 @@ def _policy(agent):
     return lambda o, g, rng: agent.act(o, g, rng, 0.1, 0.1)
 
 
-def thread_rate(name: str, n: int, episodes: int, seed: int) -> float:
+def thread_rate(name: str, n: int, episodes: int, seed: int, threads: int | None = None) -> float:
+    """N workers on ``threads`` threads (None: ``scape-train``'s, one per CPU at most)."""
     from scape.learner.workers import Workers, worker_rngs
     envs = [_make_env(name) for _ in range(n)]
     agent, T = _make_agent(envs[0]), _length(envs[0])
-    workers = Workers(envs, worker_rngs(seed, np.random.default_rng(seed), n))
+    workers = Workers(envs, worker_rngs(seed, np.random.default_rng(seed), n), threads)
     workers.run(_policy(agent), T, None, 1)                        # warm-up
     t0 = time.perf_counter()
     workers.run(_policy(agent), T, None, episodes)
@@ -155,13 +157,19 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     torch.set_num_threads(1)
+    from scape.learner.workers import default_threads
+    threads = default_threads(args.workers)
     figures = {"1 worker": lambda r: thread_rate(args.env, 1, args.episodes, r),
                f"{args.workers} workers, threads":
-                   lambda r: thread_rate(args.env, args.workers, args.episodes, r),
+                   lambda r: thread_rate(args.env, args.workers, args.episodes, r)}
+    if threads < args.workers:   # what the cap on threads avoids
+        figures[f"{args.workers} workers, {args.workers} threads"] = \
+            lambda r: thread_rate(args.env, args.workers, args.episodes, r, args.workers)
+    figures.update({
                f"{args.workers} workers, processes":
                    lambda r: process_rate(args.env, args.workers, args.episodes, r),
                "control, 1 thread": lambda r: control_rate(1),
-               f"control, {args.workers} threads": lambda r: control_rate(args.workers)}
+               f"control, {args.workers} threads": lambda r: control_rate(args.workers)})
     best = {name: 0.0 for name in figures}
     load, shares = [os.getloadavg()[0]], []
     for r in range(args.repeats):        # interleaved, so drifting machine load hits all alike
@@ -172,6 +180,7 @@ def main() -> None:
     print(f"env {args.env}, {os.cpu_count()} CPUs, 1-min load average during the runs "
           f"{min(load):.1f}-{max(load):.1f}")
     control = best[f"control, {args.workers} threads"] / best["control, 1 thread"]
+    print(f"'threads': the {threads} thread(s) of scape-train --workers {args.workers} here")
     print(f"{'figure':<28}{'env steps/s':>12}{'ratio':>8}")
     for name, rate in best.items():
         if not name.startswith("control"):

@@ -103,6 +103,27 @@ def test_one_step_on_two_workers_batches_is_the_average_of_their_gradients():
             torch.testing.assert_close(pj, (pa + pb) / 2, rtol=1e-4, atol=1e-6)
 
 
+def test_workers_collect_the_same_episodes_on_any_number_of_threads():
+    from learner_toy_env import make_toy
+    from scape.learner.workers import Workers, worker_rngs
+
+    def collect(threads):
+        envs = [make_toy("stiffness") for _ in range(3)]
+        workers = Workers(envs, worker_rngs(5, np.random.default_rng(5), 3), threads)
+        policy = lambda o, g, rng: rng.uniform(-1.0, 1.0, 3).astype(np.float32)  # noqa: E731
+        episodes = workers.run(policy, T_TOY, None, 2)
+        workers.close()
+        return episodes, workers.threads
+
+    (one, n1), (three, n3) = collect(1), collect(3)
+    assert (n1, n3) == (1, 3)
+    assert len(one) == len(three) == 3 * 2
+    for (a, ma), (b, mb) in zip(one, three):
+        np.testing.assert_array_equal(a["action"], b["action"])
+        np.testing.assert_array_equal(a["observation"], b["observation"])
+        assert ma == mb
+
+
 # -- training with workers ----------------------------------------------------------------------
 def test_two_workers_collect_twice_the_experience_and_export(tmp_path):
     cfg = TrainConfig(**SMALL, epochs=2, workers=2, demos=str(tmp_path / "demos.npz"))
