@@ -112,3 +112,19 @@ def test_eval_json_into_a_missing_folder_is_refused_before_any_episode(runs, tmp
     err = captured.err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("scape-eval: error: --json") and not captured.out
     assert not target.parent.exists()
+
+
+def test_the_table_counts_every_workers_test_episodes(tmp_path):
+    """An 8-worker run evaluates 8 x test_episodes per epoch; the header says so."""
+    from scape.report.tables import summarize, table
+
+    run = tmp_path / "scape_s0"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps(
+        {"train": {"env": "nufingers", "method": "scape", "seed": 0, "test_episodes": 10,
+                   "workers": 8}}))
+    (run / "metrics.csv").write_text("epoch,env_steps,wall_time_s,eval_overall_success\n"
+                                     "1,1500,30.5,0.8875\n")
+    summary = summarize(run)
+    assert summary.test_episodes == 80
+    assert "last epoch overall (80 ep.)" in table([summary])

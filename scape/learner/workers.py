@@ -6,8 +6,9 @@ so one worker is the single-process run; worker i > 0 is seeded ``seed + 1_000_0
 run on a pool of threads, one per core at most (``default_threads``): the C++ control loop that
 steps MuJoCo releases the GIL, so the envs' physics runs on all cores while the Python around it
 (the env wrapper, the numpy actor) takes turns. More threads than cores only add contention for
-the GIL (8 workers on 8 threads of a 2-core machine stepped about 2000 env steps/s, below what one
-thread makes alone), so a thread runs its workers one after another. Each worker's episodes depend
+the GIL (on the quiet 2-core machine 8 workers made 1.38x the env steps/s of one worker on 8
+threads, 1.72x on 2; ``bench/workers.py --workers 8``), so a thread runs its workers one after
+another. Each worker's episodes depend
 only on its own env, its own generator and the policy, which does not change during a collection,
 so the result depends neither on the threads' timing nor on their number.
 """

@@ -37,7 +37,7 @@ class RunSummary:
     env: str
     method: str
     seed: int
-    test_episodes: int
+    test_episodes: int            # per epoch, all workers together
     metrics: dict[str, list[float]]
     regulator: str
     result: EvalResult | None
@@ -52,7 +52,8 @@ def summarize(run: Path) -> RunSummary | None:
     # a column the run does not log (e.g. a peer learner's exploration figures) reads as NaN: "-"
     metrics = {**{c: [math.nan] * len(rows) for c in TABLE_METRICS}, **metric_columns(rows)}
     return RunSummary(run, str(cfg.get("env", "?")), str(cfg.get("method", "?")),
-                      int(cfg.get("seed", 0)), int(cfg.get("test_episodes", 10)),
+                      int(cfg.get("seed", 0)),
+                      int(cfg.get("test_episodes", 10)) * int(cfg.get("workers", 1)),  # per epoch
                       metrics, rows[-1].get("regulator_source", ""), read_eval(run))
 
 
