@@ -83,13 +83,6 @@ def _append_row(path: Path, row: dict) -> None:
         writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
 
 
-def _rows(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
 def _rewrite_rows(path: Path, rows: list[dict]) -> None:
     with open(path, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
@@ -102,8 +95,10 @@ def _start_or_resume(out: Path, env_name: str, train_env, steps: int, seed: int,
     """(the SAC model, the epochs it has done): a new one, or the run in ``out`` continued."""
     from stable_baselines3 import SAC
 
+    from scape.run_dir import read_metrics
+
     metrics, checkpoint = out / "metrics.csv", out / "sac.zip"
-    rows = _rows(metrics)
+    rows = read_metrics(out)
     if not (resume and checkpoint.exists()):
         if rows or checkpoint.exists():
             raise SystemExit(f"{out} already holds a run; --resume continues it")
@@ -136,10 +131,10 @@ class _EveryEpoch:
         self.start = time.perf_counter()
 
     def __call__(self, model) -> None:
+        if model.num_timesteps % self.epoch_steps:   # called at every env step
+            return
         from scape.learner.rollout import mean_metrics
 
-        if model.num_timesteps % self.epoch_steps:
-            return
         seeds = self.test_rng.integers(0, 2**31 - 1, TEST_EPISODES)
         ev = mean_metrics(_episodes(model, self.test_env, self.T, seeds), "eval_")
         now = time.perf_counter()
