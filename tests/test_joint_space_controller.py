@@ -187,7 +187,7 @@ def wall_simulation():
     ctrl = _core.StiffnessController(cfg)
     sim = _core.MujocoSimulation(model, data, ctrl, joint_names=["slide"], actuator_names=["servo"],
                                  actuator_scale=1.0, physics_steps_per_cycle=1, force_sensor="",
-                                 force_filter_tau=TAU, forward_after_step=False)
+                                 force_filter_tau=TAU, kinematics_after_step=False)
     return model, data, ctrl, sim
 
 

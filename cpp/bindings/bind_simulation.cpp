@@ -44,14 +44,14 @@ class PySimulation {
   PySimulation(py::object model, py::object data, py::object controller, const std::vector<std::string>& joint_names,
                const std::vector<std::string>& actuator_names, const py::object& actuator_scale,
                int physics_steps_per_cycle, const std::string& force_sensor, double force_filter_tau,
-               bool forward_after_step)
+               bool kinematics_after_step)
       : model_obj_(std::move(model)), data_obj_(std::move(data)), controller_obj_(std::move(controller)) {
     const auto* m = address_of<const mjModel>(model_obj_, "MjModel");
     sim_ = std::make_unique<MujocoSimulation>(
         m, address_of<mjData>(data_obj_, "MjData"), controller_obj_.cast<StiffnessController&>(),
         mujoco_backend_config(m, joint_names, actuator_names, scales_of(actuator_scale, joint_names.size()),
                               physics_steps_per_cycle, force_sensor, force_filter_tau),
-        forward_after_step);
+        kinematics_after_step);
   }
 
   int step(const py::object& x_d, double k, double k_lim, int n_cycles) {
@@ -104,10 +104,9 @@ template <typename Class>
 void bind_common(Class& cls, const char* units) {
   cls.def("step", &PySimulation::step, py::arg("x_d"), py::arg("k"), py::arg("k_lim"), py::arg("n_cycles"),
           "Set the controller's set-point (x_d in task order, k, k_lim) and run n_cycles control cycles "
-          "(then mj_forward if forward_after_step). Returns the number of fully successful cycles; raises "
-          "RuntimeError if the physics diverged.")
+          "(then the poses and velocities, without collision or solve, if kinematics_after_step). Returns the "
+          "number of fully successful cycles; raises RuntimeError if the physics diverged.")
       .def("run", &PySimulation::run, py::arg("n_cycles"), "Run n_cycles control cycles with the current set-point.")
-      .def("forward", [](PySimulation& s) { s.sim().backend().forward(); }, "mj_forward on the data.")
       .def_property_readonly("force_true", [](const PySimulation& s) { return s.sim().backend().sensor_filtered(); },
                              "Ground-truth sensor value, low-pass filtered (0 without a sensor).")
       .def_property_readonly("force_true_peak",
@@ -150,7 +149,7 @@ The GIL is released while stepping.)doc");
               py::arg("model"), py::arg("data"), py::arg("controller"), py::arg("joint_names"),
               py::arg("actuator_names"), py::arg("actuator_scale") = 1.0, py::arg("physics_steps_per_cycle") = 1,
               py::arg("force_sensor") = "", py::arg("force_filter_tau") = 0.05,
-              py::arg("forward_after_step") = false);
+              py::arg("kinematics_after_step") = false);
   bind_common(generic, "controller units");
   generic.def("stats", &PySimulation::stats, "Cycle counters (cycles, *_failures).");
 
@@ -160,18 +159,18 @@ the motor angle (rad) and whose actuator positions are tendon displacements (m =
   nufingers.def(
       py::init([](py::object model, py::object data, py::object controller, const std::vector<std::string>& joints,
                   const std::vector<std::string>& actuators, double motor_pulley_radius, int physics_steps_per_cycle,
-                  const std::string& force_sensor, double force_filter_tau, bool forward_after_step) {
+                  const std::string& force_sensor, double force_filter_tau, bool kinematics_after_step) {
         return std::make_unique<PyNuFingersSimulation>(std::move(model), std::move(data), std::move(controller),
                                                        joints, actuators, py::float_(motor_pulley_radius),
                                                        physics_steps_per_cycle, force_sensor, force_filter_tau,
-                                                       forward_after_step);
+                                                       kinematics_after_step);
       }),
       py::arg("model"), py::arg("data"), py::arg("controller"),
       py::arg("joint_names") = std::vector<std::string>{"left_joint1", "left_joint2", "right_joint1", "right_joint2"},
       py::arg("actuator_names") = std::vector<std::string>{"T1_L", "T2_L", "T1_R", "T2_R"},
       py::arg("motor_pulley_radius") = 0.0285, py::arg("physics_steps_per_cycle") = 1,
       py::arg("force_sensor") = "object_touch", py::arg("force_filter_tau") = 0.05,
-      py::arg("forward_after_step") = true);
+      py::arg("kinematics_after_step") = true);
   nufingers.def_property_readonly("stats", &PySimulation::stats, "Cycle counters (cycles, *_failures).");
 }
 

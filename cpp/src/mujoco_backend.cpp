@@ -103,6 +103,14 @@ bool MujocoBackend::advance() noexcept {
   return true;
 }
 
+void MujocoBackend::update_kinematics() noexcept {
+  mj_kinematics(model_, data_);
+  mj_comPos(model_, data_);
+  mj_camlight(model_, data_);
+  mj_tendon(model_, data_);
+  mj_comVel(model_, data_);
+}
+
 double MujocoBackend::sensor_raw() const noexcept {
   return sensor_adr_ >= 0 ? data_->sensordata[sensor_adr_] : 0.0;
 }

@@ -15,18 +15,18 @@ const MujocoBackendConfig& matching(const MujocoBackendConfig& config, const Sti
 }  // namespace
 
 MujocoSimulation::MujocoSimulation(const mjModel* model, mjData* data, StiffnessController& controller,
-                                   const MujocoBackendConfig& config, bool forward_after_run)
+                                   const MujocoBackendConfig& config, bool kinematics_after_run)
     : controller_(controller),
       backend_(model, data, matching(config, controller)),
       loop_(backend_, controller_),
-      forward_after_run_(forward_after_run) {}
+      kinematics_after_run_(kinematics_after_run) {}
 
 SimulationRun MujocoSimulation::run(int n_cycles) noexcept {
   const auto advance_failures = loop_.cycle().stats().advance_failures;
   backend_.reset_sensor_peak();
   SimulationRun result;
   result.good_cycles = loop_.run(n_cycles);
-  if (forward_after_run_) backend_.forward();
+  if (kinematics_after_run_) backend_.update_kinematics();
   result.diverged = loop_.cycle().stats().advance_failures != advance_failures;
   return result;
 }

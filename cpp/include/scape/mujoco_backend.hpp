@@ -57,8 +57,12 @@ class MujocoBackend : public SteppedBackend {
   // physics diverged (MuJoCo's bad-acceleration warning fired, or the state is not finite).
   bool advance() noexcept override;
 
-  // mj_forward: makes positions, contacts and sensors consistent with the current qpos/qvel.
-  void forward() noexcept { mj_forward(model_, data_); }
+  // Poses and velocities consistent with the current qpos/qvel: bodies, geoms, sites, cameras,
+  // lights, tendons and com-based velocities (mj_kinematics, mj_comPos, mj_camlight, mj_tendon,
+  // mj_comVel), what observations and rendering read. Not mj_forward: no collision and no constraint
+  // solve, so contacts, forces and sensors keep the values of the last physics step (which the next
+  // mj_step recomputes anyway).
+  void update_kinematics() noexcept;
 
   // Ground-truth sensor value: raw (at the last physics step) and filtered.
   double sensor_raw() const noexcept;

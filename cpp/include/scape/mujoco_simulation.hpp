@@ -20,10 +20,11 @@ class MujocoSimulation {
   // Throws std::invalid_argument when the backend config is bad or its size differs from the
   // controller's.
   MujocoSimulation(const mjModel* model, mjData* data, StiffnessController& controller,
-                   const MujocoBackendConfig& config, bool forward_after_run);
+                   const MujocoBackendConfig& config, bool kinematics_after_run);
 
-  // Runs n_cycles control cycles with the controller's current set-point (then mj_forward when
-  // forward_after_run); resets the ground-truth peak first. No allocation.
+  // Runs n_cycles control cycles with the controller's current set-point (then
+  // MujocoBackend::update_kinematics when kinematics_after_run); resets the ground-truth peak first.
+  // No allocation.
   SimulationRun run(int n_cycles) noexcept;
 
   double control_period() const noexcept;  // s
@@ -37,7 +38,7 @@ class MujocoSimulation {
   StiffnessController& controller_;
   MujocoBackend backend_;
   ControlLoop loop_;
-  bool forward_after_run_;
+  bool kinematics_after_run_;
 };
 
 }  // namespace scape

@@ -139,7 +139,7 @@ class BlockEnv(gym.Env):
             self.model, self.data, self.controller, joint_names=list(block_model.FINGER_JOINTS),
             actuator_names=list(block_model.FINGER_ACTUATORS), actuator_scale=1.0,
             physics_steps_per_cycle=1, force_sensor=block_model.TOUCH_SENSOR,
-            force_filter_tau=0.05, forward_after_step=True)
+            force_filter_tau=0.05, kinematics_after_step=True)
         self._settle()
 
         n_action = 6 if self.stiffness else 4

@@ -123,7 +123,7 @@ class ChipEnv(gym.Env):
             self.model, self.data, self.controller, joint_names=[chip_model.WRIST_HINGE],
             actuator_names=[chip_model.HINGE_ACTUATOR], actuator_scale=1.0,
             physics_steps_per_cycle=1, force_sensor=chip_model.TOUCH_SENSOR,
-            force_filter_tau=TRUE_FORCE_TAU, forward_after_step=True)
+            force_filter_tau=TRUE_FORCE_TAU, kinematics_after_step=True)
         self._settle()
 
         n_action = 5 if self.stiffness else 3
@@ -136,7 +136,7 @@ class ChipEnv(gym.Env):
                                               "achieved_goal": box(len(GOAL_LABELS)),
                                               "desired_goal": box(len(GOAL_LABELS))})
         self.goal = np.zeros(3)
-        self._slide_targets = np.zeros(2)
+        self._slide_targets = [0.0, 0.0]
         self._previous_wrist = (0.0, K_MAX, K_MAX)   # (a2, k, k_lim) last applied
         self._has_reset = False
 
@@ -147,11 +147,19 @@ class ChipEnv(gym.Env):
         self._chip_dof = int(m.jnt_dofadr[m.joint(chip_model.OBJECT_JOINT).id])
         self._chip_body = m.body(chip_model.OBJECT_BODY).id
         self._hinge_qpos = int(m.jnt_qposadr[m.joint(chip_model.WRIST_HINGE).id])
-        self._slide_ctrl = np.array([m.actuator(n).id for n in chip_model.SLIDE_ACTUATORS])
+        self._slide_ctrl = [m.actuator(n).id for n in chip_model.SLIDE_ACTUATORS]
         self._grip_site = m.site(chip_model.GRIP_SITE).id
         self._target_site = m.site(chip_model.TARGET_SITE).id
         # x1 of the paper: the first forearm actuator's direction, WRJ2 (down the incline)
         self._kick_direction = -chip_model.UP_SLOPE
+        # views into mjData (valid while self.data lives) and buffers of the step path
+        d = self.data
+        self._ctrl = d.ctrl
+        self._grip_xpos = d.site_xpos[self._grip_site]
+        self._chip_xpos = d.xpos[self._chip_body]
+        self._chip_linear_velocity = d.qvel[self._chip_dof:self._chip_dof + 3]
+        self._grip_twist = np.empty(6)
+        self._hinge_setpoint = np.zeros(1)
 
     def _controller_config(self, k_lim_min: float):
         m = self.model
@@ -199,7 +207,7 @@ class ChipEnv(gym.Env):
                               self.initial_chip[2] + up])
         self.model.site_pos[self._target_site] = self.goal
         self.data.ctrl[:] = 0.0
-        self._slide_targets = np.zeros(2)
+        self._slide_targets = [0.0, 0.0]
         mujoco.mj_forward(self.model, self.data)
         self._reset_controller()
         self.controller.set_setpoint(np.array([self._hinge_q()]), K_MAX, K_MAX)
@@ -210,31 +218,30 @@ class ChipEnv(gym.Env):
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         if not self._has_reset:
             raise RuntimeError("call reset() before step()")
-        a = checked_action(action, self.action_space.shape[0], self.control)
-        u = self.np_random.uniform(size=5)  # [control failure, noise x, y, z, kick], fixed count
+        a = checked_action(action, self.action_space.shape[0], self.control).tolist()
+        u = self.np_random.uniform(size=5).tolist()  # [control failure, noise x, y, z, kick], fixed count
         if self.stiffness:
-            k, k_lim = self.stiffness_command.apply(float(a[3]), float(a[4]))
+            k, k_lim = self.stiffness_command.apply(a[3], a[4])
         else:
             k, k_lim = K_MAX, K_MAX
         failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
         if failed:   # the wrist part repeats; the slides and the stiffness integrators go on
             a2, k, k_lim = self._previous_wrist
         else:
-            a2 = float(a[2])
+            a2 = a[2]
             self._previous_wrist = (a2, k, k_lim)
-        self._slide_targets = np.minimum(np.maximum(self._slide_targets + SLIDE_STEP * a[:2],
-                                                    -SLIDE_LIMIT), SLIDE_LIMIT)
-        self.data.ctrl[self._slide_ctrl] = self._slide_targets
-        x_d = min(max(self._hinge_q() + a2, -1.0), 1.0)
-        self.simulation.step(np.array([x_d]), k, k_lim, PHYSICS_STEPS)
-        obs, info = self._observe(2.0 * u[1:4] - 1.0, control_failure=failed)
+        targets, ctrl = self._slide_targets, self._ctrl
+        for i in (0, 1):
+            targets[i] = min(max(targets[i] + SLIDE_STEP * a[i], -SLIDE_LIMIT), SLIDE_LIMIT)
+            ctrl[self._slide_ctrl[i]] = targets[i]
+        self._hinge_setpoint[0] = min(max(self._hinge_q() + a2, -1.0), 1.0)
+        self.simulation.step(self._hinge_setpoint, k, k_lim, PHYSICS_STEPS)
+        obs, info = self._observe((2.0 * u[1] - 1.0, 2.0 * u[2] - 1.0, 2.0 * u[3] - 1.0),
+                                  control_failure=failed)
         if self.uncertainties.velocity_perturbation and info["chip_grip_distance"] < KICK_DISTANCE:
             # takes effect in the next step, as Block's kick
-            self.data.qvel[self._chip_dof:self._chip_dof + 3] += (
-                KICK_SPEED * (2.0 * u[4] - 1.0) * self._kick_direction)
-        reward = float(chip_reward(obs["achieved_goal"], obs["desired_goal"], info["force_est"],
-                                   self.distance_threshold, self.force_weight))
-        return obs, reward, False, False, info
+            self._chip_linear_velocity += (KICK_SPEED * (2.0 * u[4] - 1.0)) * self._kick_direction
+        return obs, self._step_reward(obs, info["force_est"]), False, False, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
                        info: Mapping[str, Any] | Any) -> np.ndarray | float:
@@ -255,39 +262,49 @@ class ChipEnv(gym.Env):
         self._view.close()
 
     # ---------------------------------------------------------------------------- internals
-    def _grip_velocity(self) -> np.ndarray:
-        velocity = np.empty(6)
-        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._grip_site,
-                                 velocity, 0)
-        return velocity[3:]   # linear, world frame
+    def _step_reward(self, obs: dict[str, np.ndarray], force: np.ndarray) -> float:
+        """``chip_reward`` of one step in scalar arithmetic (the same operations, in order)."""
+        achieved, desired = obs["achieved_goal"].tolist(), obs["desired_goal"].tolist()
+        distance = math.sqrt(sum((x - y) * (x - y) for x, y in zip(achieved, desired)))
+        r_task = -1.0 if distance >= self.distance_threshold else 0.0
+        return r_task - self.force_weight * abs(float(force[0]))
 
-    def _observe(self, noise: np.ndarray, control_failure: bool
+    def _observe(self, noise: tuple[float, float, float], control_failure: bool
                  ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        d = self.data
-        grip = d.site_xpos[self._grip_site].copy()
-        chip_true = d.xpos[self._chip_body].copy()
-        observed = chip_true + (POSITION_NOISE * noise if self.uncertainties.observation_noise else 0.0)
-        velocity = self._grip_velocity()
-        force = np.asarray(self.controller.force_estimate, dtype=np.float64).copy()   # [F] N m
-        k, k_lim = float(self.controller.k), float(self.controller.k_lim)
-        parts = [grip, observed - grip, [self._hinge_q()], self.goal - observed, velocity * self.dt,
-                 force / FORCE_SCALE]
+        # three-vectors as Python floats: cheaper than numpy at this size, the same arithmetic
+        grip, goal = self._grip_xpos.tolist(), self.goal.tolist()
+        chip_true = self._chip_xpos.copy()
+        observed = chip_true.tolist()
+        if self.uncertainties.observation_noise:
+            observed = [x + POSITION_NOISE * n for x, n in zip(observed, noise)]
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._grip_site,
+                                 self._grip_twist, 0)
+        velocity = self._grip_twist[3:].tolist()   # linear, world frame
+        force = self.controller.force_estimate   # [F] N m, a new array
+        k, k_lim = self.controller.k, self.controller.k_lim
+        to_grip = [x - y for x, y in zip(observed, grip)]
+        to_goal = [x - y for x, y in zip(goal, observed)]
+        values = (grip + to_grip + [self._hinge_q()] + to_goal + [v * self.dt for v in velocity]
+                  + [float(force[0]) / FORCE_SCALE])
         if self.stiffness:
-            parts.append([k / self.k_max, k_lim / self.k_max])
-        achieved = np.concatenate([observed, GOAL_VELOCITY_WEIGHT * velocity])
-        desired = np.concatenate([self.goal, np.zeros(3)])
-        obs = {"observation": np.concatenate(parts), "achieved_goal": achieved, "desired_goal": desired}
-        force_true = float(self.simulation.force_true)
-        to_goal, to_grip = self.goal - observed, observed - grip
+            values += [k / self.k_max, k_lim / self.k_max]
+        obs = {"observation": np.array(values),
+               "achieved_goal": np.array(observed + [GOAL_VELOCITY_WEIGHT * v for v in velocity]),
+               "desired_goal": np.array(goal + [0.0, 0.0, 0.0])}
+        force_true = self.simulation.force_true
         info = {
-            "is_success": bool(math.sqrt(to_goal @ to_goal) < self.distance_threshold),
-            "is_safe": bool(force_true < self.fragility_threshold),
+            "is_success": _norm3(to_goal) < self.distance_threshold,
+            "is_safe": force_true < self.fragility_threshold,
             "force_est": force,
             "force_true": force_true,
-            "force_true_peak": max(float(self.simulation.force_true_peak), force_true),
-            "chip_grip_distance": math.sqrt(to_grip @ to_grip),
+            "force_true_peak": max(self.simulation.force_true_peak, force_true),
+            "chip_grip_distance": _norm3(to_grip),
             "object_position": chip_true,
             "k": k, "k_lim": k_lim, "k_max": self.k_max,
-            "control_failure": bool(control_failure),
+            "control_failure": control_failure,
         }
         return obs, info
+
+
+def _norm3(v: list[float]) -> float:
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
