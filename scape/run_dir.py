@@ -48,6 +48,7 @@ class EvalResult:
     mean_force_true: float
     mean_k: float
     env_steps: int | None = None  # the run's env steps when it was evaluated (None: not recorded)
+    broken: Rate | None = None    # share of episodes with an unsafe step (None: not recorded)
 
 
 def is_run_dir(path: Path) -> bool:
@@ -115,6 +116,7 @@ def eval_to_json(result: dict, env_steps: int | None = None) -> dict:
     return {"format": EVAL_FORMAT, "episodes": int(result["episodes"]),
             "seed": result.get("seed"), "env": meta.get("env"), "method": meta.get("method"),
             "task": rate("task"), "safety": rate("safety"), "overall": rate("overall"),
+            **({"broken": rate("broken")} if "broken" in result else {}),
             "mean_force_true": result["mean_force_true"], "mean_force_est": result["mean_force_est"],
             "mean_k": result["mean_k"], "env_steps": env_steps}
 
@@ -148,9 +150,10 @@ def read_eval(run: Path) -> EvalResult | None:
         try:
             d = json.loads(path.read_text())
             rate = {n: Rate(d[n]["rate"], d[n]["low"], d[n]["high"]) for n in
-                    ("task", "safety", "overall")}
+                    ("task", "safety", "overall", "broken") if n in d}
             return EvalResult(int(d["episodes"]), rate["task"], rate["safety"], rate["overall"],
-                              float(d["mean_force_true"]), float(d["mean_k"]), d.get("env_steps"))
+                              float(d["mean_force_true"]), float(d["mean_k"]), d.get("env_steps"),
+                              rate.get("broken"))
         except (ValueError, KeyError, TypeError):
             return None
     legacy = run / LEGACY_EVAL_TEXT

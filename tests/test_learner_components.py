@@ -255,3 +255,18 @@ def test_act_explores_within_bounds():
     assert np.all(np.abs(noisy) <= 1.0)
     assert noisy.std(0).min() > 0.1
     np.testing.assert_allclose(agent.act(o, g, rng), greedy)
+
+
+def test_evaluation_summary_counts_episodes_that_broke_the_object():
+    from scape.learner.rollout import evaluation_summary, wilson_interval
+
+    def row(task: bool, safe_steps: int) -> dict:
+        return {"task_success": float(task), "safety_success": safe_steps / 10,
+                "overall_success": float(task and safe_steps == 10), "mean_force_true": 1.0,
+                "mean_force_est": 1.0, "mean_k": 0.5}
+
+    rows = [row(True, 10), row(True, 9), row(False, 10), row(False, 0)]
+    summary = evaluation_summary(rows, T=10)
+    assert summary["task"][0] == 0.5 and summary["overall"][0] == 0.25
+    assert summary["safety"][0] == pytest.approx(29 / 40)
+    assert summary["broken"] == (0.5, wilson_interval(2, 4))   # one unsafe step is enough

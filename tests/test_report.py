@@ -74,12 +74,14 @@ def test_report_writes_table_plots_and_page_section(runs, tmp_path):
     assert [(r[0], r[1]) for r in rows] == [("scape", "1"), ("rl", "0"), ("rl", "2")]  # preset order
     scape_eval = read_eval(runs / "toy" / "scape_s1")
     assert rows[0][6] == str(scape_eval.overall) and rows[0][4] == str(scape_eval.task)
+    assert rows[0][7] == str(scape_eval.broken)
     assert rows[1][6] == str(read_eval(runs / "toy" / "rl_s0").overall)
-    assert rows[2][4:9] == ["-"] * 5                                   # not evaluated
+    assert rows[1][7] == "-"                                           # older text: not recorded
+    assert rows[2][4:10] == ["-"] * 6                                  # not evaluated
     metrics = read_metrics(runs / "toy" / "rl_s2")
     assert rows[2][2] == metrics[-1]["env_steps"]
-    assert rows[2][12] == f"{min(float(r['explore_safety_success']) for r in metrics):.2f}"
-    assert rows[2][17] == metrics[-1]["regulator_source"]
+    assert rows[2][13] == f"{min(float(r['explore_safety_success']) for r in metrics):.2f}"
+    assert rows[2][18] == metrics[-1]["regulator_source"]
     for name in ("success.png", "exploration.png", "force.png", "stiffness.png", "q.png"):
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
     text = page.read_text()

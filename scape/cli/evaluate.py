@@ -137,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("task", "safety", "overall"):
         rate, (lo, hi) = res[name]
         print(f"  {name:8s} success {rate:6.3f}   95% CI [{lo:.3f}, {hi:.3f}]")
+    rate, (lo, hi) = res["broken"]
+    print(f"  object broken in {rate:6.3f} of the episodes   95% CI [{lo:.3f}, {hi:.3f}]")
     print(f"  mean ground-truth force {res['mean_force_true']:.4g}, mean k {res['mean_k']:.3g}")
     if res["video"]:
         v = res["video"]

@@ -128,16 +128,19 @@ def mean_metrics(rows: list[dict], prefix: str = "") -> dict:
 
 def evaluation_summary(rows: list[dict], T: int) -> dict:
     """The final evaluation's figures from ``run_episode`` metrics of T-step episodes: task and
-    overall success per episode, safety per step (its interval treats steps as independent), each
-    as (rate, Wilson 95 % interval), and the mean estimated and true force and k."""
+    overall success per episode, safety per step (its interval treats steps as independent), the
+    share of episodes that broke the object (an unsafe step at least), each as (rate, Wilson 95 %
+    interval), and the mean estimated and true force and k."""
     episodes = len(rows)
     task = sum(r["task_success"] for r in rows)
     overall = sum(r["overall_success"] for r in rows)
     safe_steps = sum(r["safety_success"] for r in rows) * T
+    broken = sum(r["safety_success"] < 1.0 for r in rows)
     return {"episodes": episodes,
             "task": (task / episodes, wilson_interval(task, episodes)),
             "safety": (safe_steps / (episodes * T), wilson_interval(safe_steps, episodes * T)),
             "overall": (overall / episodes, wilson_interval(overall, episodes)),
+            "broken": (broken / episodes, wilson_interval(broken, episodes)),
             "mean_force_true": float(np.nanmean([r["mean_force_true"] for r in rows])),
             "mean_force_est": float(np.nanmean([r["mean_force_est"] for r in rows])),
             "mean_k": float(np.nanmean([r["mean_k"] for r in rows]))}

@@ -9,6 +9,7 @@ epoch and "-" for the final evaluation. The columns:
 |---|---|
 | env steps, wall s | metrics.csv, last epoch |
 | task / safety / overall (N ep.) | the final evaluation (eval.json or eval100.txt), rate [Wilson 95 %] |
+| broken (N ep.) | the final evaluation: share of episodes with an unsafe step, rate [Wilson 95 %] |
 | F_true N, k (N ep.) | the final evaluation: mean ground-truth force, mean k |
 | last epoch overall | metrics.csv: the last epoch's evaluation |
 | overall, last 5 epochs | mean of the last 5 epochs' evaluations |
@@ -92,7 +93,8 @@ def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
     n_eval = _episodes({s.result.episodes for s in runs if s.result and s.result.episodes})
     n_test = _episodes({s.test_episodes for s in runs})
     header = ["method", "seed", "env steps", "wall s", f"task ({n_eval} ep.)",
-              f"safety ({n_eval} ep.)", f"overall ({n_eval} ep.)", f"F_true N ({n_eval} ep.)",
+              f"safety ({n_eval} ep.)", f"overall ({n_eval} ep.)", f"broken ({n_eval} ep.)",
+              f"F_true N ({n_eval} ep.)",
               f"k ({n_eval} ep.)", f"last epoch overall ({n_test} ep.)",
               f"overall, last {LAST_EPOCHS} epochs", f"first overall >= {threshold:g} (env steps)",
               "min exploration safety", f"min exploration safety (epochs {SETTLED_FROM_EPOCH}+)",
@@ -102,8 +104,8 @@ def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
         m, r = s.metrics, s.result
         last5 = [v for v in m["eval_overall_success"][-LAST_EPOCHS:] if math.isfinite(v)]
         cells = [s.method, str(s.seed), f"{m['env_steps'][-1]:.0f}", f"{m['wall_time_s'][-1]:.0f}",
-                 *((str(r.task), str(r.safety), str(r.overall), _num(r.mean_force_true),
-                    _num(r.mean_k)) if r else ("-",) * 5),
+                 *((str(r.task), str(r.safety), str(r.overall), str(r.broken or "-"),
+                    _num(r.mean_force_true), _num(r.mean_k)) if r else ("-",) * 6),
                  f"{m['eval_overall_success'][-1]:.2f}",
                  f"{sum(last5) / len(last5):.2f}" if last5 else "-",
                  _first_reaching(s, threshold),
