@@ -263,7 +263,7 @@ class ChipEnv(gym.Env):
 
     # ---------------------------------------------------------------------------- internals
     def _step_reward(self, obs: dict[str, np.ndarray], force: np.ndarray) -> float:
-        """``chip_reward`` of one step in scalar arithmetic (the same operations, in order)."""
+        """``chip_reward`` of one step, in scalar arithmetic (cheaper than numpy at this size)."""
         achieved, desired = obs["achieved_goal"].tolist(), obs["desired_goal"].tolist()
         distance = math.sqrt(sum((x - y) * (x - y) for x, y in zip(achieved, desired)))
         r_task = -1.0 if distance >= self.distance_threshold else 0.0
