@@ -8,9 +8,9 @@ steps MuJoCo releases the GIL, so the envs' physics runs on all cores while the 
 (the env wrapper, the numpy actor) takes turns. More threads than cores only add contention for
 the GIL (on the quiet 2-core machine 8 workers made 1.38x the env steps/s of one worker on 8
 threads, 1.72x on 2; ``bench/workers.py --workers 8``), so a thread runs its workers one after
-another. Each worker's episodes depend
-only on its own env, its own generator and the policy, which does not change during a collection,
-so the result depends neither on the threads' timing nor on their number.
+another. Each worker's episodes depend only on its own env, its own generator and the policy,
+which does not change during a collection, so the result depends neither on the threads' timing
+nor on their number.
 """
 from __future__ import annotations
 
