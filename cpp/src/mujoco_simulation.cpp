@@ -22,6 +22,11 @@ MujocoSimulation::MujocoSimulation(const mjModel* model, mjData* data, Stiffness
       kinematics_after_run_(kinematics_after_run) {}
 
 SimulationRun MujocoSimulation::run(int n_cycles) noexcept {
+  // The mujoco Python package installs a profiler clock (mjcb_time) whenever it wraps an mjData, and
+  // MuJoCo then reads the clock around every stage of every mj_step: about a fifth of a NuFingers
+  // step. Nothing here reads mjData.timer, so the loop switches the profiler off (for the process:
+  // mjcb_time is global). Written only when set, so that parallel runs only read it.
+  if (mjcb_time != nullptr) mjcb_time = nullptr;
   const auto advance_failures = loop_.cycle().stats().advance_failures;
   backend_.reset_sensor_peak();
   SimulationRun result;

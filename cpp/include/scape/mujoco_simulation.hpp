@@ -24,6 +24,7 @@ class MujocoSimulation {
 
   // Runs n_cycles control cycles with the controller's current set-point (then
   // MujocoBackend::update_kinematics when kinematics_after_run); resets the ground-truth peak first.
+  // Switches MuJoCo's profiler off (mjcb_time = nullptr, process-wide): mjData.timer stays unset.
   // No allocation.
   SimulationRun run(int n_cycles) noexcept;
 
