@@ -10,6 +10,7 @@ import torch
 from scape.learner.ddpg_bc import AgentConfig, DDPGBC
 from scape.learner.her_replay import EpisodeBuffer
 from scape.learner.normalizer import Normalizer
+from scape.learner.trainer import TrainConfig, TrainError
 
 
 def test_normalizer_statistics_floor_and_clips():
@@ -84,11 +85,12 @@ def test_buffer_ring_and_state_dict_roundtrip():
     assert (other.size, other.next) == (3, 2)
 
 
-def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False):
+def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False,
+           algorithm="ddpg"):
     torch.manual_seed(seed)
     a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
                            q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype,
-                           compile=compile))
+                           compile=compile, algorithm=algorithm))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -170,6 +172,100 @@ def test_explicit_backward_equals_autograd():
         a.update(*batch, n_bc=32)
         b.update_autograd(*batch, n_bc=32)
     _assert_same_training(a, b, rtol=1e-4, atol=1e-5)
+
+
+def _td3_reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc, noise):
+    """TD3's first update (the actor steps) written out plainly, with fresh Adam states."""
+    c = agent.cfg
+    actor, critics = copy.deepcopy(agent.actor), [copy.deepcopy(agent.critic),
+                                                   copy.deepcopy(agent.critic2)]
+    x, x2 = agent.inputs(o, g), agent.inputs(o2, g)
+    with torch.no_grad():
+        a2 = torch.clamp(agent.actor_target(x2) + noise, -1.0, 1.0)
+        q_next = torch.minimum(agent.critic_target(x2, a2), agent.critic2_target(x2, a2)).squeeze(-1)
+        y = torch.clamp(r + c.gamma * q_next, -1.0 / (1.0 - c.gamma), 0.0)
+    critic_losses = [torch.mean((y - critic(x, u).squeeze(-1)) ** 2) for critic in critics]
+    pi = actor(x)
+    q, q_pi = critics[0](x, u).squeeze(-1), critics[0](x, pi).squeeze(-1)
+    d = slice(len(o) - n_bc, None)
+    mask = (q[d] > q_pi[d]).float().detach()
+    actor_loss = (-c.q_weight * q_pi.mean() + c.q_weight * (pi ** 2).mean()
+                  + c.bc_weight * torch.sum(mask * ((pi[d] - u[d]) ** 2).sum(-1)))
+    nets = [actor] + critics
+    for net, loss, lr in zip(nets, [actor_loss] + critic_losses, (c.lr_actor, c.lr_critic, c.lr_critic)):
+        grads = torch.autograd.grad(loss, list(net.parameters()))
+        for p, grad in zip(net.parameters(), grads):
+            p.grad = grad
+        torch.optim.Adam(net.parameters(), lr=lr).step()
+    return nets
+
+
+def test_td3_update_matches_the_written_out_losses():
+    agent = _agent(algorithm="td3")
+    batch = _batch()
+    torch.manual_seed(11)
+    noise, actor_step = agent._td3_step_inputs(len(batch[0]))
+    assert actor_step and noise.abs().max() <= 0.5 and noise.std() > 0.1
+    reference = _td3_reference_step(agent, *batch, 32, noise)
+    torch.manual_seed(11)
+    agent.update(*batch, n_bc=32)
+    for net, ref in zip((agent.actor, agent.critic, agent.critic2), reference):
+        for p, q in zip(net.parameters(), ref.parameters()):
+            torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
+
+
+def test_td3_actor_steps_every_second_update_and_both_critics_every_update():
+    agent = _agent(algorithm="td3")
+    batch = _batch(seed=2)
+    agent.update(*batch, n_bc=32)                     # update 0: the actor steps
+    actor = [p.clone() for p in agent.actor.parameters()]
+    critics = [p.clone() for p in agent.critic_params]
+    agent.update(*batch, n_bc=32)                     # update 1: critics only
+    for p, before in zip(agent.actor.parameters(), actor):
+        torch.testing.assert_close(p, before, rtol=0, atol=0)
+    assert all(not torch.equal(p, before) for p, before in zip(agent.critic_params, critics))
+    agent.update(*batch, n_bc=32)                     # update 2: the actor again
+    assert any(not torch.equal(p, before) for p, before in zip(agent.actor.parameters(), actor))
+    assert len(agent.critic_params) == 2 * len(list(agent.critic.parameters()))
+
+
+def _td3_trained(update_name: str, compile: bool = False) -> DDPGBC:
+    agent = _agent(algorithm="td3", compile=compile)
+    batch = _batch(seed=5)
+    for step in range(3):                  # actor steps at updates 0 and 2
+        torch.manual_seed(100 + step)      # the same target-policy noise for every agent
+        getattr(agent, update_name)(*batch, n_bc=32)
+    return agent
+
+
+@pytest.mark.parametrize("other", ["autograd", "compiled"])
+def test_td3_explicit_backward_equals_autograd_and_the_compiled_step(other):
+    explicit = _td3_trained("update")
+    twin = _td3_trained("update_autograd") if other == "autograd" else _td3_trained("update", True)
+    for p, q in zip(explicit.critic2.parameters(), twin.critic2.parameters()):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5)
+    _assert_same_training(explicit, twin, rtol=1e-4, atol=1e-5)
+
+
+def test_td3_targets_and_checkpoint_include_the_second_critic():
+    agent = _agent(algorithm="td3")
+    agent.update(*_batch(), n_bc=0)
+    before = [p.clone() for p in agent.critic2_target.parameters()]
+    agent.update_targets()
+    for t, b, m in zip(agent.critic2_target.parameters(), before, agent.critic2.parameters()):
+        torch.testing.assert_close(t, 0.95 * b + 0.05 * m)
+    copy_ = _agent(algorithm="td3", seed=1)
+    copy_.load_state_dict(agent.state_dict())
+    assert copy_.updates == 1
+    for p, q in zip(copy_.critic2_target.parameters(), agent.critic2_target.parameters()):
+        torch.testing.assert_close(p, q, rtol=0, atol=0)
+
+
+def test_unknown_algorithm_is_refused():
+    with pytest.raises(ValueError, match="algorithm"):
+        _agent(algorithm="sac")
+    with pytest.raises(TrainError, match="--algorithm"):
+        TrainConfig(algorithm="sac").check()
 
 
 def test_bfloat16_step_has_the_float32_gradients_to_bfloat16_precision():

@@ -76,16 +76,19 @@ def test_cli_train_eval_plot_end_to_end(tmp_path, capsys):
         assert (figs / name).read_bytes()[:4] == b"\x89PNG"
 
 
-def test_resume_continues_exactly(tmp_path):
+@pytest.mark.parametrize("algorithm", ["ddpg", "td3"])
+def test_resume_continues_exactly(tmp_path, algorithm):
     demos = tmp_path / "demos.npz"
     straight = tmp_path / "straight"
+    # 15 updates an epoch: td3's delayed actor steps fall on other updates in the second epoch
     args = ["--env", "toy", "--cycles", "3", "--batches", "5", "--test-episodes", "2",
-            "--no-progress", "--threads", "1", "--no-compile", "--demos", str(demos)]
+            "--no-progress", "--threads", "1", "--no-compile", "--demos", str(demos),
+            "--algorithm", algorithm]
     assert train_cli.main(args + ["--epochs", "3", "--out", str(straight)]) == 0
     # simulate a run killed after epoch 2: keep the epoch-2 state of a fresh run
     killed = tmp_path / "killed"
     cfg = TrainConfig(env="toy", method="scape", epochs=2, cycles=3, batches=5, test_episodes=2,
-                      demos=str(demos), threads=1)
+                      demos=str(demos), threads=1, algorithm=algorithm)
     Trainer(killed, cfg, progress=False).train()
     conf = json.loads((killed / "config.json").read_text())
     conf["train"]["epochs"] = 3
@@ -93,7 +96,9 @@ def test_resume_continues_exactly(tmp_path):
     assert train_cli.main(["--out", str(killed), "--resume", "--no-progress"]) == 0  # threads from config
     a = torch.load(straight / "checkpoint.pt", weights_only=True)
     b = torch.load(killed / "checkpoint.pt", weights_only=True)
-    for key in ("actor", "critic", "critic_target"):
+    keys = ("actor", "critic", "critic_target") + (("critic2", "critic2_target") * (algorithm == "td3"))
+    assert a["agent"]["updates"] == b["agent"]["updates"] == 45
+    for key in keys:
         for name, tensor in a["agent"][key].items():
             torch.testing.assert_close(b["agent"][key][name], tensor, rtol=0, atol=0)
     ra, rb = _rows(straight), _rows(killed)

@@ -3,6 +3,7 @@
     scape-train --env TASK [--method scape] [--seed 0] [--steps N] [--workers 1]
                 [--out runs/...] [--demos demos/ENV_position.npz] [--resume] [--threads 1]
                 [--matmul auto|float32|bfloat16] [--no-compile] [--regulator wilson|latest]
+                [--algorithm ddpg|td3]
 
 The run directory gets config.json, metrics.csv, TensorBoard events, checkpoint.pt (every epoch)
 and policy.pt (TorchScript). ``--resume`` continues a stopped run from its last checkpoint with the
@@ -24,10 +25,12 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "epochs": "epochs", "cycles": "cycles", "batches": "batches",
                 "test_episodes": "test_episodes", "demos": "demos", "threads": "threads",
                 "device": "device", "matmul": "matmul_dtype", "workers": "workers",
-                "regulator": "regulator", "regulator_episodes": "regulator_episodes"}
+                "regulator": "regulator", "regulator_episodes": "regulator_episodes",
+                "algorithm": "algorithm"}
 
 
 def _parser() -> argparse.ArgumentParser:
+    from scape.learner.ddpg_bc import ALGORITHMS
     from scape.learner.presets import METHODS
     from scape.learner.trainer import TrainConfig
     from scape.tasks import TASKS, task_names
@@ -63,6 +66,10 @@ def _parser() -> argparse.ArgumentParser:
                         "evaluation rule)")
     p.add_argument("--regulator-episodes", type=int, default=None,
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
+    p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),
+                   help=f"actor-critic under the cloning term, Q-filter and regulator (default "
+                        f"{d.algorithm}: the paper's DDPG; td3: twin critics, target-policy "
+                        "noise, delayed actor steps; docs/learner.md)")
     p.add_argument("--out", default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
     p.add_argument("--demos", default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")

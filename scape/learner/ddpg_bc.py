@@ -17,6 +17,12 @@ then both Adam steps are applied. Target networks follow with polyak 0.95 once p
 
 Optionally a frozen base policy supplies the first action entries (the hybrid baseline's stage 2:
 the position part comes from the stage-1 policy, the actor here learns only the stiffness part).
+
+``algorithm="td3"`` swaps the actor-critic for TD3's (Fujimoto et al. 2018) under the same cloning
+term, Q-filter and regulator, an option beside the paper's DDPG: two critics, whose smaller target
+value is the critic target, ``y = clip(r + gamma * min_i Q_i'(s', clip(pi'(s') + e, -1, 1)), ...)``
+with target-policy noise ``e = clip(N(0, 0.2), -0.5, 0.5)``; both critics learn from y; the actor
+(and the Q-filter) use the first critic, and the actor steps only every ``policy_delay``-th update.
 """
 from __future__ import annotations
 
@@ -56,6 +62,10 @@ class AgentConfig:
     matmul_dtype: str = "float32"  # of all layers but the last in update (mlp_kernels)
     compile: bool = False          # torch.compile the gradient computation (falls back if it fails)
     workers: int = 1               # the batch joins this many workers' batches (see bc_scale)
+    algorithm: str = "ddpg"        # ddpg (the paper's) | td3 (module docstring)
+    target_noise: float = 0.2      # td3: std of the target-policy noise ...
+    target_noise_clip: float = 0.5  # ... clipped to +-this
+    policy_delay: int = 2          # td3: the actor steps every policy_delay-th update
 
     @property
     def bc_scale(self) -> float:
@@ -72,8 +82,15 @@ class AgentConfig:
     def clip_return(self) -> float:
         return 1.0 / (1.0 - self.gamma)
 
+    @property
+    def twin(self) -> bool:
+        return self.algorithm == "td3"
+
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+ALGORITHMS = ("ddpg", "td3")
 
 
 def _compiled(fn):
@@ -106,6 +123,8 @@ def _adam(params, lr: float) -> torch.optim.Adam:
 class DDPGBC:
     def __init__(self, config: AgentConfig, base_policy: torch.jit.ScriptModule | None = None):
         self.cfg = c = config
+        if c.algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got '{c.algorithm}'")
         n_in = c.obs_dim + c.goal_dim
         self.own_action_dim = c.action_dim - c.base_action_dim
         if c.base_action_dim and base_policy is None:
@@ -113,19 +132,28 @@ class DDPGBC:
         self.base_policy = base_policy
         self.actor = Actor(n_in, self.own_action_dim, c.hidden, c.layers)
         self.critic = Critic(n_in, c.action_dim, c.hidden, c.layers)
+        self.critic2 = Critic(n_in, c.action_dim, c.hidden, c.layers) if c.twin else None
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
-        for p in list(self.actor_target.parameters()) + list(self.critic_target.parameters()):
-            p.requires_grad_(False)
+        self.critic2_target = copy.deepcopy(self.critic2)
+        for net in self._targets():
+            for p in net.parameters():
+                p.requires_grad_(False)
         if c.matmul_dtype not in MATMUL_DTYPES:
             raise ValueError(f"matmul_dtype must be one of {', '.join(MATMUL_DTYPES)}")
         dtype = MATMUL_DTYPES[c.matmul_dtype]
         self._stacks = {name: LinearStack([m for m in net.body if isinstance(m, nn.Linear)], dtype)
                         for name, net in (("actor", self.actor), ("critic", self.critic),
                                           ("actor_target", self.actor_target),
-                                          ("critic_target", self.critic_target))}
+                                          ("critic_target", self.critic_target),
+                                          ("critic2", self.critic2),
+                                          ("critic2_target", self.critic2_target))
+                        if net is not None}
         self.actor_params = list(self.actor.parameters())
-        self.critic_params = list(self.critic.parameters())
+        # one Adam over both critics: Adam is per parameter, so this is two Adams side by side
+        self.critic_params = [p for net in (self.critic, self.critic2) if net is not None
+                              for p in net.parameters()]
+        self.updates = 0          # gradient steps taken (td3's policy delay counts them)
         self.actor_opt = _adam(self.actor_params, c.lr_actor)
         self.critic_opt = _adam(self.critic_params, c.lr_critic)
         self._gradient_fn = _compiled(self.gradients) if c.compile else self.gradients
@@ -209,26 +237,46 @@ class DDPGBC:
     def update(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
                r: torch.Tensor, n_bc: int = 0) -> None:
         """One gradient step on both networks (the losses of the module docstring): the gradients
-        (``gradients``, compiled with ``compile=True``), then both Adam steps."""
+        (``gradients``, compiled with ``compile=True``), then the Adam steps (td3: the actor's
+        only every ``policy_delay``-th update)."""
+        noise, actor_step = self._td3_step_inputs(u.shape[0])
         with torch.no_grad():
-            critic_grads, actor_grads, stats = self._gradient_fn(o, g, o2, u, r, n_bc)
+            critic_grads, actor_grads, stats = self._gradient_fn(o, g, o2, u, r, n_bc, noise,
+                                                                 actor_step)
         for p, grad in zip(self.critic_params, critic_grads):
             p.grad = grad
-        for p, grad in zip(self.actor_params, actor_grads):
-            p.grad = grad
         self.critic_opt.step()
-        self.actor_opt.step()
-        self._stacks["actor"].refresh()
-        self._stacks["critic"].refresh()
+        if actor_step:
+            for p, grad in zip(self.actor_params, actor_grads):
+                p.grad = grad
+            self.actor_opt.step()
+            self._stacks["actor"].refresh()
+        for name in ("critic", "critic2"):
+            if name in self._stacks:
+                self._stacks[name].refresh()
+        self.updates += 1
         self._np_actor = None
         self._n_bc_rows += n_bc
         self._stats[:4] += stats.double()
         self._stats[4] += 1.0
 
+    def _td3_step_inputs(self, n: int) -> tuple[torch.Tensor | None, bool]:
+        """(target-policy noise for n rows, whether the actor steps) of the next update; drawn
+        here, outside the compiled step, so that compiled and eager steps see the same noise."""
+        c = self.cfg
+        if not c.twin:
+            return None, True
+        noise = (torch.randn(n, self.own_action_dim) * c.target_noise).clamp_(
+            -c.target_noise_clip, c.target_noise_clip)
+        return noise, self.updates % c.policy_delay == 0
+
     def gradients(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
-                  r: torch.Tensor, n_bc: int = 0):
-        """(critic gradients, actor gradients, [mean Q(s, pi), critic loss, actor loss, rows
-        cloned]) of one batch whose last ``n_bc`` rows are the cloning half.
+                  r: torch.Tensor, n_bc: int = 0, target_noise: torch.Tensor | None = None,
+                  actor_step: bool = True):
+        """(critic gradients (td3: both critics', in ``critic_params`` order), actor gradients
+        (None unless ``actor_step``), [mean Q(s, pi), critic loss, actor loss, rows cloned]) of one
+        batch whose last ``n_bc`` rows are the cloning half; ``target_noise`` (td3) is added to
+        the target actor's own action entries.
 
         Written as explicit forward and backward passes over the Linear layers instead of autograd
         (``mlp_kernels.LinearStack``): the same arithmetic (``update_autograd`` is the autograd
@@ -242,11 +290,16 @@ class DDPGBC:
         x2 = self.inputs(o2, g)
         actor, critic = self._stacks["actor"], self._stacks["critic"]
 
-        # critic target: y = clip(r + gamma Q'(s', pi'(s')), -1/(1-gamma), 0)
+        # critic target: y = clip(r + gamma Q'(s', pi'(s')), -1/(1-gamma), 0) (td3: min of two)
         a2 = torch.tanh(self._stacks["actor_target"].output(x2))
+        if target_noise is not None:
+            a2 = (a2 + target_noise).clamp_(-1.0, 1.0)
         if self.base_policy is not None:
             a2 = torch.cat([self.base_policy(o2[..., : c.base_obs_dim], g), a2], dim=-1)
-        q2 = self._stacks["critic_target"].output(torch.cat([x2, a2], dim=-1))[:, 0]
+        target_in = torch.cat([x2, a2], dim=-1)
+        q2 = self._stacks["critic_target"].output(target_in)[:, 0]
+        if c.twin:
+            q2 = torch.minimum(q2, self._stacks["critic2_target"].output(target_in)[:, 0])
         y = (r + c.gamma * q2).clamp_(-c.clip_return, 0.0)
 
         # forward passes with the current networks
@@ -264,24 +317,31 @@ class DDPGBC:
         critic_loss = (y - q).square().mean()
         grad_q = torch.cat([(2.0 / n) * (q - y), torch.full_like(q_pi, -c.q_weight / n)])
         critic_grads, dq_dinput = critic.backward(critic_inputs, grad_q.unsqueeze(-1),
-                                                  weight_rows=n, input_rows=n)
+                                                  weight_rows=n, input_rows=n if actor_step else 0)
+        if c.twin:
+            q_second, second_inputs = self._stacks["critic2"].forward(torch.cat([x, u], dim=-1))
+            critic_grads = critic_grads + self._stacks["critic2"].backward(
+                second_inputs, (2.0 / n) * (q_second - y.unsqueeze(-1)))[0]
 
         # actor: L_pi = -w_q mean Q(s, pi) + w_q l2 mean pi^2 + w_bc sum_clone ||pi - a||^2
-        grad_own = dq_dinput[:, x.shape[1] + c.base_action_dim:].clone()
-        grad_own += (2.0 * c.q_weight * c.action_l2 / own.numel()) * own
         actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = torch.zeros((), dtype=q.dtype)
         if n_bc > 0:
             keep = self.clone_mask(q[-n_bc:], q_pi[-n_bc:])        # the Q-filter
-            diff = pi[-n_bc:, c.base_action_dim:] - u[-n_bc:, c.base_action_dim:]
             actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
                 pi[-n_bc:], u[-n_bc:], q[-n_bc:], q_pi[-n_bc:])
-            grad_own[-n_bc:] += (2.0 * c.bc_scale) * keep.unsqueeze(-1) * diff
             n_pass = keep.sum()
+        stats = torch.stack([q_pi.mean(), critic_loss, actor_loss, n_pass])
+        if not actor_step:
+            return critic_grads, None, stats
+        grad_own = dq_dinput[:, x.shape[1] + c.base_action_dim:].clone()
+        grad_own += (2.0 * c.q_weight * c.action_l2 / own.numel()) * own
+        if n_bc > 0:
+            diff = pi[-n_bc:, c.base_action_dim:] - u[-n_bc:, c.base_action_dim:]
+            grad_own[-n_bc:] += (2.0 * c.bc_scale) * keep.unsqueeze(-1) * diff
         grad_pre = grad_own * (1.0 - own.square())                  # through tanh
         actor_grads, _ = actor.backward(actor_inputs, grad_pre)
-
-        return critic_grads, actor_grads, torch.stack([q_pi.mean(), critic_loss, actor_loss, n_pass])
+        return critic_grads, actor_grads, stats
 
     def update_autograd(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
                r: torch.Tensor, n_bc: int = 0) -> None:
@@ -289,17 +349,27 @@ class DDPGBC:
         c = self.cfg
         x = self.inputs(o, g)
         x2 = self.inputs(o2, g)
+        noise, actor_step = self._td3_step_inputs(u.shape[0])
 
         # critic target
         with torch.no_grad():
-            a2 = self._full_action(self.actor_target, x2, o2, g)
+            own2 = self.actor_target(x2)
+            if noise is not None:
+                own2 = (own2 + noise).clamp(-1.0, 1.0)
+            a2 = own2 if self.base_policy is None else torch.cat(
+                [self.base_policy(o2[..., : c.base_obs_dim], g), own2], dim=-1)
             q2 = self.critic_target(x2, a2).squeeze(-1)
+            if c.twin:
+                q2 = torch.minimum(q2, self.critic2_target(x2, a2).squeeze(-1))
             y = (r + c.gamma * q2).clamp_(-c.clip_return, 0.0)
 
         q = self.critic(x, u).squeeze(-1)
         critic_loss = (y - q).square().mean()
         self.critic_opt.zero_grad(set_to_none=True)
-        critic_loss.backward()
+        both_losses = critic_loss
+        if c.twin:
+            both_losses = both_losses + (y - self.critic2(x, u).squeeze(-1)).square().mean()
+        both_losses.backward()
 
         # actor, through the critic as it was before this step (input gradients only)
         own = self.actor(x)
@@ -318,7 +388,9 @@ class DDPGBC:
             p.grad = grad
 
         self.critic_opt.step()
-        self.actor_opt.step()
+        if actor_step:
+            self.actor_opt.step()
+        self.updates += 1
         self._refresh_stacks()
         self._np_actor = None
 
@@ -339,11 +411,15 @@ class DDPGBC:
             return (q_demo > q_pi).to(q_demo.dtype)
         return torch.ones_like(q_demo)
 
+    def _targets(self) -> list[nn.Module]:
+        return [net for net in (self.actor_target, self.critic_target, self.critic2_target)
+                if net is not None]
+
     def update_targets(self) -> None:
         w = 1.0 - self.cfg.polyak
+        targets = [p for net in self._targets() for p in net.parameters()]
         with torch.no_grad():
-            torch._foreach_lerp_(list(self.actor_target.parameters()), self.actor_params, w)
-            torch._foreach_lerp_(list(self.critic_target.parameters()), self.critic_params, w)
+            torch._foreach_lerp_(targets, self.actor_params + self.critic_params, w)
         self._refresh_stacks()
 
     def _refresh_stacks(self) -> None:
@@ -351,18 +427,22 @@ class DDPGBC:
             stack.refresh()
 
     # -- checkpoint ------------------------------------------------------------------------
+    def _networks(self) -> dict[str, nn.Module]:
+        nets = {"actor": self.actor, "critic": self.critic, "actor_target": self.actor_target,
+                "critic_target": self.critic_target, "critic2": self.critic2,
+                "critic2_target": self.critic2_target}
+        return {name: net for name, net in nets.items() if net is not None}
+
     def state_dict(self) -> dict:
-        return {"actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
-                "actor_target": self.actor_target.state_dict(),
-                "critic_target": self.critic_target.state_dict(),
+        return {**{name: net.state_dict() for name, net in self._networks().items()},
                 "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
-                "o_norm": self.o_norm.state_dict(), "g_norm": self.g_norm.state_dict()}
+                "o_norm": self.o_norm.state_dict(), "g_norm": self.g_norm.state_dict(),
+                "updates": self.updates}
 
     def load_state_dict(self, state: dict) -> None:
-        self.actor.load_state_dict(state["actor"])
-        self.critic.load_state_dict(state["critic"])
-        self.actor_target.load_state_dict(state["actor_target"])
-        self.critic_target.load_state_dict(state["critic_target"])
+        for name, net in self._networks().items():
+            net.load_state_dict(state[name])
+        self.updates = int(state.get("updates", 0))   # checkpoints from before td3: no count
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.o_norm.load_state_dict(state["o_norm"])

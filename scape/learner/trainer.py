@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from scape.learner.ddpg_bc import DDPGBC, AgentConfig
+from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, AgentConfig
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
@@ -81,6 +81,7 @@ class TrainConfig:
     workers: int = 1                # exploration workers (the authors' 8 MPI workers: 8)
     regulator: str = "wilson"       # imitation regulator rule: wilson | latest (the authors')
     regulator_episodes: int = 30    # wilson: test episodes the decision pools at least
+    algorithm: str = "ddpg"         # actor-critic: ddpg (the paper's) | td3 (ddpg_bc)
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -105,6 +106,9 @@ class TrainConfig:
                 raise TrainError(f"{option} must be {what}, got {value}")
         if self.regulator not in RULES:
             raise TrainError(f"--regulator must be one of {', '.join(RULES)}, got '{self.regulator}'")
+        if self.algorithm not in ALGORITHMS:
+            raise TrainError(f"--algorithm must be one of {', '.join(ALGORITHMS)}, "
+                             f"got '{self.algorithm}'")
 
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -246,7 +250,8 @@ class Trainer:
                            q_weight=0.001 if stage.uses_demos else 1.0,
                            q_filter=stage.q_filter, base_action_dim=base_action_dim,
                            base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype,
-                           compile=cfg.compile and base is None, workers=cfg.workers)
+                           compile=cfg.compile and base is None, workers=cfg.workers,
+                           algorithm=cfg.algorithm)
         self.agent = DDPGBC(acfg, base_policy=base)
         self.buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, cfg.buffer_size,
                                     self.info_shapes)
