@@ -69,6 +69,14 @@ def find_runs(paths: list[Path]) -> list[Path]:
     return sorted(found)
 
 
+def method_label(train: dict) -> str:
+    """The run's method as tables and plots name it: the preset, with the actor-critic where it
+    is not the paper's DDPG (``scape (td3)``)."""
+    method = str(train.get("method", "?"))
+    algorithm = train.get("algorithm", "ddpg")
+    return method if algorithm == "ddpg" else f"{method} ({algorithm})"
+
+
 def read_config(run: Path) -> dict:
     """The run's ``TrainConfig`` as stored (the ``"train"`` part of config.json)."""
     path = run / "config.json"

@@ -130,3 +130,16 @@ def test_the_table_counts_every_workers_test_episodes(tmp_path):
     summary = summarize(run)
     assert summary.test_episodes == 80
     assert "last epoch overall (80 ep.)" in table([summary])
+
+
+def test_a_td3_run_is_named_and_sorted_beside_its_preset(tmp_path):
+    from scape.report.tables import summarize, table
+
+    for name, train in (("rl_s0", {"method": "rl"}), ("td3_s0", {"method": "scape", "algorithm": "td3"}),
+                        ("scape_s0", {"method": "scape", "algorithm": "ddpg"})):
+        run = tmp_path / name
+        run.mkdir()
+        (run / "config.json").write_text(json.dumps({"train": {"env": "nufingers", "seed": 0, **train}}))
+        (run / "metrics.csv").write_text("epoch,env_steps,wall_time_s,eval_overall_success\n1,1500,30,0.5\n")
+    rows = table([summarize(tmp_path / n) for n in ("rl_s0", "td3_s0", "scape_s0")]).splitlines()[2:]
+    assert [r.split("|")[1].strip() for r in rows] == ["scape", "scape (td3)", "rl"]

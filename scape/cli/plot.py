@@ -19,7 +19,7 @@ class PlotError(Exception):
 
 
 def _read_run(run: Path) -> tuple[str, dict]:
-    from scape.run_dir import RunDirError, metric_columns, read_config, read_metrics
+    from scape.run_dir import RunDirError, method_label, metric_columns, read_config, read_metrics
 
     if not (run / "metrics.csv").is_file():
         raise PlotError(f"{run} has no metrics.csv (is it a scape-train run directory?)")
@@ -27,7 +27,7 @@ def _read_run(run: Path) -> tuple[str, dict]:
     if not rows:
         raise PlotError(f"{run / 'metrics.csv'} has no rows yet")
     try:
-        label = str(read_config(run)["method"])
+        label = method_label(read_config(run))
     except (RunDirError, KeyError):
         label = run.name
     return label, metric_columns(rows)

@@ -24,7 +24,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from scape.run_dir import EvalResult, metric_columns, read_config, read_eval, read_metrics
+from scape.run_dir import (EvalResult, method_label, metric_columns, read_config, read_eval,
+                            read_metrics)
 
 SETTLED_FROM_EPOCH = 4     # exploration safety "epochs 4+": after the first, demo-driven epochs
 LAST_EPOCHS = 5
@@ -52,7 +53,7 @@ def summarize(run: Path) -> RunSummary | None:
     cfg = read_config(run)
     # a column the run does not log (e.g. a peer learner's exploration figures) reads as NaN: "-"
     metrics = {**{c: [math.nan] * len(rows) for c in TABLE_METRICS}, **metric_columns(rows)}
-    return RunSummary(run, str(cfg.get("env", "?")), str(cfg.get("method", "?")),
+    return RunSummary(run, str(cfg.get("env", "?")), method_label(cfg),
                       int(cfg.get("seed", 0)),
                       int(cfg.get("test_episodes", 10)) * int(cfg.get("workers", 1)),  # per epoch
                       metrics, rows[-1].get("regulator_source", ""), read_eval(run))
@@ -84,7 +85,8 @@ def method_order(method: str) -> int:
     from scape.learner.presets import METHODS
 
     names = list(METHODS)
-    return names.index(method) if method in names else len(names)
+    preset = method.split(" (")[0]   # "scape (td3)" sorts beside "scape"
+    return names.index(preset) if preset in names else len(names)
 
 
 def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
