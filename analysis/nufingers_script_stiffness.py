@@ -18,11 +18,11 @@ import argparse
 
 import numpy as np
 
-import scape  # noqa: F401
+from scape import _core
 from scape.tasks import get_task
 from scape.tasks.nufingers.demos import NuFingersDemoScript
 
-STIFFNESS_RATE = 0.2   # k changes by at most 0.2 k_max per action (the shared action law)
+STIFFNESS_RATE = _core.StiffnessCommand(k_max=1.0).rate   # change of k per unit a_k, in k_max
 
 
 def run_episode(env, seed: int, stiffness: float | None) -> tuple[bool, bool, float]:

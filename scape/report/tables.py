@@ -37,7 +37,8 @@ TABLE_METRICS = ("env_steps", "wall_time_s", "eval_overall_success", "explore_sa
 class RunSummary:
     run: Path
     env: str
-    method: str
+    method: str                   # as the table names it (run_dir.method_label)
+    preset: str                   # the scape-train --method, for the table's order
     seed: int
     test_episodes: int            # per epoch, all workers together
     metrics: dict[str, list[float]]
@@ -53,7 +54,7 @@ def summarize(run: Path) -> RunSummary | None:
     cfg = read_config(run)
     # a column the run does not log (e.g. a peer learner's exploration figures) reads as NaN: "-"
     metrics = {**{c: [math.nan] * len(rows) for c in TABLE_METRICS}, **metric_columns(rows)}
-    return RunSummary(run, str(cfg.get("env", "?")), method_label(cfg),
+    return RunSummary(run, str(cfg.get("env", "?")), method_label(cfg), str(cfg.get("method", "?")),
                       int(cfg.get("seed", 0)),
                       int(cfg.get("test_episodes", 10)) * int(cfg.get("workers", 1)),  # per epoch
                       metrics, rows[-1].get("regulator_source", ""), read_eval(run))
@@ -85,13 +86,12 @@ def method_order(method: str) -> int:
     from scape.learner.presets import METHODS
 
     names = list(METHODS)
-    preset = method.split(" (")[0]   # "scape (td3)" sorts beside "scape"
-    return names.index(preset) if preset in names else len(names)
+    return names.index(method) if method in names else len(names)
 
 
 def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
     """The markdown table of these runs, sorted by method (the presets' order) and seed."""
-    runs = sorted(summaries, key=lambda s: (method_order(s.method), s.method, s.seed, str(s.run)))
+    runs = sorted(summaries, key=lambda s: (method_order(s.preset), s.method, s.seed, str(s.run)))
     n_eval = _episodes({s.result.episodes for s in runs if s.result and s.result.episodes})
     n_test = _episodes({s.test_episodes for s in runs})
     header = ["method", "seed", "env steps", "wall s", f"task ({n_eval} ep.)",
