@@ -138,6 +138,15 @@ def test_other_errors():
         NuFingersEnv().step(np.zeros(4))
 
 
+@pytest.mark.parametrize("argument, value", [
+    ("success_threshold", 0.0), ("fragility_threshold", -4.5), ("fragility_threshold", np.inf),
+    ("force_weight", -0.4), ("motion_weight", np.nan),
+])
+def test_reward_and_safety_numbers_out_of_range_are_refused_by_name(argument, value):
+    with pytest.raises(ValueError, match=f"^{argument} must be a finite number"):
+        NuFingersEnv(**{argument: value})
+
+
 def test_out_of_range_actions_are_clipped():
     a, _ = rollout(make(), 4, np.full((5, 4), 7.0))
     b, _ = rollout(make(), 4, np.full((5, 4), 1.0))

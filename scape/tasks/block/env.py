@@ -15,7 +15,6 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
@@ -24,6 +23,7 @@ from scape import _core
 from scape.tasks.block import model as block_model
 from scape.tasks.reward_info import reward_info_arrays
 from scape.tasks.scene_view import FreeCamera, SceneView
+from scape.tasks.task_env import TaskEnv, require_non_negative, require_positive
 from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/Block-v0"
@@ -74,7 +74,7 @@ def authors_block_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray,
     return -(distance >= distance_threshold).astype(np.float64) - 2.0 * fragile
 
 
-class BlockEnv(gym.Env):
+class BlockEnv(TaskEnv):
     """Goal-conditioned fragile pick-and-place with the Fetch gripper.
 
     Args:
@@ -105,27 +105,14 @@ class BlockEnv(gym.Env):
                  goal_includes_force: bool = False, render_mode: str | None = None,
                  render_size: tuple[int, int] = (480, 640)) -> None:
         super().__init__()
-        if control not in ("stiffness", "position"):
-            raise ValueError(f"control must be 'stiffness' or 'position', got {control!r}")
+        self._init_task(control, uncertainties, render_mode)
         if kick_axis not in KICK_AXES:
             raise ValueError(f"kick_axis must be one of {sorted(KICK_AXES)}, got {kick_axis!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        for name, value in (("distance_threshold", distance_threshold),
-                            ("fragility_threshold", fragility_threshold)):
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if not (math.isfinite(force_weight) and force_weight >= 0):
-            raise ValueError(f"force_weight must be a finite number >= 0, got {force_weight!r}")
-        self.control = control
-        self.stiffness = control == "stiffness"
-        self.uncertainties = Uncertainties.from_arg(uncertainties)
-        self.distance_threshold = float(distance_threshold)
-        self.force_weight = float(force_weight)
-        self.fragility_threshold = float(fragility_threshold)
+        self.distance_threshold = require_positive("distance_threshold", distance_threshold)
+        self.fragility_threshold = require_positive("fragility_threshold", fragility_threshold)
+        self.force_weight = require_non_negative("force_weight", force_weight)
         self.kick_axis = kick_axis
         self.goal_includes_force = bool(goal_includes_force)
-        self.render_mode = render_mode
 
         self.model = block_model.build_block_model()
         self._view = SceneView(self.model, render_size, CAMERA)

@@ -15,7 +15,6 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
@@ -24,6 +23,7 @@ from scape import _core
 from scape.tasks.chip import model as chip_model
 from scape.tasks.reward_info import reward_info_arrays
 from scape.tasks.scene_view import FreeCamera, SceneView
+from scape.tasks.task_env import TaskEnv, require_non_negative, require_positive
 from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/Chip-v0"
@@ -65,7 +65,7 @@ def chip_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray, force_est: 
     return r_task - force_weight * np.linalg.norm(force_est, axis=-1)
 
 
-class ChipEnv(gym.Env):
+class ChipEnv(TaskEnv):
     """Goal-conditioned fragile chip sliding with a compliant wrist.
 
     Args:
@@ -91,25 +91,12 @@ class ChipEnv(gym.Env):
                  fragility_threshold: float = 200.0, k_lim_min: float = K_LIM_MIN,
                  render_mode: str | None = None, render_size: tuple[int, int] = (480, 640)) -> None:
         super().__init__()
-        if control not in ("stiffness", "position"):
-            raise ValueError(f"control must be 'stiffness' or 'position', got {control!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        for name, value in (("distance_threshold", distance_threshold),
-                            ("fragility_threshold", fragility_threshold)):
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if not (math.isfinite(force_weight) and force_weight >= 0):
-            raise ValueError(f"force_weight must be a finite number >= 0, got {force_weight!r}")
+        self._init_task(control, uncertainties, render_mode)
         if not (math.isfinite(k_lim_min) and 0 < k_lim_min <= K_MAX):
             raise ValueError(f"k_lim_min must be in (0, {K_MAX:g}], got {k_lim_min!r}")
-        self.control = control
-        self.stiffness = control == "stiffness"
-        self.uncertainties = Uncertainties.from_arg(uncertainties)
-        self.distance_threshold = float(distance_threshold)
-        self.force_weight = float(force_weight)
-        self.fragility_threshold = float(fragility_threshold)
-        self.render_mode = render_mode
+        self.distance_threshold = require_positive("distance_threshold", distance_threshold)
+        self.fragility_threshold = require_positive("fragility_threshold", fragility_threshold)
+        self.force_weight = require_non_negative("force_weight", force_weight)
 
         self.model = chip_model.build_chip_model()
         self._view = SceneView(self.model, render_size, CAMERA)

@@ -16,7 +16,6 @@ from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
@@ -39,6 +38,7 @@ from scape.paths import sim_dir
 from scape.tasks.nufingers.robot import controller_config, load_nufingers
 from scape.tasks.reward_info import reward_info_arrays
 from scape.tasks.scene_view import SceneView
+from scape.tasks.task_env import TaskEnv, require_non_negative, require_positive
 from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/NuFingers-v0"
@@ -105,7 +105,7 @@ def nufingers_reward(
     return r_task + r_safety
 
 
-class NuFingersEnv(gym.Env):
+class NuFingersEnv(TaskEnv):
     """Goal-conditioned NuFingers object rotation, stiffness or position control.
 
     Args:
@@ -151,20 +151,13 @@ class NuFingersEnv(gym.Env):
         render_size: tuple[int, int] = (480, 640),
     ) -> None:
         super().__init__()
-        if control not in ("stiffness", "position"):
-            raise ValueError(f"control must be 'stiffness' or 'position', got {control!r}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.control = control
-        self.stiffness = control == "stiffness"
-        self.uncertainties = Uncertainties.from_arg(uncertainties)
+        self._init_task(control, uncertainties, render_mode)
         self.domain_randomisation = bool(domain_randomisation)
         self.randomisation_ranges = randomisation_ranges
-        self.success_threshold = float(success_threshold)
-        self.force_weight = float(force_weight)
-        self.motion_weight = float(motion_weight)
-        self.fragility_threshold = float(fragility_threshold)
-        self.render_mode = render_mode
+        self.success_threshold = require_positive("success_threshold", success_threshold)
+        self.fragility_threshold = require_positive("fragility_threshold", fragility_threshold)
+        self.force_weight = require_non_negative("force_weight", force_weight)
+        self.motion_weight = require_non_negative("motion_weight", motion_weight)
 
         self.model = mujoco.MjModel.from_xml_path(str(sim_dir() / "nufingers.xml"))
         self._view = SceneView(self.model, render_size, "top")
