@@ -5,14 +5,12 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import scape  # noqa: F401  (registers the environments)
 from scape.demos import augment_to_stiffness, load_demos
 from scape.tasks.block import model as block_model
 from scape.tasks.block.demos import record_demos
 from scape.tasks.block.env import ENV_ID, K_MAX, block_reward
-from scape.tasks.reward_info import MissingRewardInfo
 
 OFF = {"observation_noise": False, "velocity_perturbation": False, "control_failure": False}
 
@@ -37,12 +35,6 @@ def test_the_paper_modifications_are_applied_to_the_package_model():
     assert pairs == {frozenset(("object0", g)): 6 for g in block_model.FINGER_GEOMS}
 
 
-@pytest.mark.parametrize("control", ["stiffness", "position"])
-def test_check_env_passes(control):
-    env = make(control=control)
-    check_env(env.unwrapped, skip_render_check=True)
-
-
 @pytest.mark.parametrize("control,n_obs,n_act", [("stiffness", 15, 6), ("position", 13, 4)])
 def test_spaces_labels_and_episode_length(control, n_obs, n_act):
     env = make(control=control)
@@ -62,19 +54,6 @@ def test_goals_in_the_air_and_the_object_away_from_the_gripper():
         assert env.goal[2] > env.table_height
         offset = obs["observation"][3:5]
         assert np.linalg.norm(offset) >= 0.1 - 1e-9 and np.all(np.abs(offset) <= 0.15 + 1e-9)
-
-
-def test_same_seed_same_episode():
-    def run(seed):
-        env = make()
-        env.action_space.seed(1)
-        obs, _ = env.reset(seed=seed)
-        out = [obs["observation"]]
-        for _ in range(10):
-            out.append(env.step(env.action_space.sample())[0]["observation"])
-        return np.array(out)
-    np.testing.assert_array_equal(run(3), run(3))
-    assert not np.array_equal(run(3), run(4))
 
 
 def test_stiffness_is_limited_by_the_cxx_rules():
@@ -143,30 +122,14 @@ def test_velocity_kick_only_near_the_gripper():
     assert np.abs(env.data.qvel[env._object_dof:env._object_dof + 3] - before).max() < 0.05
 
 
-def test_compute_reward_is_vectorised_and_matches_step():
-    env = make(uncertainties=False)
-    obs, _ = env.reset(seed=1)
-    ags, gs, forces, rewards = [], [], [], []
-    for _ in range(8):
-        obs, reward, _, _, info = env.step(env.action_space.sample())
-        ags.append(obs["achieved_goal"]); gs.append(obs["desired_goal"])
-        forces.append(info["force_est"]); rewards.append(reward)
-    batch = env.unwrapped.compute_reward(np.array(ags), np.array(gs), {"force_est": np.array(forces)})
-    np.testing.assert_allclose(batch, rewards, rtol=1e-12)
-    np.testing.assert_allclose(
-        batch, block_reward(np.array(ags), np.array(gs), np.array(forces), 0.05, 2e-3))
-    listed = env.unwrapped.compute_reward(np.array(ags), np.array(gs),
-                                          np.array([{"force_est": f} for f in forces]))
-    np.testing.assert_allclose(listed, rewards, rtol=1e-12)
-
-
-def test_empty_info_is_refused_with_the_setting_to_change():
-    """Stable-Baselines3's HerReplayBuffer passes empty info dicts by default."""
-    env = make()
-    obs, _ = env.reset(seed=0)
-    with pytest.raises(MissingRewardInfo, match="copy_info_dict=True"):
-        env.unwrapped.compute_reward(obs["achieved_goal"][None], obs["desired_goal"][None],
-                                     np.array([{}]))
+def test_the_reward_is_the_papers_with_its_numbers():
+    """d = 5 cm, alpha = 2e-3 per N (paper A.2); tests/test_task_env_contract.py checks that
+    compute_reward is what step returns."""
+    rng = np.random.default_rng(0)
+    achieved, desired = rng.uniform(-0.1, 0.1, (2, 64, 3))
+    forces = rng.uniform(-60.0, 0.0, (64, 2))
+    np.testing.assert_allclose(make().unwrapped.compute_reward(achieved, desired, {"force_est": forces}),
+                               block_reward(achieved, desired, forces, 0.05, 2e-3), rtol=1e-12)
 
 
 def test_goal_with_force_option_follows_the_authors_layout():
@@ -177,17 +140,9 @@ def test_goal_with_force_option_follows_the_authors_layout():
     assert reward == env.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})
 
 
-def test_bad_arguments_and_actions_raise_one_line_errors():
+def test_an_unknown_kick_axis_is_refused():
     with pytest.raises(ValueError, match="kick_axis"):
         make(kick_axis="z")
-    with pytest.raises(ValueError, match="fragility_threshold"):
-        make(fragility_threshold=-1)
-    env = make()
-    env.reset(seed=0)
-    with pytest.raises(ValueError, match="finite"):
-        env.step(np.array([0, 0, 0, np.nan, 0, 0]))
-    with pytest.raises(ValueError, match="shape"):
-        env.step(np.zeros(4))
 
 
 @pytest.fixture(scope="module")

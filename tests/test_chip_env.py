@@ -5,14 +5,12 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import scape  # noqa: F401  (registers the environments)
 from scape.demos import augment_to_stiffness, load_demos
 from scape.tasks.chip import model as chip_model
 from scape.tasks.chip.demos import ChipDemoScript, record_demos
 from scape.tasks.chip.env import AUTHORS_K_LIM_MIN, ENV_ID, K_MAX, chip_reward
-from scape.tasks.reward_info import MissingRewardInfo
 
 OFF = {"observation_noise": False, "velocity_perturbation": False, "control_failure": False}
 
@@ -91,12 +89,6 @@ def test_the_scripted_push_slides_the_chip_up_the_incline_and_breaks_it():
     assert not safe
 
 
-@pytest.mark.parametrize("control", ["stiffness", "position"])
-def test_check_env_passes(control):
-    env = make(control=control)
-    check_env(env.unwrapped, skip_render_check=True)
-
-
 @pytest.mark.parametrize("control,n_obs,n_act", [("stiffness", 16, 5), ("position", 14, 3)])
 def test_spaces_labels_and_episode_length(control, n_obs, n_act):
     env = make(control=control)
@@ -107,10 +99,8 @@ def test_spaces_labels_and_episode_length(control, n_obs, n_act):
     assert obs["achieved_goal"].shape == obs["desired_goal"].shape == (6,)
     np.testing.assert_array_equal(obs["desired_goal"][3:], 0.0)
     for t in range(50):
-        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
         assert not terminated and truncated == (t == 49)
-    for key in ("is_success", "is_safe", "k", "k_lim", "k_max", "force_est", "force_true"):
-        assert key in info
 
 
 def test_goal_is_position_and_five_times_the_fingertip_velocity():
@@ -135,19 +125,6 @@ def test_goals_on_the_incline_and_chip_placement():
         assert 1.015 - 0.24 <= env.goal[0] <= 1.015 + 0.21
     np.testing.assert_allclose(heights, heights[0], atol=1e-9)   # the chip's resting height
     assert np.all(np.abs(xs) <= 0.25) and np.ptp(xs) > 0.2
-
-
-def test_same_seed_same_episode():
-    def run(seed):
-        env = make()
-        env.action_space.seed(1)
-        obs, _ = env.reset(seed=seed)
-        out = [obs["observation"]]
-        for _ in range(10):
-            out.append(env.step(env.action_space.sample())[0]["observation"])
-        return np.array(out)
-    np.testing.assert_array_equal(run(3), run(3))
-    assert not np.array_equal(run(3), run(4))
 
 
 def test_wrist_stiffness_goes_through_the_cxx_law():
@@ -235,21 +212,14 @@ def test_velocity_kick_is_on_by_default_and_only_near_the_fingertip():
     assert abs(kicked[0][0]) < 0.05 * np.linalg.norm(kicked[0]) + 1e-3
 
 
-def test_compute_reward_is_vectorised_and_matches_step():
-    env = make(uncertainties=False)
-    obs, _ = env.reset(seed=1)
-    ags, gs, forces, rewards = [], [], [], []
-    for _ in range(8):
-        obs, reward, _, _, info = env.step(env.action_space.sample())
-        ags.append(obs["achieved_goal"]); gs.append(obs["desired_goal"])
-        forces.append(info["force_est"]); rewards.append(reward)
-    batch = env.unwrapped.compute_reward(np.array(ags), np.array(gs), {"force_est": np.array(forces)})
-    np.testing.assert_allclose(batch, rewards, rtol=1e-12)
-    np.testing.assert_allclose(
-        batch, chip_reward(np.array(ags), np.array(gs), np.array(forces), 0.05, 2e-2))
-    listed = env.unwrapped.compute_reward(np.array(ags), np.array(gs),
-                                          np.array([{"force_est": f} for f in forces]))
-    np.testing.assert_allclose(listed, rewards, rtol=1e-12)
+def test_the_reward_is_the_papers_with_its_numbers():
+    """d = 5 cm, alpha = 2e-2 per N m (paper A.2); tests/test_task_env_contract.py checks that
+    compute_reward is what step returns."""
+    rng = np.random.default_rng(0)
+    achieved, desired = rng.uniform(-0.1, 0.1, (2, 64, 6))
+    torques = rng.uniform(-5.0, 5.0, (64, 1))
+    np.testing.assert_allclose(make().unwrapped.compute_reward(achieved, desired, {"force_est": torques}),
+                               chip_reward(achieved, desired, torques, 0.05, 2e-2), rtol=1e-12)
 
 
 def test_reward_counts_velocity_but_success_only_position():
@@ -259,27 +229,9 @@ def test_reward_counts_velocity_but_success_only_position():
     assert chip_reward(ag * 0, g, np.array([[10.0]]), 0.05, 2e-2)[0] == pytest.approx(-0.2)
 
 
-def test_empty_info_is_refused_with_the_setting_to_change():
-    env = make()
-    obs, _ = env.reset(seed=0)
-    with pytest.raises(MissingRewardInfo, match="copy_info_dict=True"):
-        env.unwrapped.compute_reward(obs["achieved_goal"][None], obs["desired_goal"][None],
-                                     np.array([{}]))
-
-
-def test_bad_arguments_and_actions_raise_one_line_errors():
+def test_a_k_lim_bound_out_of_range_is_refused():
     with pytest.raises(ValueError, match="k_lim_min"):
         make(k_lim_min=0)
-    with pytest.raises(ValueError, match="fragility_threshold"):
-        make(fragility_threshold=-1)
-    with pytest.raises(ValueError, match="control"):
-        make(control="torque")
-    env = make()
-    env.reset(seed=0)
-    with pytest.raises(ValueError, match="finite"):
-        env.step(np.array([0, 0, np.nan, 0, 0]))
-    with pytest.raises(ValueError, match="shape"):
-        env.step(np.zeros(3))
 
 
 @pytest.fixture(scope="module")

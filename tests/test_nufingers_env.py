@@ -6,10 +6,9 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env
 
 import scape  # noqa: F401
-from scape.tasks.nufingers.env import CONTROL_FAILURE_PROBABILITY, NuFingersEnv
+from scape.tasks.nufingers.env import CONTROL_FAILURE_PROBABILITY, NuFingersEnv, nufingers_reward
 from scape.tasks.nufingers.randomisation import DEFAULT_RANGES
 
 OFF = {"observation_noise": False, "velocity_perturbation": False, "control_failure": False}
@@ -38,13 +37,6 @@ def squeeze_and_turn(n, dim):
     return a
 
 
-@pytest.mark.parametrize("control", ["stiffness", "position"])
-def test_check_env_passes(control):
-    env = NuFingersEnv(control=control)
-    check_env(env, skip_render_check=True)
-    env.close()
-
-
 @pytest.mark.parametrize("control, n_obs, n_act", [("stiffness", 15, 4), ("position", 13, 2)])
 def test_spaces_and_episode_length(control, n_obs, n_act):
     env = make(control=control)
@@ -63,8 +55,6 @@ def test_spaces_and_episode_length(control, n_obs, n_act):
         steps += 1
     assert steps == 75
     assert env.unwrapped.data.time == pytest.approx(75 * 0.2)
-    for key in ("is_success", "is_safe", "force_est", "force_true", "joint_motion", "k", "k_lim", "k_max"):
-        assert key in info
     assert info["force_est"].shape == (2,) and info["joint_motion"].shape == (4,)
     if control == "position":
         assert info["k"] == info["k_lim"] == info["k_max"] == 1.0
@@ -80,16 +70,6 @@ def test_first_observation_starts_at_rest():
     np.testing.assert_array_equal(o[13:15], 1.0)
     assert abs(env.unwrapped.goal) == pytest.approx(7 * math.pi / 32, abs=math.pi / 32 + 1e-12)
     assert info["force_true"] == 0.0
-
-
-def test_same_seed_same_episode_different_seed_different_episode():
-    actions = np.random.default_rng(0).uniform(-1, 1, size=(30, 4))
-    a, info_a = rollout(make(), 7, actions)
-    b, info_b = rollout(make(), 7, actions)
-    c, _ = rollout(make(), 8, actions)
-    np.testing.assert_array_equal(a, b)
-    assert [i["control_failure"] for i in info_a] == [i["control_failure"] for i in info_b]
-    assert not np.array_equal(a, c)
 
 
 def test_no_state_leaks_across_episodes():
@@ -128,8 +108,6 @@ def test_bad_actions_raise_value_error(action, message):
 
 
 def test_other_errors():
-    with pytest.raises(ValueError, match="control"):
-        NuFingersEnv(control="torque")
     with pytest.raises(ValueError, match="unknown uncertainties"):
         NuFingersEnv(uncertainties={"earthquake": True})
     with pytest.raises(ValueError, match="whole number"):
@@ -235,30 +213,21 @@ def test_goals_cover_both_signs():
     assert np.all((np.abs(goals) >= 6 * math.pi / 32) & (np.abs(goals) <= 8 * math.pi / 32))
 
 
-def test_compute_reward_is_vectorised_and_matches_step():
-    env = make()
-    u = env.unwrapped
-    obs, _ = env.reset(seed=0)
-    ags, dgs, infos, rewards = [], [], [], []
-    for a in squeeze_and_turn(20, 4):
-        obs, r, _, _, info = env.step(a)
-        ags.append(obs["achieved_goal"])
-        dgs.append(obs["desired_goal"])
-        infos.append(info)
-        rewards.append(r)
-        assert u.compute_reward(obs["achieved_goal"], obs["desired_goal"], info) == pytest.approx(r)
-        assert (r > -1.0) == info["is_success"] or info["force_est"].any() or info["joint_motion"].any()
-    ag, dg = np.array(ags), np.array(dgs)
-    batch = {"force_est": np.array([i["force_est"] for i in infos]),
-             "joint_motion": np.array([i["joint_motion"] for i in infos])}
-    np.testing.assert_allclose(u.compute_reward(ag, dg, batch), rewards, rtol=1e-12)
-    np.testing.assert_allclose(u.compute_reward(ag, dg, np.array(infos, dtype=object)), rewards, rtol=1e-12)
-    # (batch, time) leading dimensions, and HER relabelling: the goal at the achieved angle
-    tiled = {k: np.stack([v, v]) for k, v in batch.items()}
-    out = u.compute_reward(np.stack([ag, ag]), np.stack([ag, ag]), tiled)
-    assert out.shape == (2, 20)
-    safety = -0.4 * np.linalg.norm(batch["force_est"], axis=-1) - np.linalg.norm(batch["joint_motion"], axis=-1)
-    np.testing.assert_allclose(out[0], safety, rtol=1e-12)
+def test_the_reward_is_the_papers_with_its_numbers():
+    """d = pi/16, alpha = 0.4 per N, 1 per rad of joint motion (paper A.2), also on goals HER
+    relabels; tests/test_task_env_contract.py checks that compute_reward is what step returns."""
+    rng = np.random.default_rng(0)
+    achieved, desired = rng.uniform(-1.0, 1.0, (2, 3, 64, 1))
+    info = {"force_est": rng.uniform(-3.0, 3.0, (3, 64, 2)),
+            "joint_motion": rng.uniform(-0.2, 0.2, (3, 64, 4))}
+    u = make().unwrapped
+    np.testing.assert_allclose(u.compute_reward(achieved, desired, info),
+                               nufingers_reward(achieved, desired, info["force_est"],
+                                                info["joint_motion"], math.pi / 16, 0.4, 1.0),
+                               rtol=1e-12)
+    safety = (-0.4 * np.linalg.norm(info["force_est"], axis=-1)
+              - np.linalg.norm(info["joint_motion"], axis=-1))
+    np.testing.assert_allclose(u.compute_reward(achieved, achieved, info), safety, rtol=1e-12)
 
 
 def test_authors_timing_option_runs():
