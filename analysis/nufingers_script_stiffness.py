@@ -18,24 +18,19 @@ import argparse
 
 import numpy as np
 
-from scape import _core
+from scape.demos import HeldStiffness
 from scape.tasks import get_task
 from scape.tasks.nufingers.demos import NuFingersDemoScript
-
-STIFFNESS_RATE = _core.StiffnessCommand(k_max=1.0).rate   # change of k per unit a_k, in k_max
 
 
 def run_episode(env, seed: int, stiffness: float | None) -> tuple[bool, bool, float]:
     """(task success, safe, peak filtered grasp force N) of one scripted episode."""
-    act = NuFingersDemoScript().start()
+    script = NuFingersDemoScript()
+    act = (script if stiffness is None else HeldStiffness(script, stiffness)).start()
     obs, info = env.reset(seed=seed)
     peak, terminated, truncated = 0.0, False, False
     while not (terminated or truncated):
-        action = act(obs, info)
-        if stiffness is not None:
-            a_k = np.clip((stiffness - info["k"] / info["k_max"]) / STIFFNESS_RATE, -1.0, 1.0)
-            action = np.append(action, [a_k, 0.0])
-        obs, _, terminated, truncated, info = env.step(action)
+        obs, _, terminated, truncated, info = env.step(act(obs, info))
         peak = max(peak, info["force_true_peak"])
     return bool(info["is_success"]), bool(info["is_safe"]), peak
 

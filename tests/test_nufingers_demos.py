@@ -87,3 +87,33 @@ def test_cli_writes_demos(tmp_path, capsys):
     loaded = load_demos(out)
     assert len(loaded) == 2 and loaded.metadata["control"] == "stiffness"
     assert "wrote 2" in capsys.readouterr().out
+
+
+def test_demos_at_a_held_stiffness_hold_k_and_replay(tmp_path):
+    """scape-demos --stiffness K: the script in stiffness control, k driven to K k_max and held."""
+    out = tmp_path / "held.npz"
+    assert demos_main(["--env", "nufingers-stiff", "--n", "2", "--stiffness", "0.004",
+                       "--out", str(out)]) == 0
+    held = load_demos(out)
+    assert held.metadata["control"] == "stiffness" and held.metadata["held_stiffness"] == 0.004
+    assert held.metadata["env_kwargs"]["transmission"] == "stiff_servo"
+    assert held.obs.shape[-1] == 15 and held.actions.shape[-1] == 4
+    k = held.obs[:, 10:, 13]   # k / k_max once the first steps have driven it down
+    np.testing.assert_allclose(k, 0.004, atol=1e-9)
+    np.testing.assert_array_equal(held.obs[:, :, 14], 1.0)   # k_lim stays at k_max
+    assert held.info["is_safe"][:, 10:].all() and held.info["is_success"][:, -1].all()
+    for i in range(len(held)):
+        np.testing.assert_array_equal(
+            _replay(held, i, uncertainties=False, transmission="stiff_servo"), held.obs[i])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--stiffness", "0"], "--stiffness must be in (0, 1]"),
+    (["--stiffness", "1.5"], "--stiffness must be in (0, 1]"),
+    (["--stiffness", "0.1", "--augment"], "not allowed with argument"),
+])
+def test_cli_refuses_a_held_stiffness_out_of_range_or_with_augment(argv, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        demos_main(["--env", "nufingers", "--out", str(tmp_path / "d.npz"), *argv])
+    assert exit_info.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "d.npz").exists()

@@ -2,6 +2,10 @@
 
     scape-demos --env nufingers --n 25 --out demos/nufingers_position.npz [--augment]
     scape-demos --env block --n 25 --out demos/block_position.npz
+    scape-demos --env nufingers-stiff --stiffness 0.004 --out demos/nufingers-stiff_k0.004.npz
+
+``--stiffness K`` is a diagnostic beside the paper's augmentation: the same script, recorded in
+stiffness control with k held at K k_max (docs/nufingers_env.md, Demonstrations).
 """
 from __future__ import annotations
 
@@ -33,15 +37,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="seed of the first attempt (default 0)")
     parser.add_argument("--uncertainties", action="store_true",
                         help="record with observation noise, kicks and control failures (default off)")
-    parser.add_argument("--augment", action="store_true",
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--augment", action="store_true",
                         help="write the stiffness-control augmentation (k = k_lim = k_max) instead")
+    source.add_argument("--stiffness", type=float, metavar="K",
+                        help="record the script in stiffness control with k held at K k_max, "
+                             "0 < K <= 1 (a diagnostic, not the paper's augmentation)")
     args = parser.parse_args(argv)
+    if args.stiffness is not None and not 0.0 < args.stiffness <= 1.0:
+        parser.error(f"--stiffness must be in (0, 1] (a fraction of k_max), got {args.stiffness:g}")
 
     from scape.demos import augment_to_stiffness, save_demos
 
     task = get_task(args.env)
     try:
-        demos = task.record_demos(args.n, args.seed, args.uncertainties)
+        demos = task.record_demos(args.n, args.seed, args.uncertainties,
+                                  held_stiffness=args.stiffness)
     except (RuntimeError, ValueError) as error:
         print(f"scape-demos: error: {error}", file=sys.stderr)
         return 2

@@ -3,17 +3,20 @@
 A task supplies a *script*: an object whose ``start()`` returns a fresh policy
 ``act(obs, info) -> action`` for one episode (it may keep state, e.g. a stage machine), and whose
 constants are a dataclass (stored in the file's metadata). This module runs it on the task's env in
-position control and keeps the successful episodes.
+position control and keeps the successful episodes. As a diagnostic beside the paper's
+augmentation (which gives the demonstrations k = k_max), :class:`HeldStiffness` plays the same
+script in stiffness control with k held at a chosen fraction of k_max.
 """
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, is_dataclass
+from dataclasses import asdict, dataclass, is_dataclass
 from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
 
+from scape import _core
 from scape.demos.schema import REQUIRED_INFO_KEYS, DemoSet
 
 Policy = Callable[[dict[str, np.ndarray], dict[str, Any]], np.ndarray]
@@ -21,6 +24,31 @@ Policy = Callable[[dict[str, np.ndarray], dict[str, Any]], np.ndarray]
 
 class DemoScript(Protocol):
     def start(self) -> Policy: ...
+
+
+# Change of k/k_max per policy step and unit of a_k: the rule of every task's stiffness command.
+STIFFNESS_RATE = _core.StiffnessCommand(k_max=1.0).rate
+
+
+@dataclass(frozen=True)
+class HeldStiffness:
+    """A position-control script played in stiffness control: the script's action, then
+    a_k driving k to ``stiffness`` k_max within the first steps and holding it there, and
+    a_klim = 0 (k_lim stays at k_max)."""
+    script: DemoScript
+    stiffness: float   # fraction of k_max, in (0, 1]
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.stiffness <= 1.0:
+            raise ValueError(f"the held stiffness must be in (0, 1] k_max, got {self.stiffness!r}")
+
+    def start(self) -> Policy:
+        act = self.script.start()
+
+        def held(obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
+            a_k = np.clip((self.stiffness - info["k"] / info["k_max"]) / STIFFNESS_RATE, -1.0, 1.0)
+            return np.append(act(obs, info), [a_k, 0.0])
+        return held
 
 
 def recorded_info_keys(env: gym.Env) -> tuple[str, ...]:
@@ -63,8 +91,11 @@ def record_episode(env: gym.Env, seed: int, script: DemoScript, horizon: int
 
 def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int = 25, seed: int = 0,
                  uncertainties: bool | dict[str, bool] = False, max_attempts: int | None = None,
-                 keep_failures: bool = False, **env_kwargs: Any) -> DemoSet:
-    """Records ``n`` scripted position-control episodes of the env ``gym_id``.
+                 keep_failures: bool = False, held_stiffness: float | None = None,
+                 **env_kwargs: Any) -> DemoSet:
+    """Records ``n`` scripted position-control episodes of the env ``gym_id`` (with
+    ``held_stiffness`` K: stiffness-control episodes of the script at k = K k_max, see
+    :class:`HeldStiffness`).
 
     Attempt j resets with seed ``seed + j``. Only successful episodes are kept unless
     ``keep_failures``. Uncertainties are off by default, as in the authors' demos. Raises
@@ -73,7 +104,11 @@ def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"the number of demonstrations must be an integer >= 1, got {n!r}")
     max_attempts = max_attempts or 4 * n
-    kwargs = dict(env_kwargs, control="position", uncertainties=uncertainties)
+    constants = asdict(script) if is_dataclass(script) else {}
+    control = "position"
+    if held_stiffness is not None:
+        script, control = HeldStiffness(script, float(held_stiffness)), "stiffness"
+    kwargs = dict(env_kwargs, control=control, uncertainties=uncertainties)
     env = gym.make(gym_id, **kwargs)
     horizon = int(env.spec.max_episode_steps)
     episodes, seeds = [], []
@@ -95,12 +130,13 @@ def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int
     metadata = {
         "env_id": gym_id,
         "env_version": env_version,
-        "control": "position",
+        "control": control,
+        **({} if held_stiffness is None else {"held_stiffness": float(held_stiffness)}),
         "seed": seed,
         "uncertainties": unc,
         "env_kwargs": {k: asdict(v) if is_dataclass(v) else v
                        for k, v in kwargs.items() if k not in ("control", "uncertainties")},
-        "script": asdict(script) if is_dataclass(script) else {},
+        "script": constants,
         "attempts": attempts,
         "successes_kept_only": not keep_failures,
         "horizon": horizon,

@@ -30,8 +30,10 @@ class Task:
     make(control, force_penalty=True, **env_kwargs) returns the TimeLimit-wrapped goal-conditioned
     env (control "stiffness" or "position"; force_penalty False drops the safety term of the
     reward, for the hybrid baseline's first stage; env_kwargs go to the env, e.g.
-    ``render_mode="rgb_array"`` for ``scape-eval --video``). record_demos(n, seed, uncertainties) returns a
-    ``scape.demos.DemoSet`` of n successful scripted position-control episodes.
+    ``render_mode="rgb_array"`` for ``scape-eval --video``). record_demos(n, seed, uncertainties,
+    held_stiffness=None) returns a ``scape.demos.DemoSet`` of n successful scripted
+    position-control episodes (with held_stiffness K: the script in stiffness control at
+    k = K k_max, ``scape.demos.HeldStiffness``).
     """
 
     name: str                      # the CLI name: --env NAME
