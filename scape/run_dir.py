@@ -70,11 +70,31 @@ def find_runs(paths: list[Path]) -> list[Path]:
 
 
 def method_label(train: dict) -> str:
-    """The run's method as tables and plots name it: the preset, with the actor-critic where it
-    is not the paper's DDPG (``scape (td3)``)."""
+    """The run's method as tables and plots name it: the preset, with what differs from the
+    paper's: the actor-critic where it is not DDPG, demonstrations recorded at a held stiffness
+    (``scape (td3)``, ``scape (demos at k = 0.004 k_max)``)."""
     method = str(train.get("method", "?"))
-    algorithm = train.get("algorithm", "ddpg")
-    return method if algorithm == "ddpg" else f"{method} ({algorithm})"
+    notes = []
+    if train.get("algorithm", "ddpg") != "ddpg":
+        notes.append(str(train["algorithm"]))
+    held = _held_stiffness_of_demos(train.get("demos"))
+    if held is not None:
+        notes.append(f"demos at k = {held:g} k_max")
+    return f"{method} ({', '.join(notes)})" if notes else method
+
+
+def _held_stiffness_of_demos(path: str | None) -> float | None:
+    """``held_stiffness`` of the run's demonstration file (``scape-demos --stiffness``); None
+    for the paper's position-control demonstrations and for a file no longer there."""
+    from scape.demos.schema import read_demo_metadata
+
+    if not path or not Path(path).is_file():
+        return None
+    try:
+        held = read_demo_metadata(path).get("held_stiffness")
+    except ValueError:
+        return None
+    return None if held is None else float(held)
 
 
 def read_config(run: Path) -> dict:

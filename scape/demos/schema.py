@@ -117,6 +117,17 @@ def save_demos(path: str | Path, demos: DemoSet) -> Path:
     return path
 
 
+def read_demo_metadata(path: str | Path) -> dict[str, Any]:
+    """The metadata of a demonstration file, without reading its arrays; ValueError (one line)
+    for a file that is not one."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return json.loads(str(data["metadata"]))
+    except (OSError, ValueError, EOFError, KeyError, AttributeError, TypeError) as error:
+        raise ValueError(f"{path} is not a SCAPE demonstration file (an .npz written by "
+                         f"scape-demos): {type(error).__name__}") from None
+
+
 def load_demos(path: str | Path) -> DemoSet:
     """Read a file written by :func:`save_demos`; ValueError (one line) for anything else."""
     path = Path(path)
