@@ -115,6 +115,13 @@ def one_line_error(capsys) -> str:
     return lines[0]
 
 
+@pytest.mark.parametrize("threshold", ["0", "-0.2", "nan"])
+def test_a_success_threshold_out_of_range_is_refused_in_one_line(threshold, capsys):
+    rc = main(["--sim", "--policy", "scripted:rotate", "--success-threshold", threshold])
+    assert rc == 2
+    assert one_line_error(capsys).startswith("scape-deploy: --success-threshold must be a finite number > 0")
+
+
 @pytest.mark.parametrize("content", [b"not a policy\n", b""])
 def test_a_file_that_is_not_a_policy_is_refused_in_one_line(tmp_path, capsys, content):
     path = tmp_path / "policy.txt"

@@ -339,11 +339,17 @@ def main(argv: list[str] | None = None) -> int:
     from scape.can.bus_log import BusLogger
     from scape.can.motor_config import MotorConfigError, backend_config, load_motor_config
     from scape.tasks.nufingers.robot import nufingers_controller_config
+    from scape.tasks.task_env import require_positive
 
     try:
         args.goal = check_goal(args.goal)
     except ValueError as error:
         print(f"scape-deploy: --goal: {error}", file=sys.stderr)
+        return 2
+    try:
+        require_positive("--success-threshold", args.success_threshold)
+    except ValueError as error:
+        print(f"scape-deploy: {error}", file=sys.stderr)
         return 2
     try:
         config = load_motor_config(args.motors)
