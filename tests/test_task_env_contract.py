@@ -10,7 +10,19 @@ import scape  # noqa: F401
 from scape.tasks import get_task, task_names
 from scape.tasks.reward_info import MissingRewardInfo
 
-TASKS = task_names()
+
+def shipped_tasks() -> list[str]:
+    """The tasks of ``scape/tasks/``: Gymnasium ids with an entry point there (other test modules
+    register a toy task of their own)."""
+    import gymnasium
+
+    def entry_point(name: str) -> str:
+        spec = gymnasium.registry.get(get_task(name).gym_id)
+        return str(spec.entry_point) if spec is not None else ""
+    return [name for name in task_names() if entry_point(name).startswith("scape.tasks.")]
+
+
+TASKS = shipped_tasks()
 CONTROLS = ["stiffness", "position"]
 INFO_KEYS = ("is_success", "is_safe", "k", "k_lim", "k_max", "force_est", "force_true",
              "force_true_peak", "control_failure")
