@@ -273,14 +273,6 @@ class BlockEnv(TaskEnv):
         return block_reward(achieved_goal, desired_goal, force_est, self.distance_threshold,
                             self.force_weight)
 
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        return self._view.render(self.data)
-
-    def close(self) -> None:
-        self._view.close()
-
     # ---------------------------------------------------------------------------- internals
     def _move_arm(self, delta: np.ndarray) -> None:
         """The mocap target re-centred on the gripper, moved by 0.05 m per unit action, pointing

@@ -240,14 +240,6 @@ class ChipEnv(TaskEnv):
                              self.force_weight)
         return float(reward) if np.ndim(reward) == 0 else reward
 
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        return self._view.render(self.data)
-
-    def close(self) -> None:
-        self._view.close()
-
     # ---------------------------------------------------------------------------- internals
     def _step_reward(self, obs: dict[str, np.ndarray], force: np.ndarray) -> float:
         """``chip_reward`` of one step, in scalar arithmetic (cheaper than numpy at this size)."""

@@ -354,14 +354,6 @@ class NuFingersEnv(TaskEnv):
         )
         return float(reward) if np.ndim(reward) == 0 else reward
 
-    def render(self) -> np.ndarray | None:
-        if self.render_mode != "rgb_array":
-            return None
-        return self._view.render(self.data)
-
-    def close(self) -> None:
-        self._view.close()
-
     # ---------------------------------------------------------------------------- internals
     @property
     def object_angle(self) -> float:
