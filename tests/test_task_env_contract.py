@@ -1,4 +1,4 @@
-"""The contract every registered task env keeps (docs/tasks.md), checked on each of them: a task
+"""The contract every task env of ``scape/tasks/`` keeps (docs/tasks.md), checked on each of them: a task
 added to ``scape/tasks/`` is covered here without a line of test code."""
 from __future__ import annotations
 
