@@ -1,5 +1,5 @@
-"""The contract every task env of ``scape/tasks/`` keeps (docs/tasks.md), checked on each of them: a task
-added to ``scape/tasks/`` is covered here without a line of test code."""
+"""The contract every task env of ``scape/tasks/`` keeps (docs/tasks.md), checked on each of
+them: a task added there is covered here without a line of test code."""
 from __future__ import annotations
 
 import numpy as np
