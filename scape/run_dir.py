@@ -71,15 +71,22 @@ def find_runs(paths: list[Path]) -> list[Path]:
 
 def method_label(train: dict) -> str:
     """The run's method as tables and plots name it: the preset, with what differs from the
-    paper's: the actor-critic where it is not DDPG, demonstrations recorded at a held stiffness
-    (``scape (td3)``, ``scape (demos at k = 0.004 k_max)``)."""
+    paper's: the actor-critic where it is not DDPG, demonstrations recorded at a held stiffness,
+    the method options of scape-train (``scape (td3)``, ``scape (demos at k = 0.004 k_max)``,
+    ``scape (no stiffness cloning)``). The env options have a column of their own."""
     method = str(train.get("method", "?"))
     notes = []
     if train.get("algorithm", "ddpg") != "ddpg":
         notes.append(str(train["algorithm"]))
-    held = _held_stiffness_of_demos(train.get("demos"))
-    if held is not None:
+    held = float(train.get("demo_stiffness") or 0.0) or _held_stiffness_of_demos(train.get("demos"))
+    if held:
         notes.append(f"demos at k = {held:g} k_max")
+    if train.get("clone_stiffness", True) is False:
+        notes.append("no stiffness cloning")
+    if train.get("regulator") == "never":
+        notes.append("regulator never switches")
+    if train.get("self_imitation", "replay") != "replay":
+        notes.append(f"self-imitation from {train['self_imitation']} episodes")
     return f"{method} ({', '.join(notes)})" if notes else method
 
 

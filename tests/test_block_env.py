@@ -140,6 +140,25 @@ def test_goal_with_force_option_follows_the_authors_layout():
     assert reward == env.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})
 
 
+@pytest.mark.parametrize("estimate,low,high", [("deflection", -40.0, 0.0), ("commanded", -255.0, -240.0)])
+def test_a_full_close_on_nothing_reads_as_the_force_estimate_says(estimate, low, high):
+    """Fingers closed on nothing rest on their joint limit. The default estimate reads the spring's
+    deflection, which the joint-limit rule keeps small; the authors' reading (``commanded``)
+    is the push the law commands, -k per finger at k = k_max, the block touched or not."""
+    env = make(force_estimate=estimate, uncertainties=False)
+    env.reset(seed=0)
+    for _ in range(15):
+        _, _, _, _, info = env.step(np.array([0, 0, 0.5, -1, 0, 0], np.float32))   # lift, close
+    assert info["object_grip_distance"] > 0.05                 # nothing between the fingers
+    assert np.all((low < info["force_est"]) & (info["force_est"] < high))
+    assert env.unwrapped.controller.config.force_estimate == estimate
+
+
+def test_an_unknown_force_estimate_is_refused():
+    with pytest.raises(ValueError, match="force_estimate must be one of deflection, commanded"):
+        make(force_estimate="measured")
+
+
 def test_an_unknown_kick_axis_is_refused():
     with pytest.raises(ValueError, match="kick_axis"):
         make(kick_axis="z")

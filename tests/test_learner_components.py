@@ -86,11 +86,11 @@ def test_buffer_ring_and_state_dict_roundtrip():
 
 
 def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False,
-           algorithm="ddpg"):
+           algorithm="ddpg", cloned_dims=0):
     torch.manual_seed(seed)
     a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
                            q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype,
-                           compile=compile, algorithm=algorithm))
+                           compile=compile, algorithm=algorithm, cloned_dims=cloned_dims))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -105,7 +105,8 @@ def _batch(n=64, seed=0):
 
 
 def _reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc):
-    """The losses of the paper written out plainly, applied with fresh Adam states."""
+    """The losses of the paper written out plainly, applied with fresh Adam states (cloning only
+    the first ``cloned_dims`` action entries when that is set)."""
     c = agent.cfg
     actor, critic = copy.deepcopy(agent.actor), copy.deepcopy(agent.critic)
     x = agent.inputs(o, g)
@@ -121,8 +122,9 @@ def _reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc):
     if n_bc:
         d = slice(len(o) - n_bc, None)
         mask = (q[d] > q_pi[d]).float() if c.q_filter else torch.ones(n_bc)
+        cloned = slice(0, c.cloned_dims or None)
         actor_loss = actor_loss + c.bc_weight * torch.sum(mask.detach() *
-                                                          ((pi[d] - u[d]) ** 2).sum(-1))
+                                                          ((pi[d, cloned] - u[d, cloned]) ** 2).sum(-1))
     c_opt = torch.optim.Adam(critic.parameters(), lr=c.lr_critic)
     a_opt = torch.optim.Adam(actor.parameters(), lr=c.lr_actor)
     c_grads = torch.autograd.grad(critic_loss, list(critic.parameters()))
@@ -136,10 +138,10 @@ def _reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc):
     return actor, critic
 
 
-@pytest.mark.parametrize("q_filter,n_bc,q_weight", [(True, 32, 0.001), (False, 32, 0.001),
-                                                    (True, 0, 1.0)])
-def test_update_matches_the_written_out_losses(q_filter, n_bc, q_weight):
-    agent = _agent(q_filter=q_filter, q_weight=q_weight)
+@pytest.mark.parametrize("q_filter,n_bc,q_weight,cloned_dims", [
+    (True, 32, 0.001, 0), (False, 32, 0.001, 0), (True, 0, 1.0, 0), (True, 32, 0.001, 1)])
+def test_update_matches_the_written_out_losses(q_filter, n_bc, q_weight, cloned_dims):
+    agent = _agent(q_filter=q_filter, q_weight=q_weight, cloned_dims=cloned_dims)
     batch = _batch()
     ref_actor, ref_critic = _reference_step(agent, *batch, n_bc)
     agent.update(*batch, n_bc=n_bc)
@@ -165,8 +167,9 @@ def _assert_same_training(a: DDPGBC, b: DDPGBC, rtol: float, atol: float) -> Non
         assert sb[key] == pytest.approx(sa[key], rel=rtol, abs=atol)
 
 
-def test_explicit_backward_equals_autograd():
-    a, b = _agent(), _agent()
+@pytest.mark.parametrize("cloned_dims", [0, 1])
+def test_explicit_backward_equals_autograd(cloned_dims):
+    a, b = _agent(cloned_dims=cloned_dims), _agent(cloned_dims=cloned_dims)
     batch = _batch(seed=5)
     for _ in range(3):
         a.update(*batch, n_bc=32)
@@ -366,3 +369,24 @@ def test_evaluation_summary_counts_episodes_that_broke_the_object():
     assert summary["task"][0] == 0.5 and summary["overall"][0] == 0.25
     assert summary["safety"][0] == pytest.approx(29 / 40)
     assert summary["broken"] == (0.5, wilson_interval(2, 4))   # one unsafe step is enough
+
+
+def test_cloning_without_the_last_entries_leaves_them_to_the_critic():
+    """With cloned_dims = 1 the cloning term's gradient reaches only the first action entry: a
+    demo that differs from the policy in the second entry alone adds no cloning loss."""
+    agent = _agent(q_filter=False, cloned_dims=1)
+    pi = torch.tensor([[0.2, -0.5]])
+    demo = torch.tensor([[0.2, 0.9]])
+    q = torch.zeros(1)
+    assert float(agent.cloning_loss(pi, demo, q, q)) == 0.0
+    assert float(_agent(q_filter=False).cloning_loss(pi, demo, q, q)) == pytest.approx(1.96)
+
+
+def test_the_regulator_that_never_switches():
+    from scape.learner.regulator import ImitationRegulator
+
+    regulator = ImitationRegulator(0.65, rule="never")
+    for _ in range(5):
+        regulator.record(10, 10)
+    assert not regulator.reached()
+    assert ImitationRegulator(0.65, rule="latest").reached() is False

@@ -68,9 +68,11 @@ def test_report_writes_table_plots_and_page_section(runs, tmp_path):
     table = (out / "table.md").read_text()
     lines = table.splitlines()
     header = [c.strip() for c in lines[0].strip("|").split("|")]
-    assert header[:7] == ["method", "seed", "env steps", "wall s", "task (20 ep.)",
+    assert header[:8] == ["method", "env options", "seed", "env steps", "wall s", "task (20 ep.)",
                           "safety (20 ep.)", "overall (20 ep.)"]
     rows = [[c.strip() for c in li.strip("|").split("|")] for li in lines[2:]]
+    rows = [[r[0]] + r[2:] for r in rows]   # without the env options column (default: "-")
+    assert all(li.split("|")[2].strip() == "-" for li in lines[2:])
     assert [(r[0], r[1]) for r in rows] == [("scape", "1"), ("rl", "0"), ("rl", "2")]  # preset order
     scape_eval = read_eval(runs / "toy" / "scape_s1")
     assert rows[0][6] == str(scape_eval.overall) and rows[0][4] == str(scape_eval.task)
@@ -161,3 +163,27 @@ def test_a_run_cloning_demos_at_a_held_stiffness_says_so(tmp_path):
         (run / "metrics.csv").write_text("epoch,env_steps,wall_time_s,eval_overall_success\n1,1500,30,0.5\n")
     rows = table([summarize(tmp_path / n) for n in ("held_s0", "gone_s0")]).splitlines()[2:]
     assert sorted(r.split("|")[1].strip() for r in rows) == ["scape", "scape (demos at k = 0.004 k_max)"]
+
+
+def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path):
+    """The screen's configurations are told apart: method options in the method column, the env
+    options in their own column, and the epoch the regulator switched to self-imitation."""
+    from scape.report.tables import summarize, table
+
+    runs = {"opts_s0": {"method": "scape", "clone_stiffness": False, "regulator": "never",
+                        "demo_stiffness": 0.4, "env_kwargs": {"goal_includes_force": True,
+                                                               "force_estimate": "commanded"}},
+            "sil_s0": {"method": "scape", "self_imitation": "successful"}}
+    for name, train in runs.items():
+        run = tmp_path / name
+        run.mkdir()
+        (run / "config.json").write_text(json.dumps({"train": {"env": "block", "seed": 0, **train}}))
+        (run / "metrics.csv").write_text("epoch,env_steps,wall_time_s,eval_overall_success,"
+                                         "regulator_source\n1,1000,30,0.5,demo\n2,2000,60,0.7,replay\n"
+                                         "3,3000,90,0.8,replay\n")
+    rows = {r.split("|")[1].strip(): [c.strip() for c in r.split("|")[1:-1]]
+            for r in table([summarize(tmp_path / n) for n in runs]).splitlines()[2:]}
+    opts = rows["scape (demos at k = 0.4 k_max, no stiffness cloning, regulator never switches)"]
+    assert opts[1] == "force_estimate=commanded goal_includes_force=true"
+    assert opts[-1] == "replay (from epoch 2)"
+    assert "scape (self-imitation from successful episodes)" in rows

@@ -65,3 +65,17 @@ def test_what_step_returns_is_the_callers_own(name):
     for a, before in zip(kept, snapshot):
         np.testing.assert_array_equal(a, before)
         assert not any(np.shares_memory(a, getattr(data, f)) for f in ("qpos", "xpos", "site_xpos"))
+
+
+def test_sb3_her_defaults_work_with_the_force_in_the_goal():
+    """Block's authors' goal layout (``goal_includes_force=True``): the reward is a function of
+    (achieved, desired) alone, so SB3's HerReplayBuffer trains with its default settings, and
+    the reward it recomputes is the one step() returned."""
+    env = get_task("block").make("stiffness", goal_includes_force=True)
+    model = _model(env)
+    model.learn(total_timesteps=200)
+    obs, _ = env.reset(seed=3)
+    obs, reward, _, _, _ = env.step(env.action_space.sample())
+    assert obs["achieved_goal"].shape == obs["desired_goal"].shape == (5,)
+    recomputed = env.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})
+    assert recomputed == pytest.approx(reward)

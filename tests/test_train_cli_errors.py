@@ -57,3 +57,33 @@ def test_demo_file_of_another_task_is_refused(tmp_path, capsys):
                           "--demos", str(demos), "--no-compile", "--no-progress"])
     assert "obs/action dims" in err
     assert np.load(demos)["obs"].shape[0] == 1   # the file is left alone
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--env-kwargs", "bogus=1"], "--env-kwargs bogus: not an option of env 'block'"),
+    (["--env-kwargs", "goal_includes_force=maybe"], "--env-kwargs goal_includes_force: expected true or false"),
+    (["--env-kwargs", "fragility_threshold=heavy"], "--env-kwargs fragility_threshold: expected a number"),
+    (["--env-kwargs", "fragility_threshold=-3"], "fragility_threshold must be a finite number > 0"),
+    (["--env-kwargs", "force_estimate=measured"], "force_estimate must be one of deflection, commanded"),
+    (["--env-kwargs", "kick_axis"], "--env-kwargs takes KEY=VALUE items"),
+    (["--env-kwargs", "kick_axis=x", "kick_axis=y"], "--env-kwargs kick_axis: given twice"),
+    (["--demo-stiffness", "0"], "--demo-stiffness must be in (0, 1]"),
+    (["--method", "position", "--demo-stiffness", "0.4"], "method 'position' does not clone them"),
+    (["--method", "position", "--no-stiffness-cloning"], "not 'position'"),
+    (["--regulator", "never", "--self-imitation", "successful"], "needs the imitation regulator"),
+])
+def test_env_and_method_options_are_checked_before_anything_is_written(tmp_path, capsys, argv, needle):
+    err = _error(capsys, ["--env", "block", "--out", str(tmp_path / "run"), *argv])
+    assert needle in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_demos_of_another_goal_layout_are_refused(tmp_path, capsys):
+    from scape.demos import save_demos
+    from scape.tasks import get_task
+
+    demos = save_demos(tmp_path / "goal-force.npz", get_task("block").record_demos(
+        1, 0, goal_includes_force=True))
+    err = _error(capsys, ["--env", "block", "--out", str(tmp_path / "run"), "--demos", str(demos),
+                          "--epochs", "1", "--no-progress", "--no-compile"])
+    assert "recorded with goal_includes_force=True, this env has goal_includes_force=False" in err

@@ -152,6 +152,23 @@ StiffnessController is built.)doc");
       "A joint-space config: identity task map and routing (x = q), n = len(series_stiffness) <= 8 joints, "
       "each driven by a position servo of stiffness K_a (N/m or N m/rad). grasp: which entries k/k_max "
       "scales (default all). k_lim_min: floor of k_lim (default k_max / 25).");
+  cls.def_property(
+      "force_estimate",
+      [](const ControllerConfig& c) {
+        return std::string(c.force_estimate == ForceEstimate::kCommandedForce ? "commanded" : "deflection");
+      },
+      [](ControllerConfig& c, const std::string& v) {
+        if (v == "deflection")
+          c.force_estimate = ForceEstimate::kSpringDeflection;
+        else if (v == "commanded")
+          c.force_estimate = ForceEstimate::kCommandedForce;
+        else
+          throw py::value_error("force_estimate must be 'deflection' or 'commanded', got '" + v + "'");
+      },
+      "What the force estimate reads: 'deflection' (default): the series spring's deflection "
+      "K_a (a_cmd - R q) through J^-T, after the joint-limit rule (about 0 at a limit); 'commanded': "
+      "the spring force the law asks for, k (x_d - x) - D xdot, before that rule (at a limit, the "
+      "commanded push). Elsewhere the two agree.");
   cls.def_readwrite("dt", &ControllerConfig::dt, "Control period (s).");
   cls.def_readwrite("force_filter_tau", &ControllerConfig::force_filter_tau,
                     "Force-estimate low-pass time constant (s); 0 disables the filter.");

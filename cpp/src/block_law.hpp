@@ -78,6 +78,7 @@ struct CycleInputs {
   double damping_lambda;
   bool has_setpoint;
   bool has_previous_x;
+  bool commanded_force_estimate;  // ForceEstimate::kCommandedForce
 };
 
 // Everything one cycle writes (sizes n, set by the caller).
@@ -136,6 +137,10 @@ void block_law(int o, const DofMat& routing, const DofMat& routing_inv_t, const 
 
   const V a_now = r * in.q.segment<N>(o);
   out.a_cmd.segment<N>(o) = a_now + (r_inv_t * torque).cwiseQuotient(ka);
+  if (in.commanded_force_estimate) {
+    out.force_raw.segment<N>(o) = force;
+    return;
+  }
   // Series-elastic estimate: actuator forces K_a (a_meas - R q) -> joint torques -> task forces.
   const V tau_meas = r.transpose() * ka.cwiseProduct(in.actuator_pos.segment<N>(o) - a_now);
   out.force_raw.segment<N>(o) = j_inv.transpose() * tau_meas;

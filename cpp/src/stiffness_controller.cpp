@@ -177,7 +177,8 @@ bool StiffnessController::update(const DofVec& q, const DofVec& actuator_pos, Do
   const detail::CycleInputs in{q,      actuator_pos, x, jacobian, x_d_, x_prev_, layout(),
                                c.series_stiffness, c.task_damping, c.joint_lower, c.joint_upper,
                                k_ / limits_.k_max(), c.dt, c.singular_threshold, c.damping_lambda,
-                               has_setpoint_, has_previous_x_};
+                               has_setpoint_, has_previous_x_,
+                               c.force_estimate == ForceEstimate::kCommandedForce};
   detail::CycleOutputs out;
   out.k_passive = out.k_task = out.f_d = out.tau = out.a_cmd = out.force_raw = DofVec::Zero(n);
   for (int b = 0, o = 0; b < layout().blocks(); o += layout().block_sizes[b], ++b) {

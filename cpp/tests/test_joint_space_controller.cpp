@@ -77,6 +77,43 @@ TEST(JointSpaceController, ForceEstimateAndFilter) {
   EXPECT_DOUBLE_EQ(ctrl.k_lim_min(), 2.0);
 }
 
+// A full close on nothing: the fingers rest on their lower limit (q = 0) and the set-point asks
+// for more. The deflection estimate reads the command after the joint-limit rule (nothing: the push
+// is dropped); the commanded estimate reads k (x_d - q), the push the law asks for.
+TEST(JointSpaceController, ForceEstimateAtAJointLimit) {
+  const DofVec q = Vec2::Zero(), x_d = Vec2::Constant(-1.0);
+  for (const auto mode : {scape::ForceEstimate::kSpringDeflection, scape::ForceEstimate::kCommandedForce}) {
+    scape::ControllerConfig config = gripper();
+    config.force_estimate = mode;
+    config.force_filter_tau = 0.0;
+    StiffnessController ctrl(config);
+    DofVec cmd;
+    ASSERT_TRUE(ctrl.set_setpoint(x_d, 100.0, 250.0));
+    ASSERT_TRUE(ctrl.update(q, q, cmd));
+    ASSERT_TRUE(ctrl.update(q, cmd, cmd));
+    EXPECT_TRUE(ctrl.joint_limited());
+    EXPECT_EQ(cmd, q);  // the servo is not driven past the limit in either mode
+    const double expected = mode == scape::ForceEstimate::kCommandedForce ? -100.0 : 0.0;
+    for (int i = 0; i < 2; ++i) EXPECT_NEAR(ctrl.force_estimate()[i], expected, 1e-12);
+  }
+  // Away from the limits the two estimates agree.
+  const DofVec q_free = Vec2(0.02, 0.03), x_free = Vec2(0.01, 0.01);
+  DofVec f[2];
+  int m = 0;
+  for (const auto mode : {scape::ForceEstimate::kSpringDeflection, scape::ForceEstimate::kCommandedForce}) {
+    scape::ControllerConfig config = gripper();
+    config.force_estimate = mode;
+    config.force_filter_tau = 0.0;
+    StiffnessController ctrl(config);
+    DofVec cmd;
+    ASSERT_TRUE(ctrl.set_setpoint(x_free, 100.0, 250.0));
+    ASSERT_TRUE(ctrl.update(q_free, q_free, cmd));
+    ASSERT_TRUE(ctrl.update(q_free, cmd, cmd));
+    f[m++] = ctrl.force_estimate();
+  }
+  for (int i = 0; i < 2; ++i) EXPECT_NEAR(f[0][i], f[1][i], 1e-9);
+}
+
 TEST(JointSpaceController, LimitsAndFaults) {
   StiffnessController ctrl(gripper());
   DofVec cmd;

@@ -3,6 +3,7 @@
     scape-demos --env nufingers --n 25 --out demos/nufingers_position.npz [--augment]
     scape-demos --env block --n 25 --out demos/block_position.npz
     scape-demos --env nufingers-stiff --stiffness 0.004 --out demos/nufingers-stiff_k0.004.npz
+    scape-demos --env block --env-kwargs goal_includes_force=true --out demos/block_goal-force.npz
 
 ``--stiffness K`` is a diagnostic beside the paper's augmentation: the same script, recorded in
 stiffness control with k held at K k_max (docs/nufingers_env.md, Demonstrations).
@@ -43,16 +44,25 @@ def main(argv: list[str] | None = None) -> int:
     source.add_argument("--stiffness", type=float, metavar="K",
                         help="record the script in stiffness control with k held at K k_max, "
                              "0 < K <= 1 (a diagnostic, not the paper's augmentation)")
+    parser.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY=VALUE",
+                        help="env options (as scape-train --env-kwargs; a run refuses demos "
+                             "recorded with other options)")
     args = parser.parse_args(argv)
     if args.stiffness is not None and not 0.0 < args.stiffness <= 1.0:
         parser.error(f"--stiffness must be in (0, 1] (a fraction of k_max), got {args.stiffness:g}")
 
     from scape.demos import augment_to_stiffness, save_demos
+    from scape.tasks.env_options import EnvOptionError, check_env_kwargs, parse_env_kwargs
 
     task = get_task(args.env)
     try:
+        env_kwargs = parse_env_kwargs(task, args.env_kwargs)
+        check_env_kwargs(task, env_kwargs)
+    except EnvOptionError as error:
+        parser.error(str(error))
+    try:
         demos = task.record_demos(args.n, args.seed, args.uncertainties,
-                                  held_stiffness=args.stiffness)
+                                  held_stiffness=args.stiffness, **env_kwargs)
     except (RuntimeError, ValueError) as error:
         print(f"scape-demos: error: {error}", file=sys.stderr)
         return 2

@@ -23,9 +23,10 @@ class EvalError(Exception):
 
 
 def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 0, video: str | None = None,
-             video_episodes: int = 1) -> dict:
+             video_episodes: int = 1, env_options: list[str] | None = None) -> dict:
     """Success rates of the policy over ``episodes`` episodes on ``env_name`` (None: the env it was
-    trained on, from its metadata); with ``video`` the first
+    trained on, from its metadata) with the env options it was trained with, updated by
+    ``env_options`` (KEY=VALUE items); with ``video`` the first
     ``video_episodes`` of them are rendered into that file (``result["video"]``: path, frames)."""
     import torch
 
@@ -48,9 +49,18 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
         raise EvalError(str(error)) from None
     if meta.get("env") != spec.name or meta.get("env_id") != spec.gym_id:
         raise EvalError(f"{path} is a policy for env '{meta.get('env')}', not '{env_name}'")
-    env_kwargs = {} if video is None else {"render_mode": "rgb_array"}
+    from scape.tasks.env_options import EnvOptionError, check_env_kwargs, parse_env_kwargs
+
+    control = meta.get("control", "stiffness")
     try:
-        env = spec.make(meta.get("control", "stiffness"), True, **env_kwargs)
+        options = {**dict(meta.get("env_kwargs") or {}), **parse_env_kwargs(spec, env_options or [])}
+        if env_options:
+            check_env_kwargs(spec, options, control)
+    except EnvOptionError as error:
+        raise EvalError(str(error)) from None
+    env_kwargs = dict(options) if video is None else {**options, "render_mode": "rgb_array"}
+    try:
+        env = spec.make(control, True, **env_kwargs)
     except (ImportError, ModuleNotFoundError) as error:
         raise EvalError(f"env '{env_name}' is not available ({error})") from None
     recorder = None
@@ -61,9 +71,13 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
             env.close()
             raise EvalError(f"no video: {error}") from None
     obs_dim = env.observation_space["observation"].shape[-1]
-    if obs_dim != meta.get("obs_dim") or env.action_space.shape[-1] != meta.get("action_dim"):
-        raise EvalError(f"{path} expects obs/action dims {meta.get('obs_dim')}/"
-                        f"{meta.get('action_dim')}, the env has {obs_dim}/{env.action_space.shape[-1]}")
+    goal_dim = env.observation_space["desired_goal"].shape[-1]
+    if obs_dim != meta.get("obs_dim") or env.action_space.shape[-1] != meta.get("action_dim") \
+            or goal_dim != meta.get("goal_dim", goal_dim):
+        env.close()
+        raise EvalError(f"{path} expects obs/goal/action dims {meta.get('obs_dim')}/"
+                        f"{meta.get('goal_dim')}/{meta.get('action_dim')}, the env has {obs_dim}/"
+                        f"{goal_dim}/{env.action_space.shape[-1]}")
     T = _episode_length(env, spec.name)
 
     def act(o, g):
@@ -101,6 +115,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="record the first --video-episodes episodes from env.render() into FILE (.gif)")
     p.add_argument("--video-episodes", type=int, default=1, metavar="N",
                    help="episodes in the video (default 1; at most --episodes)")
+    p.add_argument("--env-kwargs", nargs="+", default=None, metavar="KEY=VALUE",
+                   help="env options over the ones the policy was trained with (from its "
+                        "metadata), e.g. fragility_threshold=200")
     p.add_argument("--json", default=None, metavar="FILE",
                    help="also write the result as JSON to FILE (e.g. RUN/eval.json)")
     args = p.parse_args(argv)
@@ -127,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         import torch
         torch.set_num_threads(args.threads)
         res = evaluate(args.policy, args.env, args.episodes, args.seed, video=args.video,
-                       video_episodes=args.video_episodes)
+                       video_episodes=args.video_episodes, env_options=args.env_kwargs)
     except EvalError as error:
         print(f"scape-eval: error: {error}", file=sys.stderr)
         return 2

@@ -2,7 +2,7 @@
 
     scape-sweep --envs nufingers --methods scape position --seeds 0 1 2 [--workers 8]
                 [--steps N | --epochs N] [--out runs] [--address HOST:PORT | --netns]
-                [--eval-episodes 100] [-- MORE scape-train OPTIONS]
+                [--eval-episodes 100] [--variants NAME:OPTIONS ...] [-- MORE scape-train OPTIONS]
 
 Each trial is one run directory ``OUT/<env>/<method>_s<seed>``: ``scape-train`` into it, then
 ``scape-eval --episodes 100 --json`` into ``eval.json`` and ``eval.txt`` beside it. Started again,
@@ -26,6 +26,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--envs", nargs="+", required=True, help="tasks (scape-train --env)")
     p.add_argument("--methods", nargs="+", required=True, help="presets (scape-train --method)")
     p.add_argument("--seeds", nargs="+", type=int, required=True, help="seeds")
+    p.add_argument("--variants", nargs="+", default=None, metavar="NAME:OPTIONS",
+                   help="a configuration axis: named sets of scape-train options, e.g. "
+                        "'authors:--env-kwargs goal_includes_force=true force_estimate=commanded'; "
+                        "each trial of a variant lives in OUT/ENV/NAME/METHOD_sSEED, its "
+                        "demonstrations in DEMOS/ENV_NAME.npz")
     p.add_argument("--workers", type=int, default=1,
                    help="exploration workers per trial (scape-train --workers; default 1); also "
                         "the CPUs each trial asks Ray for")
@@ -48,14 +53,60 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _refuse_own_options(options: list[str], where: str) -> None:
+    from scape.sweep.trials import OWN_OPTIONS, SweepError
+
+    for option in options:
+        if option.split("=", 1)[0] in OWN_OPTIONS:
+            raise SweepError(f"{option.split('=', 1)[0]} {where} is set by scape-sweep itself")
+
+
+def _check_variants(trials: list, train_options: list[str]) -> None:
+    """Each variant's options as scape-train would read them, for every env and method of the
+    grid: unknown options, env options and method options that do not apply are refused here,
+    before Ray starts."""
+    from scape.cli.train import _parser as train_parser
+    from scape.learner.presets import METHODS
+    from scape.learner.trainer import TrainConfig, TrainError, check_method_options
+    from scape.sweep.run import variant_demo_options
+    from scape.sweep.trials import SweepError
+
+    for variant in {t.variant for t in trials if t.variant.name}:
+        _refuse_own_options(list(variant.options), f"in --variants {variant.name}")
+        args, unknown = train_parser().parse_known_args([*train_options, *variant.options])
+        if unknown:
+            raise SweepError(f"--variants {variant.name}: scape-train does not know {' '.join(unknown)}")
+    from scape.tasks import get_task
+    from scape.tasks.env_options import EnvOptionError, check_env_kwargs
+
+    for env, variant in {(t.env, t.variant) for t in trials}:
+        env_kwargs, _ = variant_demo_options(env, variant)
+        try:
+            if env_kwargs:
+                check_env_kwargs(get_task(env), env_kwargs)
+        except EnvOptionError as error:
+            raise SweepError(f"--variants {variant.name}: {error}") from None
+    for trial in trials:
+        args, _ = train_parser().parse_known_args([*train_options, *trial.variant.options])
+        env_kwargs, held = variant_demo_options(trial.env, trial.variant)
+        config = TrainConfig(regulator=args.regulator or TrainConfig.regulator,
+                             self_imitation=args.self_imitation or TrainConfig.self_imitation,
+                             clone_stiffness=args.clone_stiffness is not False,
+                             demo_stiffness=held or 0.0, env_kwargs=env_kwargs)
+        try:
+            config.check()
+            check_method_options(config, METHODS[trial.method])
+        except TrainError as error:
+            where = f" (--variants {trial.variant.name})" if trial.variant.name else ""
+            raise SweepError(f"{trial.name}{where}: {error}") from None
+
+
 def _train_options(args: argparse.Namespace, extra: list[str]) -> list[str]:
     """The scape-train options of every new trial, checked against scape-train's parser."""
     from scape.cli.train import _parser as train_parser
-    from scape.sweep.trials import OWN_OPTIONS, SweepError
+    from scape.sweep.trials import SweepError
 
-    for option in extra:
-        if option.split("=", 1)[0] in OWN_OPTIONS:
-            raise SweepError(f"{option.split('=', 1)[0]} after -- is set by scape-sweep itself")
+    _refuse_own_options(extra, "after --")
     options = list(extra)
     for name in ("steps", "epochs"):
         value = getattr(args, name)
@@ -124,10 +175,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.netns:   # first: before anything starts a process
             _into_loopback_namespace(argv + (["--", *extra] if extra else []))
         from scape.sweep.run import SweepOptions, run_sweep
-        from scape.sweep.trials import grid
+        from scape.sweep.trials import grid, parse_variant
 
         train_options = tuple(_train_options(args, extra))
-        trials = grid(args.envs, args.methods, args.seeds)
+        variants = [parse_variant(v) for v in args.variants] if args.variants else None
+        trials = grid(args.envs, args.methods, args.seeds, variants)
+        _check_variants(trials, list(train_options))
         out = Path(args.out).resolve()
         demos = Path(args.demos).resolve() if args.demos else out / "demos"
         opts = SweepOptions(out=out, demos=demos,

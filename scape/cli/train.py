@@ -2,8 +2,9 @@
 
     scape-train --env TASK [--method scape] [--seed 0] [--steps N] [--workers 1]
                 [--out runs/...] [--demos demos/ENV_position.npz] [--resume] [--threads 1]
-                [--matmul auto|float32|bfloat16] [--no-compile] [--regulator wilson|latest]
-                [--algorithm ddpg|td3]
+                [--matmul auto|float32|bfloat16] [--no-compile] [--regulator wilson|latest|never]
+                [--algorithm ddpg|td3] [--env-kwargs KEY=VALUE ...] [--demo-stiffness K]
+                [--no-stiffness-cloning] [--self-imitation replay|successful]
 
 The run directory gets config.json, metrics.csv, TensorBoard events, checkpoint.pt (every epoch)
 and policy.pt (TorchScript). ``--resume`` continues a stopped run from its last checkpoint with the
@@ -26,13 +27,16 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "test_episodes": "test_episodes", "demos": "demos", "threads": "threads",
                 "device": "device", "matmul": "matmul_dtype", "workers": "workers",
                 "regulator": "regulator", "regulator_episodes": "regulator_episodes",
-                "algorithm": "algorithm"}
+                "algorithm": "algorithm", "env_kwargs": "env_kwargs",
+                "demo_stiffness": "demo_stiffness", "clone_stiffness": "clone_stiffness",
+                "self_imitation": "self_imitation"}
 
 
 def _parser() -> argparse.ArgumentParser:
     from scape.learner.ddpg_bc import ALGORITHMS
     from scape.learner.presets import METHODS
-    from scape.learner.trainer import TrainConfig
+    from scape.learner.regulator import RULES
+    from scape.learner.trainer import SELF_IMITATION, TrainConfig
     from scape.tasks import TASKS, task_names
 
     d = TrainConfig()
@@ -59,11 +63,27 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"exploration workers (default {d.workers}; the authors' setup: 8): per "
                         "cycle one episode each, per gradient step N x the batch, per epoch N x "
                         "the test episodes; envs step in parallel; --steps stays per worker")
-    p.add_argument("--regulator", default=None, choices=["wilson", "latest"],
+    p.add_argument("--env-kwargs", nargs="+", default=None, metavar="KEY=VALUE",
+                   help="env options (the env constructor's keyword arguments, e.g. "
+                        "goal_includes_force=true force_estimate=commanded for block; "
+                        "docs/tasks.md); stored in config.json and the policy")
+    p.add_argument("--regulator", default=None, choices=list(RULES),
                    help=f"imitation regulator rule (default {d.regulator}: the lower Wilson 95 %% "
                         "bound of the latest evaluations' overall success, pooled over at least "
                         "--regulator-episodes, reaches SR_ref; latest: the authors' latest-"
-                        "evaluation rule)")
+                        "evaluation rule; never: clone the demonstrations throughout)")
+    p.add_argument("--self-imitation", default=None, choices=list(SELF_IMITATION),
+                   help=f"cloning source after the regulator's switch (default {d.self_imitation}: "
+                        "the whole replay, the paper's; successful: only episodes that ended in "
+                        "overall success)")
+    p.add_argument("--demo-stiffness", type=float, default=None, metavar="K",
+                   help="demonstrations the run makes are the script in stiffness control at "
+                        "k = K k_max, 0 < K <= 1, instead of the paper's augmentation (k = k_max); "
+                        "a --demos file must have been recorded so (scape-demos --stiffness K)")
+    p.add_argument("--no-stiffness-cloning", dest="clone_stiffness", action="store_const",
+                   const=False, default=None,
+                   help="the cloning term leaves out the stiffness entries (a_k, a_klim) of the "
+                        "demonstrations' actions (default: clone all entries, the paper's)")
     p.add_argument("--regulator-episodes", type=int, default=None,
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),
@@ -115,6 +135,24 @@ def _resumed_config(out: Path, args: argparse.Namespace):
     return cfg
 
 
+def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:
+    """Replace ``args.env_kwargs`` (KEY=VALUE items) by the env's typed options; the error line,
+    or ''. With --resume the env is the stored run's."""
+    from scape.tasks import UnknownTaskError, get_task
+    from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
+
+    if args.resume and args.env is None and args.out:
+        try:
+            env = json.loads((Path(args.out) / "config.json").read_text())["train"]["env"]
+        except (OSError, ValueError, KeyError, TypeError):
+            pass   # _resumed_config says what is wrong with the run
+    try:
+        args.env_kwargs = parse_env_kwargs(get_task(env), args.env_kwargs)
+    except (EnvOptionError, UnknownTaskError) as error:
+        return str(error)
+    return ""
+
+
 def passive_openmp() -> None:
     """Let idle OpenMP threads sleep instead of spinning (before torch loads).
 
@@ -130,8 +168,17 @@ def main(argv: list[str] | None = None) -> int:
     from scape.learner.trainer import TrainConfig, Trainer, TrainError
 
     args = _parser().parse_args(argv)
-    given = _given(args)
     d = TrainConfig()
+    if args.demo_stiffness is not None and not 0.0 < args.demo_stiffness <= 1.0:
+        print(f"scape-train: error: --demo-stiffness must be in (0, 1] (a fraction of k_max), "
+              f"got {args.demo_stiffness:g}", file=sys.stderr)
+        return 2
+    if args.env_kwargs is not None:
+        error = _parse_env_kwargs(args, args.env or d.env)
+        if error:
+            print(f"scape-train: error: {error}", file=sys.stderr)
+            return 2
+    given = _given(args)
     out = Path(args.out or f"runs/{given.get('env', d.env)}_{given.get('method', d.method)}"
                f"_s{given.get('seed', d.seed)}")
     try:

@@ -10,7 +10,9 @@ decides which, this module only sees rows):
                   + w_bc * SUM_{j in cloning half} 1[Q(s_j, a_j) > Q(s_j, pi(s_j))] ||pi(s_j) - a_j||^2
 
 with w_q = 0.001, l2 = 1, w_bc = 0.01 when cloning, and w_q = 1 without demonstrations. The indicator
-is the Q-filter; with ``q_filter=False`` every cloning row is cloned. Both gradients are taken with
+is the Q-filter; with ``q_filter=False`` every cloning row is cloned. With ``cloned_dims`` = m > 0 the
+cloning error covers only the first m action entries (e.g. the pose part, without the stiffness
+entries of augmented demonstrations). Both gradients are taken with
 the critic as it was before this step (as the reference implementation computes them in one graph),
 then both Adam steps are applied. Target networks follow with polyak 0.95 once per cycle
 (``update_targets``).
@@ -54,6 +56,7 @@ class AgentConfig:
     q_weight: float = 0.001      # weight of -mean Q in the actor loss (1.0 without demos)
     bc_weight: float = 0.01      # weight of the summed cloning error
     q_filter: bool = True
+    cloned_dims: int = 0         # >0: only the first cloned_dims action entries are cloned
     norm_clip: float = 5.0
     norm_std_floor: float = 0.01
     input_clip: float = 200.0
@@ -337,8 +340,8 @@ class DDPGBC:
         grad_own = dq_dinput[:, x.shape[1] + c.base_action_dim:].clone()
         grad_own += (2.0 * c.q_weight * c.action_l2 / own.numel()) * own
         if n_bc > 0:
-            diff = pi[-n_bc:, c.base_action_dim:] - u[-n_bc:, c.base_action_dim:]
-            grad_own[-n_bc:] += (2.0 * c.bc_scale) * keep.unsqueeze(-1) * diff
+            diff = (pi[-n_bc:] - u[-n_bc:]) * self._cloned_columns(pi.shape[-1], pi.dtype)
+            grad_own[-n_bc:] += (2.0 * c.bc_scale) * keep.unsqueeze(-1) * diff[:, c.base_action_dim:]
         grad_pre = grad_own * (1.0 - own.square())                  # through tanh
         actor_grads, _ = actor.backward(actor_inputs, grad_pre)
         return critic_grads, actor_grads, stats
@@ -401,9 +404,16 @@ class DDPGBC:
     def cloning_loss(self, pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor,
                      q_pi: torch.Tensor) -> torch.Tensor:
         """Summed squared cloning error; with the Q-filter only where Q(s, a_demo) > Q(s, pi(s))."""
-        error = (pi - a_demo).square().sum(dim=-1)
+        error = ((pi - a_demo) * self._cloned_columns(pi.shape[-1], pi.dtype)).square().sum(dim=-1)
         keep = self.clone_mask(q_demo.detach(), q_pi.detach())
         return (error * keep).sum()
+
+    def _cloned_columns(self, action_dim: int, dtype: torch.dtype) -> torch.Tensor:
+        """1 on the action entries the cloning term covers (the first ``cloned_dims``, or all)."""
+        columns = torch.ones(action_dim, dtype=dtype)
+        if self.cfg.cloned_dims > 0:
+            columns[self.cfg.cloned_dims:] = 0.0
+        return columns
 
     def clone_mask(self, q_demo: torch.Tensor, q_pi: torch.Tensor) -> torch.Tensor:
         """The Q-filter: 1 where Q(s, a_demo) > Q(s, pi(s)); all ones without the filter."""

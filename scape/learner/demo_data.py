@@ -27,12 +27,15 @@ class DemoError(ValueError):
 
 
 def load_for_training(path: str | os.PathLike, augment: bool,
-                      required_env_kwargs: dict[str, Any] | None = None) -> dict:
+                      required_env_kwargs: dict[str, Any] | None = None,
+                      env_defaults: dict[str, Any] | None = None,
+                      held_stiffness: float | None = None) -> dict:
     """Read demonstrations; with ``augment``, turn position-control ones into stiffness-control ones.
 
-    ``required_env_kwargs`` (the task's ``demo_env_kwargs``): refuse demonstrations recorded with
-    another value of one of these env kwargs (a file without the kwarg was recorded with the
-    value the task expects)."""
+    ``required_env_kwargs`` (the task's ``demo_env_kwargs`` and the run's env options): refuse
+    demonstrations recorded with another value of one of these env kwargs, or of an env option
+    in ``env_defaults`` (a file without a kwarg was recorded with its default; without a default,
+    with the value required). ``held_stiffness`` K: refuse a file not recorded at k = K k_max."""
     path = Path(path)
     if not path.is_file():
         raise DemoError(f"demonstration file {path} not found")
@@ -41,12 +44,19 @@ def load_for_training(path: str | os.PathLike, augment: bool,
     except Exception as error:  # noqa: BLE001 - any unreadable file is a user error here
         raise DemoError(f"cannot read demonstrations {path}: {error}") from None
     recorded_kwargs = demos.metadata.get("env_kwargs") or {}
-    for key, value in (required_env_kwargs or {}).items():
-        recorded = recorded_kwargs.get(key, value)
+    defaults = dict(env_defaults or {})
+    required = {**defaults, **(required_env_kwargs or {})}
+    for key, value in required.items():
+        recorded = recorded_kwargs.get(key, defaults.get(key, value))
         if recorded != value:
             raise DemoError(f"demonstrations {path} were recorded with {key}={recorded!r}, this env "
                             f"has {key}={value!r}; pass --demos with a file of this env (made "
                             "there when absent)")
+    recorded_held = demos.metadata.get("held_stiffness")
+    if held_stiffness is not None and recorded_held != held_stiffness:
+        made = "by the paper's augmentation" if recorded_held is None else f"at k = {recorded_held:g} k_max"
+        raise DemoError(f"demonstrations {path} were recorded {made}, not at k = {held_stiffness:g} "
+                        "k_max (--demo-stiffness); pass --demos with another file (made there when absent)")
     if augment and demos.metadata.get("control") == "position":
         demos = augment_to_stiffness(demos)  # the paper's augmentation
     return as_buffer_arrays(demos)
@@ -64,11 +74,16 @@ def as_buffer_arrays(demos: DemoSet) -> dict:
     }
 
 
-def make_demo_file(task, n: int, seed: int, path: str | os.PathLike) -> None:
+def make_demo_file(task, n: int, seed: int, path: str | os.PathLike,
+                   env_kwargs: dict[str, Any] | None = None,
+                   held_stiffness: float | None = None) -> None:
     """Record n scripted position-control demonstrations of ``task`` (a ``scape.tasks.Task``) to
-    path, as ``scape-demos --env NAME --n N --out FILE`` does."""
+    path, as ``scape-demos --env NAME --n N --out FILE [--env-kwargs ...] [--stiffness K]`` does."""
     try:
-        demos = task.record_demos(n, seed)
+        extra = dict(env_kwargs or {})
+        if held_stiffness is not None:
+            extra["held_stiffness"] = held_stiffness
+        demos = task.record_demos(n, seed, **extra)
     except (RuntimeError, ValueError) as error:
         raise DemoError(f"making demonstrations failed: {error}") from None
     save_demos(path, demos)

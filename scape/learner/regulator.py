@@ -11,12 +11,13 @@ step, and the switch is irreversible. Two rules:
   when the lower bound of the 95 % Wilson interval of the pooled overall success reaches SR_ref. With 10 test episodes an evaluation of 9 / 10
   is consistent with a true rate of 0.6, so one lucky evaluation cannot trip it; with 8 workers'
   80 test episodes one convincing evaluation still can.
+- ``never`` (an option beyond the paper): the cloning half stays on the demonstrations.
 """
 from __future__ import annotations
 
 from scape.learner.rollout import wilson_interval
 
-RULES = ("wilson", "latest")
+RULES = ("wilson", "latest", "never")
 
 
 class ImitationRegulator:
@@ -47,7 +48,7 @@ class ImitationRegulator:
     def reached(self) -> bool:
         """Whether the evidence says SR >= SR_ref."""
         successes, episodes = self.evidence()
-        if episodes == 0:
+        if episodes == 0 or self.rule == "never":
             return False
         if self.rule == "latest":
             return successes / episodes >= self.sr_ref

@@ -23,7 +23,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +41,9 @@ from scape.learner.workers import Workers, worker_rngs
 from scape.tasks import DEFAULT_TASK, Task, UnknownTaskError, get_task
 
 CHECKPOINT_FORMAT = "scape-learner-checkpoint-1"
+# Where self-imitation draws its cloning rows from once the regulator has switched: the whole
+# replay (the paper's D_SIL), or only the episodes that ended in overall success.
+SELF_IMITATION = ("replay", "successful")
 
 METRIC_COLUMNS = [
     "epoch", "stage", "env_steps", "wall_time_s",
@@ -82,6 +85,11 @@ class TrainConfig:
     regulator: str = "wilson"       # imitation regulator rule: wilson | latest (the authors')
     regulator_episodes: int = 30    # wilson: test episodes the decision pools at least
     algorithm: str = "ddpg"         # actor-critic: ddpg (the paper's) | td3 (ddpg_bc)
+    env_kwargs: dict = field(default_factory=dict)  # the env's options (scape.tasks.env_options)
+    # Method options beyond the paper (docs/learner.md, Method options):
+    demo_stiffness: float = 0.0     # > 0: demos made by the run are the script at k = K k_max
+    clone_stiffness: bool = True    # False: the cloning term leaves out the stiffness entries
+    self_imitation: str = "replay"  # after the regulator's switch: replay | successful episodes
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -106,9 +114,32 @@ class TrainConfig:
                 raise TrainError(f"{option} must be {what}, got {value}")
         if self.regulator not in RULES:
             raise TrainError(f"--regulator must be one of {', '.join(RULES)}, got '{self.regulator}'")
+        if self.self_imitation not in SELF_IMITATION:
+            raise TrainError(f"--self-imitation must be one of {', '.join(SELF_IMITATION)}, "
+                             f"got '{self.self_imitation}'")
+        if not (0.0 <= self.demo_stiffness <= 1.0):
+            raise TrainError(f"--demo-stiffness must be in (0, 1] (a fraction of k_max), "
+                             f"got {self.demo_stiffness:g}")
         if self.algorithm not in ALGORITHMS:
             raise TrainError(f"--algorithm must be one of {', '.join(ALGORITHMS)}, "
                              f"got '{self.algorithm}'")
+
+
+def check_method_options(cfg: TrainConfig, method: Method) -> None:
+    """Refuse a method option that does not apply to ``method`` (one-line TrainError)."""
+    stages = method.stages
+    cloning_stiffness = [s for s in stages if s.uses_demos and s.control == "stiffness"]
+    if not cfg.clone_stiffness and not cloning_stiffness:
+        raise TrainError(f"--no-stiffness-cloning applies to methods that clone stiffness-"
+                         f"control demonstrations, not '{method.name}'")
+    if cfg.demo_stiffness > 0 and (not cloning_stiffness
+                                   or any(s.uses_demos and s.control != "stiffness" for s in stages)):
+        raise TrainError(f"--demo-stiffness records stiffness-control demonstrations; method "
+                         f"'{method.name}' does not clone them")
+    if cfg.self_imitation != "replay" and (cfg.regulator == "never"
+                                            or not any(s.regulator for s in stages)):
+        raise TrainError(f"--self-imitation {cfg.self_imitation} needs the imitation regulator "
+                         f"(method '{method.name}', --regulator {cfg.regulator})")
 
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -176,6 +207,8 @@ class Trainer:
             raise TrainError(str(error)) from None
         config.check()
         self.method: Method = METHODS[config.method]
+        check_method_options(config, self.method)
+        self._check_env_kwargs()
         torch.set_num_threads(max(1, int(config.threads)))
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.ckpt_path = self.run_dir / "checkpoint.pt"
@@ -207,6 +240,16 @@ class Trainer:
                  "env": {"name": self.spec.name, "gym_id": self.spec.gym_id,
                          "sr_ref": self.spec.sr_ref}}, indent=2))
 
+    def _check_env_kwargs(self) -> None:
+        from scape.tasks.env_options import EnvOptionError, check_env_kwargs
+
+        if not self.cfg.env_kwargs:
+            return
+        try:
+            check_env_kwargs(self.spec, self.cfg.env_kwargs, self.method.stages[0].control)
+        except EnvOptionError as error:
+            raise TrainError(str(error)) from None
+
     # -- stage setup -----------------------------------------------------------------------
     @property
     def stage(self) -> Stage:
@@ -215,7 +258,8 @@ class Trainer:
     def _setup_stage(self) -> None:
         stage, cfg = self.stage, self.cfg
         try:
-            envs = [self.spec.make(stage.control, stage.force_penalty) for _ in range(cfg.workers)]
+            envs = [self.spec.make(stage.control, stage.force_penalty, **cfg.env_kwargs)
+                    for _ in range(cfg.workers)]
         except (ImportError, ModuleNotFoundError) as error:
             raise TrainError(f"env '{self.spec.name}' is not available ({error})") from None
         except NotImplementedError as error:
@@ -251,12 +295,17 @@ class Trainer:
                            q_filter=stage.q_filter, base_action_dim=base_action_dim,
                            base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype,
                            compile=cfg.compile and base is None, workers=cfg.workers,
-                           algorithm=cfg.algorithm)
+                           algorithm=cfg.algorithm,
+                           cloned_dims=0 if cfg.clone_stiffness or stage.control != "stiffness"
+                           else action_dim - 2)
         self.agent = DDPGBC(acfg, base_policy=base)
         self.buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, cfg.buffer_size,
                                     self.info_shapes)
-        self.demo_buffer = None
+        self.demo_buffer = self.success_buffer = None
         resume = self._resume_state is not None and int(self._resume_state["stage"]) == self.stage_index
+        if stage.uses_demos and cfg.self_imitation == "successful":
+            self.success_buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim,
+                                                cfg.buffer_size, self.info_shapes)
         if stage.uses_demos:
             n = cfg.n_demos
             self.demo_buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, n * self.T,
@@ -274,6 +323,8 @@ class Trainer:
             self.buffer.load_state_dict(s["buffer"])
             if self.demo_buffer is not None:
                 self.demo_buffer.load_state_dict(s["demo_buffer"])
+            if self.success_buffer is not None:
+                self.success_buffer.load_state_dict(s["success_buffer"])
             self.rng.bit_generator.state = s["rng"]
             for rng, state in zip(self.worker_rngs[1:], s.get("worker_rngs", [])):
                 rng.bit_generator.state = state
@@ -289,15 +340,22 @@ class Trainer:
 
     def _load_demos(self, obs_dim: int, action_dim: int) -> None:
         path = self._demo_path()
+        from scape.tasks.env_options import effective_env_kwargs
+
+        cfg = self.cfg
+        held = cfg.demo_stiffness if cfg.demo_stiffness > 0 else None
         if not path.exists():
-            self._say(f"making {self.cfg.n_demos} demonstrations into {path}")
+            what = "" if held is None else f" at k = {held:g} k_max"
+            self._say(f"making {cfg.n_demos} demonstrations{what} into {path}")
             try:
-                make_demo_file(self.spec, self.cfg.n_demos, self.cfg.seed, path)
+                make_demo_file(self.spec, cfg.n_demos, cfg.seed, path, cfg.env_kwargs, held)
             except DemoError as error:
                 raise TrainError(str(error)) from None
         try:
-            demos = load_for_training(path, augment=self.stage.demos == "augmented",
-                                      required_env_kwargs=self.spec.demo_env_kwargs)
+            demos = load_for_training(
+                path, augment=self.stage.demos == "augmented",
+                required_env_kwargs={**self.spec.demo_env_kwargs, **cfg.env_kwargs},
+                env_defaults=effective_env_kwargs(self.spec, {}), held_stiffness=held)
         except DemoError as error:
             raise TrainError(str(error)) from None
         if demos["observation"].shape[-1] != obs_dim or demos["action"].shape[-1] != action_dim:
@@ -342,7 +400,7 @@ class Trainer:
                 "goal_layout": layout("goal_labels", "goal", goal_dim),
                 "action_layout": layout("action_labels", "action", action_dim),
                 "k_max": self.k_max, "T": self.T, "dt": float(getattr(env, "dt", float("nan"))),
-                "seed": self.cfg.seed, "uncertainties": True}
+                "seed": self.cfg.seed, "uncertainties": True, "env_kwargs": dict(self.cfg.env_kwargs)}
 
     # -- pieces of an epoch -----------------------------------------------------------------
     def _update_normalizers(self, episode: dict) -> None:
@@ -360,7 +418,11 @@ class Trainer:
             with open(self.run_dir / "events.log", "a") as f:
                 f.write(msg + "\n")
             self._say(msg)
-        return self.demo_buffer if self.regulator_source == "demo" else self.buffer
+        if self.regulator_source == "demo":
+            return self.demo_buffer
+        if self.success_buffer is not None:   # --self-imitation successful
+            return self.success_buffer if self.success_buffer.n_transitions else self.demo_buffer
+        return self.buffer
 
     def _gradient_step(self) -> None:
         """One step on the workers' batches side by side: N x (replay rows + cloning rows)."""
@@ -391,6 +453,8 @@ class Trainer:
         for _ in range(cfg.cycles):
             for episode, m in self.workers.run(self._explore_policy, self.T, self.info_shapes):
                 self.buffer.store(episode)
+                if self.success_buffer is not None and m["overall_success"]:
+                    self.success_buffer.store(episode)
                 self._update_normalizers(episode)
                 explore.append(m)
             self.env_steps += self.T                      # per worker, as the authors count
@@ -468,6 +532,7 @@ class Trainer:
                  "regulator_history": self.regulator.state_dict(),
                  "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
                  "demo_buffer": self.demo_buffer.state_dict() if self.demo_buffer else None,
+                 "success_buffer": self.success_buffer.state_dict() if self.success_buffer else None,
                  "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                  "worker_rngs": [r.bit_generator.state for r in self.worker_rngs[1:]],
                  "config": asdict(self.cfg)}

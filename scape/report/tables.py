@@ -16,7 +16,8 @@ epoch and "-" for the final evaluation. The columns:
 | first overall >= X | env steps at the first epoch whose evaluation reached X (default 0.9) |
 | min exploration safety (all / epochs 4+) | lowest per-epoch exploration safety, all epochs / from epoch 4 |
 | F_est N, F_true N, k | metrics.csv, the last epoch's evaluation |
-| regulator | the imitation regulator's source at the last epoch |
+| regulator | the imitation regulator's source at the last epoch, and the epoch it switched to self-imitation |
+| env options | the run's ``--env-kwargs`` (config.json); "-" for the env's defaults |
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from pathlib import Path
 
 from scape.run_dir import (EvalResult, method_label, metric_columns, read_config, read_eval,
                             read_metrics)
+from scape.tasks.env_options import describe_env_kwargs
 
 SETTLED_FROM_EPOCH = 4     # exploration safety "epochs 4+": after the first, demo-driven epochs
 LAST_EPOCHS = 5
@@ -44,6 +46,8 @@ class RunSummary:
     metrics: dict[str, list[float]]
     regulator: str
     result: EvalResult | None
+    switch_epoch: int | None = None   # first epoch that cloned from the agent's own replay
+    env_options: str = ""             # the run's --env-kwargs, "key=value ..."
 
 
 def summarize(run: Path) -> RunSummary | None:
@@ -54,10 +58,13 @@ def summarize(run: Path) -> RunSummary | None:
     cfg = read_config(run)
     # a column the run does not log (e.g. a peer learner's exploration figures) reads as NaN: "-"
     metrics = {**{c: [math.nan] * len(rows) for c in TABLE_METRICS}, **metric_columns(rows)}
+    switched = [int(r["epoch"]) for r in rows if r.get("regulator_source") == "replay"]
     return RunSummary(run, str(cfg.get("env", "?")), method_label(cfg), str(cfg.get("method", "?")),
                       int(cfg.get("seed", 0)),
                       int(cfg.get("test_episodes", 10)) * int(cfg.get("workers", 1)),  # per epoch
-                      metrics, rows[-1].get("regulator_source", ""), read_eval(run))
+                      metrics, rows[-1].get("regulator_source", ""), read_eval(run),
+                      switched[0] if switched else None,
+                      describe_env_kwargs(cfg.get("env_kwargs") or {}))
 
 
 def _num(value: float) -> str:
@@ -82,6 +89,12 @@ def _episodes(values: set) -> str:
     return "/".join(str(v) for v in sorted(values)) if values else "?"
 
 
+def _regulator(s: RunSummary) -> str:
+    if s.switch_epoch is not None:
+        return f"replay (from epoch {s.switch_epoch})"
+    return s.regulator or "-"
+
+
 def method_order(method: str) -> int:
     from scape.learner.presets import METHODS
 
@@ -91,10 +104,11 @@ def method_order(method: str) -> int:
 
 def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
     """The markdown table of these runs, sorted by method (the presets' order) and seed."""
-    runs = sorted(summaries, key=lambda s: (method_order(s.preset), s.method, s.seed, str(s.run)))
+    runs = sorted(summaries, key=lambda s: (method_order(s.preset), s.method, s.env_options,
+                                            s.seed, str(s.run)))
     n_eval = _episodes({s.result.episodes for s in runs if s.result and s.result.episodes})
     n_test = _episodes({s.test_episodes for s in runs})
-    header = ["method", "seed", "env steps", "wall s", f"task ({n_eval} ep.)",
+    header = ["method", "env options", "seed", "env steps", "wall s", f"task ({n_eval} ep.)",
               f"safety ({n_eval} ep.)", f"overall ({n_eval} ep.)", f"broken ({n_eval} ep.)",
               f"F_true N ({n_eval} ep.)",
               f"k ({n_eval} ep.)", f"last epoch overall ({n_test} ep.)",
@@ -105,7 +119,7 @@ def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
     for s in runs:
         m, r = s.metrics, s.result
         last5 = [v for v in m["eval_overall_success"][-LAST_EPOCHS:] if math.isfinite(v)]
-        cells = [s.method, str(s.seed), f"{m['env_steps'][-1]:.0f}", f"{m['wall_time_s'][-1]:.0f}",
+        cells = [s.method, s.env_options or "-", str(s.seed), f"{m['env_steps'][-1]:.0f}", f"{m['wall_time_s'][-1]:.0f}",
                  *((str(r.task), str(r.safety), str(r.overall), str(r.broken or "-"),
                     _num(r.mean_force_true), _num(r.mean_k)) if r else ("-",) * 6),
                  f"{m['eval_overall_success'][-1]:.2f}",
@@ -114,6 +128,6 @@ def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
                  _min(m["explore_safety_success"]),
                  _min(m["explore_safety_success"][SETTLED_FROM_EPOCH - 1:]),
                  _num(m["mean_force_est"][-1]), _num(m["mean_force_true"][-1]),
-                 _num(m["mean_k"][-1]), s.regulator or "-"]
+                 _num(m["mean_k"][-1]), _regulator(s)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

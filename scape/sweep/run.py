@@ -9,7 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from scape.sweep.progress import ProgressBoard
-from scape.sweep.trials import TRAIN_LOG, SweepError, Trial, demo_file, trial_command, trial_state
+from scape.sweep.trials import (TRAIN_LOG, SweepError, Trial, Variant, demo_file, trial_command,
+                                 trial_state)
 
 
 @dataclass(frozen=True)
@@ -25,21 +26,38 @@ class SweepOptions:
     poll_s: float = 2.0
 
 
-def _make_demos(envs: list[str], folder: Path) -> None:
+def _make_demos(needed: list[tuple[str, Variant]], folder: Path) -> None:
+    """The demonstration file of each (env, variant), recorded with the variant's env options
+    and demo stiffness, as its trials' scape-train would make it."""
     from scape.learner.demo_data import DemoError, make_demo_file
     from scape.learner.trainer import TrainConfig
     from scape.tasks import get_task
 
     n = TrainConfig().n_demos
-    for env in envs:
-        path = demo_file(folder, env)
+    for env, variant in needed:
+        path = demo_file(folder, env, variant)
         if not path.exists():
+            env_kwargs, held = variant_demo_options(env, variant)
             print(f"making {n} demonstrations of {env} into {path}", flush=True)
             folder.mkdir(parents=True, exist_ok=True)
             try:
-                make_demo_file(get_task(env), n, 0, path)
+                make_demo_file(get_task(env), n, 0, path, env_kwargs, held)
             except DemoError as error:
                 raise SweepError(str(error)) from None
+
+
+def variant_demo_options(env: str, variant: Variant) -> tuple[dict, float | None]:
+    """(env options, held demo stiffness or None) of ``variant``'s scape-train options."""
+    from scape.cli.train import _parser as train_parser
+    from scape.tasks import get_task
+    from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
+
+    args, _ = train_parser().parse_known_args(list(variant.options))
+    try:
+        env_kwargs = parse_env_kwargs(get_task(env), args.env_kwargs or [])
+    except EnvOptionError as error:
+        raise SweepError(f"--variants {variant.name}: {error}") from None
+    return env_kwargs, args.demo_stiffness
 
 
 def _activity(trial: Trial, out: Path, started: float, current: str) -> str:
@@ -98,8 +116,9 @@ def run_sweep(trials: list[Trial], opts: SweepOptions) -> int:
             if exposed:
                 raise SweepError(f"Ray listens on non-loopback addresses {', '.join(exposed)}")
             print("ray: every listening socket is on loopback", flush=True)
-        _make_demos(sorted({t.env for t in todo if states[t].state == "new"
-                            and any(s.uses_demos for s in METHODS[t.method].stages)}), opts.demos)
+        needed = {(t.env, t.variant) for t in todo if states[t].state == "new"
+                  and any(s.uses_demos for s in METHODS[t.method].stages)}
+        _make_demos(sorted(needed, key=lambda ev: (ev[0], ev[1].name)), opts.demos)
         refs = {cluster.submit(trial_command(t, out, opts.demos, opts.workers,
                                              list(opts.train_options), opts.eval_episodes),
                                cpus): t for t in todo}

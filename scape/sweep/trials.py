@@ -1,6 +1,7 @@
 """The trials of a sweep: one run directory each, its state on disk, and how one is run.
 
-A trial is (env, method, seed) and lives in ``OUT/<env>/<method>_s<seed>``. Its state is read from
+A trial is (env, method, seed) and lives in ``OUT/<env>/<method>_s<seed>``; one of a named variant
+(a set of scape-train options, ``--variants NAME:OPTIONS``) in ``OUT/<env>/<variant>/<method>_s<seed>``. Its state is read from
 that directory alone, so a sweep that was interrupted (or a run trained by hand in the same layout)
 is picked up where it stands:
 
@@ -36,17 +37,28 @@ class SweepError(Exception):
 
 
 @dataclass(frozen=True)
+class Variant:
+    """A named set of scape-train options, one value of the sweep's configuration axis
+    (``--variants NAME:OPTIONS``); the unnamed default variant has none."""
+
+    name: str = ""
+    options: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Trial:
     env: str
     method: str
     seed: int
+    variant: Variant = Variant()
 
     @property
     def name(self) -> str:
-        return f"{self.env}/{self.method}_s{self.seed}"
+        folder = f"{self.variant.name}/" if self.variant.name else ""
+        return f"{self.env}/{folder}{self.method}_s{self.seed}"
 
     def run_dir(self, out: Path) -> Path:
-        return out / self.env / f"{self.method}_s{self.seed}"
+        return out / self.name
 
 
 @dataclass(frozen=True)
@@ -71,13 +83,32 @@ class TrialCommand:
     env: dict[str, str] = field(default_factory=dict)
 
 
-def demo_file(folder: Path, env: str) -> Path:
-    """The sweep's demonstration file of ``env`` (shared by its trials, made once)."""
-    return folder / f"{env}_position.npz"
+def demo_file(folder: Path, env: str, variant: Variant = Variant()) -> Path:
+    """The sweep's demonstration file of ``env`` under ``variant`` (shared by its trials, made
+    once): ``<env>_position.npz``, or ``<env>_<variant>.npz`` (a variant's env options and demo
+    stiffness change what is recorded)."""
+    return folder / f"{env}_{variant.name or 'position'}.npz"
 
 
-def grid(envs: list[str], methods: list[str], seeds: list[int]) -> list[Trial]:
-    """Every (env, method, seed), checked: known envs and methods, non-negative distinct seeds."""
+def parse_variant(text: str) -> Variant:
+    """``NAME:OPTIONS`` (OPTIONS: scape-train options, shell-quoted) as a :class:`Variant`."""
+    import re
+    import shlex
+
+    name, sep, options = text.partition(":")
+    if not sep or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.+-]*", name) or name == "position":
+        raise SweepError(f"--variants takes NAME:OPTIONS (NAME of letters, digits, _ . + -), got "
+                         f"'{text}'")
+    try:
+        return Variant(name, tuple(shlex.split(options)))
+    except ValueError as error:
+        raise SweepError(f"--variants {name}: {error}") from None
+
+
+def grid(envs: list[str], methods: list[str], seeds: list[int],
+         variants: list[Variant] | None = None) -> list[Trial]:
+    """Every (env, variant, method, seed), checked: known envs and methods, non-negative distinct
+    seeds, distinct variant names."""
     from scape.learner.presets import METHODS
     from scape.tasks import task_names
 
@@ -90,10 +121,13 @@ def grid(envs: list[str], methods: list[str], seeds: list[int]) -> list[Trial]:
             raise SweepError(f"unknown method '{method}'; choose from: {', '.join(METHODS)}")
     if any(s < 0 for s in seeds):
         raise SweepError(f"--seeds must be non-negative, got {' '.join(map(str, seeds))}")
-    for option, values in (("--envs", envs), ("--methods", methods), ("--seeds", seeds)):
+    variants = variants or [Variant()]
+    names = [v.name for v in variants]
+    for option, values in (("--envs", envs), ("--methods", methods), ("--seeds", seeds),
+                           ("--variants", names)):
         if len(set(values)) != len(values):
             raise SweepError(f"{option} lists a value twice: {' '.join(map(str, values))}")
-    return [Trial(e, m, s) for e in envs for m in methods for s in seeds]
+    return [Trial(e, m, s, v) for e in envs for v in variants for m in methods for s in seeds]
 
 
 def total_epochs(config: dict) -> int | None:
@@ -146,9 +180,10 @@ def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_opti
     if (run / "checkpoint.pt").is_file():
         train = ["-m", "scape.cli.train", "--out", str(run), "--resume"]
     else:
+        demos_path = demo_file(demos, trial.env, trial.variant).resolve()
         train = ["-m", "scape.cli.train", "--env", trial.env, "--method", trial.method,
-                 "--seed", str(trial.seed), "--out", str(run), "--demos", str(demo_file(demos, trial.env).resolve()),
-                 *train_options]
+                 "--seed", str(trial.seed), "--out", str(run), "--demos", str(demos_path),
+                 *train_options, *trial.variant.options]
         if workers != 1:   # only then: works with a scape-train that has no --workers option
             train += ["--workers", str(workers)]
     train.append("--no-progress")

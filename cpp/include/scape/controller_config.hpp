@@ -20,6 +20,17 @@ enum class TaskMapKind : int {
   kJointIdentity = 1,    // x = q (joint_identity_map.hpp)
 };
 
+// What the force estimate reads (paper A.2: F ~ k_passive (x_desired - x), which supports both).
+enum class ForceEstimate : int {
+  // The series spring's deflection as commanded after the limits: K_a (a_cmd - R q) through J^-T.
+  // At a joint limit the push further out is dropped from the command, so it reads ~0 there.
+  kSpringDeflection = 0,
+  // The spring force the law asks for, before the joint-limit rule: k (x_d - x) - D xdot. At a
+  // joint limit it reads the commanded push (the authors' kp (ctrl - q) with a servo that pushes
+  // on against the limit). Elsewhere the two agree.
+  kCommandedForce = 1,
+};
+
 struct ControllerConfig {
   TaskMapKind task_map = TaskMapKind::kPolarFingertips;
 
@@ -44,6 +55,7 @@ struct ControllerConfig {
   std::optional<double> k_lim_min;        // floor of k_lim; unset = k_max / 25
   double dt = 0.002;                      // control period (s)
   double force_filter_tau = 0.05;         // force-estimate low-pass time constant (s); 0 = off
+  ForceEstimate force_estimate = ForceEstimate::kSpringDeflection;
   // Optional task damping D per task entry (N s/m or N m s/rad), default off. Grasp entries are
   // scaled by k/k_max like the stiffness. xdot is the finite difference of x.
   DofVec task_damping = Vec4::Zero();

@@ -11,11 +11,12 @@ from scape.tasks import Task, gym_maker, register_task
 ENV_ID = "scape/Block-v0"
 
 
-def _record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None):
+def _record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None,
+            **env_kwargs):
     from scape.tasks.block.demos import record_demos
 
     return record_demos(n=n, seed=seed, uncertainties=uncertainties, max_attempts=10 * n,
-                        held_stiffness=held_stiffness)
+                        held_stiffness=held_stiffness, **env_kwargs)
 
 
 register_task(

@@ -43,6 +43,7 @@ OBJECT_MIN_DISTANCE = 0.1        # m: the object starts at least this far from t
 GOAL_HEIGHT = 0.45               # m: goal z = table height + U(0, 0.45): always in the air
 GRIPPER_QUAT = np.array([1.0, 0.0, 1.0, 0.0]) / math.sqrt(2.0)  # gripper pointing down
 KICK_AXES = {"x": 0, "y": 1}
+FORCE_ESTIMATES = ("deflection", "commanded")   # ControllerConfig.force_estimate
 _QUAT_OFFSET = np.array([1.0, 0.0, 1.0, 0.0])  # Fetch's mocap quaternion update
 
 OBSERVATION_LABELS: tuple[str, ...] = (
@@ -91,6 +92,11 @@ class BlockEnv(TaskEnv):
             the force estimate from ``info``, so HER never relabels force. True (authors' code,
             their fetch_env.py): achieved goal = [object, F_l, F_r scaled], desired goal =
             [goal, 0, 0], reward = the authors' formula.
+        force_estimate: what the C++ law's force estimate reads (``ControllerConfig.force_estimate``):
+            ``"deflection"`` (default): the servo spring's deflection after the joint-limit rule,
+            about 0 N for fingers resting on their limit; ``"commanded"`` (the authors' code): the
+            spring force the law commands, k (x_d - q) per finger, also at a limit (a full close
+            on nothing at k = k_max reads about -250 N per finger).
         render_mode: None or ``"rgb_array"``.
     """
 
@@ -102,7 +108,8 @@ class BlockEnv(TaskEnv):
                  uncertainties: bool | Mapping[str, bool] | Uncertainties = True,
                  distance_threshold: float = 0.05, force_weight: float = 2e-3,
                  fragility_threshold: float = 300.0, kick_axis: str = "x",
-                 goal_includes_force: bool = False, render_mode: str | None = None,
+                 goal_includes_force: bool = False, force_estimate: str = "deflection",
+                 render_mode: str | None = None,
                  render_size: tuple[int, int] = (480, 640)) -> None:
         super().__init__()
         self._init_task(control, uncertainties, render_mode)
@@ -113,6 +120,10 @@ class BlockEnv(TaskEnv):
         self.force_weight = require_non_negative("force_weight", force_weight)
         self.kick_axis = kick_axis
         self.goal_includes_force = bool(goal_includes_force)
+        if force_estimate not in FORCE_ESTIMATES:
+            raise ValueError(f"force_estimate must be one of {', '.join(FORCE_ESTIMATES)}, "
+                             f"got {force_estimate!r}")
+        self.force_estimate = force_estimate
 
         self.model = block_model.build_block_model()
         self._view = SceneView(self.model, render_size, CAMERA)
@@ -165,13 +176,15 @@ class BlockEnv(TaskEnv):
         m = self.model
         joints = [m.joint(n) for n in block_model.FINGER_JOINTS]
         actuators = [m.actuator(n) for n in block_model.FINGER_ACTUATORS]
-        return _core.ControllerConfig.joint_space(
+        config = _core.ControllerConfig.joint_space(
             series_stiffness=[float(a.gainprm[0]) for a in actuators],
             joint_lower=[float(j.range[0]) for j in joints],
             joint_upper=[float(j.range[1]) for j in joints],
             actuator_lower=[float(a.ctrlrange[0]) for a in actuators],
             actuator_upper=[float(a.ctrlrange[1]) for a in actuators],
             k_max=K_MAX, k_lim_min=K_LIM_MIN, dt=float(m.opt.timestep), force_filter_tau=0.05)
+        config.force_estimate = self.force_estimate
+        return config
 
     def _settle(self) -> None:
         """Fetch's set-up: arm joints at their initial values, the gripper 0.2 m above its working

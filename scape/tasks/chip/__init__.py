@@ -11,11 +11,12 @@ from scape.tasks import Task, gym_maker, register_task
 ENV_ID = "scape/Chip-v0"
 
 
-def _record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None):
+def _record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None,
+            **env_kwargs):
     from scape.tasks.chip.demos import record_demos
 
     return record_demos(n=n, seed=seed, uncertainties=uncertainties, max_attempts=20 * n,
-                        held_stiffness=held_stiffness)
+                        held_stiffness=held_stiffness, **env_kwargs)
 
 
 register_task(

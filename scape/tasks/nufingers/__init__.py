@@ -15,11 +15,12 @@ _T = 75  # 15 s at 0.2 s per step
 
 
 def _demo_recorder(transmission: str):
-    def record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None):
+    def record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None,
+            **env_kwargs):
         from scape.tasks.nufingers.demos import record_demos
 
         return record_demos(n=n, seed=seed, uncertainties=uncertainties, transmission=transmission,
-                            max_attempts=10 * n, held_stiffness=held_stiffness)
+                            max_attempts=10 * n, held_stiffness=held_stiffness, **env_kwargs)
     return record
 
 
