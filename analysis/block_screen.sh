@@ -1,27 +1,28 @@
 #!/usr/bin/env bash
-# The controlled screen on Block (docs/block_env.md, "Which configuration, and why"): one seed of
-# every configuration at the default budget (1 worker, 5e4 env steps), SCAPE and position control,
-# each factor alone and together, through scape-sweep (resumable: run it again after an interrupt).
+# The controlled screen on Block (docs/block_env.md, "Which configuration, and why"): Block at the
+# default budget (1 worker, 5e4 env steps per run), SCAPE under each configuration and position
+# control beside it, through scape-sweep. Resumable: run it again after an interrupt and every
+# finished trial is skipped, every started one continues from its checkpoint.
 #
-#   bash analysis/block_screen.sh [OUT] [SEEDS...]      # default: runs/block-screen, seed 0
+#   bash analysis/block_screen.sh [OUT]          # default OUT: runs/block-screen
 #   scape-report OUT --out docs/figures/block_screen --into docs/block_env.md --name block_screen
+#
+# The sweeps run in this order, so that the configuration that leads gets its three seeds first.
 set -euo pipefail
 out=${1:-runs/block-screen}
-shift || true
-seeds=${*:-0}
 authors="--env-kwargs goal_includes_force=true force_estimate=commanded"
+sweep() { .venv/bin/scape-sweep --netns --out "$out" --envs block "$@"; }
 
-.venv/bin/scape-sweep --netns --out "$out" --envs block --methods scape --seeds $seeds --variants \
-  "held0.4-never:--demo-stiffness 0.4 --regulator never" \
-  "paper:" \
-  "held0.4-sil-successful:--demo-stiffness 0.4 --self-imitation successful" \
-  "authors:$authors" \
+# demonstrations recorded at a held k = 0.4 k_max, the regulator never switching: seeds 0-2
+sweep --methods scape --seeds 0 1 2 --variants "held0.4-never:--demo-stiffness 0.4 --regulator never"
+# the paper's configuration, the authors' env, and position control beside them
+sweep --methods scape position --seeds 0 --variants "paper:" "authors:$authors"
+# each factor alone
+sweep --methods scape --seeds 0 --variants \
   "held0.4:--demo-stiffness 0.4" \
+  "held0.4-sil-successful:--demo-stiffness 0.4 --self-imitation successful" \
   "no-stiffness-cloning:--no-stiffness-cloning" \
   "goal-force:--env-kwargs goal_includes_force=true" \
   "commanded-force:--env-kwargs force_estimate=commanded" \
   "never:--regulator never" \
   "td3:--algorithm td3"
-# position control beside it, under the paper's and the authors' env
-.venv/bin/scape-sweep --netns --out "$out" --envs block --methods position --seeds $seeds \
-  --variants "paper:" "authors:$authors"
