@@ -16,13 +16,13 @@ sweep() { .venv/bin/scape-sweep --netns --out "$out" --envs block "$@"; }
 # demonstrations recorded at a held k = 0.4 k_max, the regulator never switching: seeds 0-2
 sweep --methods scape --seeds 0 1 2 --variants "held0.4-never:--demo-stiffness 0.4 --regulator never"
 # the paper's configuration, the authors' env, and position control beside them
-sweep --methods scape position --seeds 0 --variants "paper:" "authors:$authors"
-# each factor alone
+sweep --methods scape position --seeds 0 --variants "paper:--paper" "authors:--paper $authors"
+# each factor alone, on the paper's method (--paper: none of the task's own defaults)
 sweep --methods scape --seeds 0 --variants \
-  "held0.4:--demo-stiffness 0.4" \
-  "held0.4-sil-successful:--demo-stiffness 0.4 --self-imitation successful" \
-  "no-stiffness-cloning:--no-stiffness-cloning" \
-  "goal-force:--env-kwargs goal_includes_force=true" \
-  "commanded-force:--env-kwargs force_estimate=commanded" \
-  "never:--regulator never" \
-  "td3:--algorithm td3"
+  "held0.4:--paper --demo-stiffness 0.4" \
+  "held0.4-sil-successful:--paper --demo-stiffness 0.4 --self-imitation successful" \
+  "no-stiffness-cloning:--paper --no-stiffness-cloning" \
+  "goal-force:--paper --env-kwargs goal_includes_force=true" \
+  "commanded-force:--paper --env-kwargs force_estimate=commanded" \
+  "never:--paper --regulator never" \
+  "td3:--paper --algorithm td3"

@@ -45,6 +45,20 @@ def _error(capsys, argv) -> str:
      "scape-train does not know --bogus"),
     (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--address", "127.0.0.1:1",
       "--netns"], "--address joins an existing cluster"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--variants", "no colon"],
+     "--variants takes NAME:OPTIONS"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--variants", "a:", "a:--paper"],
+     "--variants lists a value twice"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--variants", "a:--bogus 1"],
+     "--variants a: scape-train does not know --bogus"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--variants", "a:--seed 4"],
+     "--seed in --variants a is set by scape-sweep"),
+    (["--envs", "block", "--methods", "scape", "--seeds", "0", "--variants",
+      "a:--env-kwargs kick_axis=z"], "kick_axis must be one of"),
+    (["--envs", "block", "--methods", "scape", "--seeds", "0", "--variants",
+      "a:--env-kwargs bogus=1"], "--env-kwargs bogus: not an option of env 'block'"),
+    (["--envs", "toy", "--methods", "scape", "position", "--seeds", "0", "--variants",
+      "held:--demo-stiffness 0.4"], "toy/held/position_s0 (--variants held): --demo-stiffness"),
 ])
 def test_bad_input_gives_one_line_and_exit_2(tmp_path, capsys, argv, needle):
     err = _error(capsys, ["--out", str(tmp_path / "runs")] + argv)
@@ -102,6 +116,23 @@ def test_trial_state_new_partial_done(tmp_path):
     (run / "config.json").write_text(json.dumps(conf))
     assert train_cli.main(["--out", str(run), "--resume", "--no-progress"]) == 0
     assert trial_state(run).state == "partial"
+
+
+def test_a_variant_has_its_run_directory_its_options_and_its_demonstrations(tmp_path):
+    from scape.sweep.trials import grid, parse_variant
+
+    held = parse_variant("held:--demo-stiffness 0.4 --regulator never")
+    trials = grid(["toy"], ["scape", "rl"], [0], [parse_variant("paper:"), held])
+    assert [t.name for t in trials] == ["toy/paper/scape_s0", "toy/paper/rl_s0",
+                                        "toy/held/scape_s0", "toy/held/rl_s0"]
+    command = trial_command(trials[2], tmp_path, tmp_path / "demos", 1, ["--cycles", "2"], 5)
+    assert command.run_dir == str((tmp_path / "toy" / "held" / "scape_s0").resolve())
+    train = command.train
+    assert train[train.index("--demos") + 1] == str((tmp_path / "demos" / "toy_held_k0.4.npz").resolve())
+    assert train[train.index("--cycles"):train.index("--cycles") + 6] == [
+        "--cycles", "2", "--demo-stiffness", "0.4", "--regulator", "never"]
+    paper = trial_command(trials[0], tmp_path, tmp_path / "demos", 1, [], 5).train
+    assert paper[paper.index("--demos") + 1].endswith("toy_paper.npz")
 
 
 def test_workers_reach_the_trainer_only_when_not_one(tmp_path):

@@ -62,42 +62,36 @@ def _refuse_own_options(options: list[str], where: str) -> None:
 
 
 def _check_variants(trials: list, train_options: list[str]) -> None:
-    """Each variant's options as scape-train would read them, for every env and method of the
-    grid: unknown options, env options and method options that do not apply are refused here,
-    before Ray starts."""
+    """Each trial's options as its scape-train would read them: unknown options, env options
+    the env refuses and method options that do not apply to the method are refused here, before
+    Ray starts."""
     from scape.cli.train import _parser as train_parser
     from scape.learner.presets import METHODS
     from scape.learner.trainer import TrainConfig, TrainError, check_method_options
-    from scape.sweep.run import variant_demo_options
+    from scape.sweep.run import trial_train_config
     from scape.sweep.trials import SweepError
-
-    for variant in {t.variant for t in trials if t.variant.name}:
-        _refuse_own_options(list(variant.options), f"in --variants {variant.name}")
-        args, unknown = train_parser().parse_known_args([*train_options, *variant.options])
-        if unknown:
-            raise SweepError(f"--variants {variant.name}: scape-train does not know {' '.join(unknown)}")
     from scape.tasks import get_task
     from scape.tasks.env_options import EnvOptionError, check_env_kwargs
 
-    for env, variant in {(t.env, t.variant) for t in trials}:
-        env_kwargs, _ = variant_demo_options(env, variant)
-        try:
-            if env_kwargs:
-                check_env_kwargs(get_task(env), env_kwargs)
-        except EnvOptionError as error:
-            raise SweepError(f"--variants {variant.name}: {error}") from None
+    for variant in {t.variant for t in trials if t.variant.name}:
+        _refuse_own_options(list(variant.options), f"in --variants {variant.name}")
+        _, unknown = train_parser().parse_known_args([*train_options, *variant.options])
+        if unknown:
+            raise SweepError(f"--variants {variant.name}: scape-train does not know {' '.join(unknown)}")
+    checked_envs = set()
     for trial in trials:
-        args, _ = train_parser().parse_known_args([*train_options, *trial.variant.options])
-        env_kwargs, held = variant_demo_options(trial.env, trial.variant)
-        config = TrainConfig(regulator=args.regulator or TrainConfig.regulator,
-                             self_imitation=args.self_imitation or TrainConfig.self_imitation,
-                             clone_stiffness=args.clone_stiffness is not False,
-                             demo_stiffness=held or 0.0, env_kwargs=env_kwargs)
+        where = f" (--variants {trial.variant.name})" if trial.variant.name else ""
+        fields = trial_train_config(trial, tuple(train_options))
+        env_kwargs = fields.get("env_kwargs") or {}
+        key = (trial.env, tuple(sorted(env_kwargs.items())))
         try:
+            if env_kwargs and key not in checked_envs:
+                check_env_kwargs(get_task(trial.env), env_kwargs)
+                checked_envs.add(key)
+            config = TrainConfig(**fields)
             config.check()
             check_method_options(config, METHODS[trial.method])
-        except TrainError as error:
-            where = f" (--variants {trial.variant.name})" if trial.variant.name else ""
+        except (EnvOptionError, TrainError, TypeError) as error:
             raise SweepError(f"{trial.name}{where}: {error}") from None
 
 

@@ -90,6 +90,9 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"actor-critic under the cloning term, Q-filter and regulator (default "
                         f"{d.algorithm}: the paper's DDPG; td3: twin critics, target-policy "
                         "noise, delayed actor steps; docs/learner.md)")
+    p.add_argument("--paper", action="store_true",
+                   help="the paper's method as written: none of the task's own defaults "
+                        "(docs/tasks.md; Block: demonstrations at a held stiffness, ...)")
     p.add_argument("--out", default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
     p.add_argument("--demos", default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
@@ -133,6 +136,22 @@ def _resumed_config(out: Path, args: argparse.Namespace):
             raise TrainError(f"--{option} {value} differs from the run in {out} ({stored[field]}); "
                              "--resume continues a run with its stored configuration")
     return cfg
+
+
+def _task_defaults(given: dict, paper: bool) -> dict:
+    """The task's own defaults for the options the user did not give (none with --paper)."""
+    from scape.learner.presets import METHODS
+    from scape.learner.trainer import TrainConfig, task_train_defaults
+    from scape.tasks import UnknownTaskError, get_task
+
+    d = TrainConfig()
+    try:
+        task, method = get_task(given.get("env", d.env)), METHODS[given.get("method", d.method)]
+    except (UnknownTaskError, KeyError):
+        return {}   # the Trainer names the unknown env or method
+    if paper:
+        return {}
+    return {k: v for k, v in task_train_defaults(task, method).items() if k not in given}
 
 
 def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:
@@ -185,7 +204,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.resume:
             cfg = _resumed_config(out, args)
         else:
-            cfg = TrainConfig(**given, compile=not args.no_compile)
+            cfg = TrainConfig(**_task_defaults(given, args.paper), **given,
+                              compile=not args.no_compile)
             cfg.check()
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)
         row = trainer.train()

@@ -142,6 +142,20 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
                          f"(method '{method.name}', --regulator {cfg.regulator})")
 
 
+def task_train_defaults(task: Task, method: Method) -> dict:
+    """The task's own scape-train defaults (``Task.train_defaults``) that apply to ``method``:
+    each is kept where :func:`check_method_options` accepts it (a demo stiffness only for
+    methods that clone stiffness-control demonstrations, ...)."""
+    kept = {}
+    for name, value in task.train_defaults.items():
+        try:
+            check_method_options(TrainConfig(**{name: value}), method)
+        except TrainError:
+            continue
+        kept[name] = value
+    return kept
+
+
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "wb") as f:

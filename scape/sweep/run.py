@@ -26,38 +26,51 @@ class SweepOptions:
     poll_s: float = 2.0
 
 
-def _make_demos(needed: list[tuple[str, Variant]], folder: Path) -> None:
-    """The demonstration file of each (env, variant), recorded with the variant's env options
-    and demo stiffness, as its trials' scape-train would make it."""
+def _make_demos(trials: list[Trial], folder: Path, train_options: tuple[str, ...]) -> None:
+    """The demonstration file of each trial that needs one, recorded with the trial's env options
+    and demo stiffness, as its scape-train would make it; trials that agree share one file."""
     from scape.learner.demo_data import DemoError, make_demo_file
     from scape.learner.trainer import TrainConfig
     from scape.tasks import get_task
 
     n = TrainConfig().n_demos
-    for env, variant in needed:
-        path = demo_file(folder, env, variant)
+    for trial in trials:
+        env_kwargs, held = trial_demo_options(trial, train_options)
+        path = demo_file(folder, trial.env, trial.variant, held)
         if not path.exists():
-            env_kwargs, held = variant_demo_options(env, variant)
-            print(f"making {n} demonstrations of {env} into {path}", flush=True)
+            print(f"making {n} demonstrations of {trial.env} into {path}", flush=True)
             folder.mkdir(parents=True, exist_ok=True)
             try:
-                make_demo_file(get_task(env), n, 0, path, env_kwargs, held)
+                make_demo_file(get_task(trial.env), n, 0, path, env_kwargs, held)
             except DemoError as error:
                 raise SweepError(str(error)) from None
 
 
-def variant_demo_options(env: str, variant: Variant) -> tuple[dict, float | None]:
-    """(env options, held demo stiffness or None) of ``variant``'s scape-train options."""
+def trial_train_config(trial: Trial, train_options: tuple[str, ...] = ()):
+    """The TrainConfig fields a new trial's scape-train resolves from its options (the sweep's
+    pass-through ones, then its variant's) and the task's own defaults: what decides its
+    demonstrations and which method options it uses."""
     from scape.cli.train import _parser as train_parser
+    from scape.cli.train import _given, _task_defaults
     from scape.tasks import get_task
     from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
 
-    args, _ = train_parser().parse_known_args(list(variant.options))
+    args, _ = train_parser().parse_known_args([*train_options, *trial.variant.options])
+    args.env, args.method, args.seed = trial.env, trial.method, trial.seed
     try:
-        env_kwargs = parse_env_kwargs(get_task(env), args.env_kwargs or [])
+        args.env_kwargs = parse_env_kwargs(get_task(trial.env), args.env_kwargs or [])
     except EnvOptionError as error:
-        raise SweepError(f"--variants {variant.name}: {error}") from None
-    return env_kwargs, args.demo_stiffness
+        where = f"--variants {trial.variant.name}: " if trial.variant.name else ""
+        raise SweepError(f"{where}{error}") from None
+    given = _given(args)
+    return {**_task_defaults(given, args.paper), **given}
+
+
+def trial_demo_options(trial: Trial, train_options: tuple[str, ...] = ()
+                       ) -> tuple[dict, float | None]:
+    """(env options, held demo stiffness or None) of the trial's demonstrations."""
+    fields = trial_train_config(trial, train_options)
+    return fields.get("env_kwargs", {}), fields.get("demo_stiffness") or None
 
 
 def _activity(trial: Trial, out: Path, started: float, current: str) -> str:
@@ -116,9 +129,9 @@ def run_sweep(trials: list[Trial], opts: SweepOptions) -> int:
             if exposed:
                 raise SweepError(f"Ray listens on non-loopback addresses {', '.join(exposed)}")
             print("ray: every listening socket is on loopback", flush=True)
-        needed = {(t.env, t.variant) for t in todo if states[t].state == "new"
-                  and any(s.uses_demos for s in METHODS[t.method].stages)}
-        _make_demos(sorted(needed, key=lambda ev: (ev[0], ev[1].name)), opts.demos)
+        _make_demos([t for t in todo if states[t].state == "new"
+                     and any(s.uses_demos for s in METHODS[t.method].stages)], opts.demos,
+                    tuple(opts.train_options))
         refs = {cluster.submit(trial_command(t, out, opts.demos, opts.workers,
                                              list(opts.train_options), opts.eval_episodes),
                                cpus): t for t in todo}

@@ -83,11 +83,13 @@ class TrialCommand:
     env: dict[str, str] = field(default_factory=dict)
 
 
-def demo_file(folder: Path, env: str, variant: Variant = Variant()) -> Path:
+def demo_file(folder: Path, env: str, variant: Variant = Variant(),
+              held_stiffness: float | None = None) -> Path:
     """The sweep's demonstration file of ``env`` under ``variant`` (shared by its trials, made
-    once): ``<env>_position.npz``, or ``<env>_<variant>.npz`` (a variant's env options and demo
-    stiffness change what is recorded)."""
-    return folder / f"{env}_{variant.name or 'position'}.npz"
+    once): ``<env>_position.npz``, or ``<env>_<variant>.npz`` (a variant's env options change
+    what is recorded), with ``_k<K>`` for demonstrations at a held stiffness K."""
+    held = "" if held_stiffness is None else f"_k{held_stiffness:g}"
+    return folder / f"{env}_{variant.name or 'position'}{held}.npz"
 
 
 def parse_variant(text: str) -> Variant:
@@ -176,11 +178,14 @@ def trial_state(run: Path) -> TrialState:
 def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_options: list[str],
                   eval_episodes: int) -> TrialCommand:
     """``scape-train`` (new or ``--resume``) and ``scape-eval`` for ``trial``, absolute paths."""
+    from scape.sweep.run import trial_demo_options
+
     run = trial.run_dir(out).resolve()
     if (run / "checkpoint.pt").is_file():
         train = ["-m", "scape.cli.train", "--out", str(run), "--resume"]
     else:
-        demos_path = demo_file(demos, trial.env, trial.variant).resolve()
+        _, held = trial_demo_options(trial, tuple(train_options))
+        demos_path = demo_file(demos, trial.env, trial.variant, held).resolve()
         train = ["-m", "scape.cli.train", "--env", trial.env, "--method", trial.method,
                  "--seed", str(trial.seed), "--out", str(run), "--demos", str(demos_path),
                  *train_options, *trial.variant.options]
