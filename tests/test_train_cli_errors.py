@@ -87,3 +87,21 @@ def test_demos_of_another_goal_layout_are_refused(tmp_path, capsys):
     err = _error(capsys, ["--env", "block", "--out", str(tmp_path / "run"), "--demos", str(demos),
                           "--epochs", "1", "--no-progress", "--no-compile"])
     assert "recorded with goal_includes_force=True, this env has goal_includes_force=False" in err
+
+
+def test_a_tasks_own_defaults_apply_where_the_method_admits_them(monkeypatch):
+    """Task.train_defaults fill what the user did not give, only where the method admits them
+    (no demo stiffness for position control), and --paper turns them all off."""
+    import dataclasses
+
+    from scape.cli.train import _task_defaults
+    from scape.tasks import TASKS
+
+    block = TASKS["block"]
+    monkeypatch.setitem(TASKS, "block", dataclasses.replace(
+        block, train_defaults={"demo_stiffness": 0.4, "regulator": "never"}))
+    assert _task_defaults({"env": "block"}, paper=False) == {"demo_stiffness": 0.4, "regulator": "never"}
+    assert _task_defaults({"env": "block", "method": "position"}, paper=False) == {"regulator": "never"}
+    assert _task_defaults({"env": "block", "regulator": "latest"}, paper=False) == {"demo_stiffness": 0.4}
+    assert _task_defaults({"env": "block"}, paper=True) == {}
+    assert _task_defaults({"env": "nufingers"}, paper=False) == {}
