@@ -1,7 +1,7 @@
 """Chip: a hand on a compliant wrist slides a fragile chip up a 45-degree incline (paper A.4).
 
-``scape/Chip-v0`` (task ``chip``): the scene and hand of ``sim/chip/chip.xml`` and the chip built
-by ``scape.tasks.chip.model``. docs/chip_env.md describes the model, observation, reward,
+``scape/Chip-v0`` (task ``chip``): gymnasium-robotics' Shadow hand changed into the authors' Chip
+hand, the incline and the chip, built by ``scape.tasks.chip.model``. docs/chip_env.md describes the model, observation, reward,
 uncertainties and demonstrations.
 """
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """``scape/Chip-v0``: a hand on a compliant wrist slides a fragile chip up a 45-degree incline.
 
-The model is ``sim/chip/chip.xml`` plus the chip (``scape.tasks.chip.model``). Per policy step
+The model is gymnasium-robotics' Shadow hand changed into the authors' Chip hand, with the
+scene and the chip (``scape.tasks.chip.model``). Per policy step
 (dt = 0.04 s) Python moves the two wrist slides' targets (WRJ2 down the incline, WRJ1 along x) and
 sets the wrist hinge's set-point; the C++ loop (``scape._core.MujocoSimulation``) then runs the C++
 ``StiffnessController`` and ``mj_step`` 20 times (500 Hz), the GIL released. The controller's task
@@ -42,8 +43,9 @@ KICK_SPEED = 0.5                 # m/s, U(-0.5, 0.5) added to the chip's velocit
 KICK_DISTANCE = 0.03             # m: kicked while the (observed) chip is this close to the grip
 GOAL_VELOCITY_WEIGHT = 5.0       # achieved goal = [chip, 5 x fingertip velocity] (authors' code)
 CHIP_X_RANGE = 0.25              # m: chip x + U(-0.25, 0.25)
-GOAL_X = (1.015 - 0.24, 1.015 + 0.21)   # m, goal x range
-GOAL_UP_SLOPE = 0.30             # m: goal (y, z) = chip's settled (y, z) + U(0, 0.3) (1, 1)
+GOAL_BASE = (1.015, 0.78, -0.09)   # m: goal = base + (U(-0.24, 0.21), u, u), u ~ U(0, 0.3)
+GOAL_X = (GOAL_BASE[0] - 0.24, GOAL_BASE[0] + 0.21)   # m, goal x range
+GOAL_UP_SLOPE = 0.30             # m: u, up the incline's (y, z) diagonal
 TRUE_FORCE_TAU = 0.1             # s, the touch sensor's filter (authors' code)
 SETTLE_STEPS = 10
 
@@ -190,8 +192,7 @@ class ChipEnv(TaskEnv):
                            mujoco.mjtState.mjSTATE_INTEGRATION)
         self.data.qpos[self._chip_qpos] += rng.uniform(-CHIP_X_RANGE, CHIP_X_RANGE)
         up = rng.uniform(0.0, GOAL_UP_SLOPE)
-        self.goal = np.array([rng.uniform(*GOAL_X), self.initial_chip[1] + up,
-                              self.initial_chip[2] + up])
+        self.goal = np.array([rng.uniform(*GOAL_X), GOAL_BASE[1] + up, GOAL_BASE[2] + up])
         self.model.site_pos[self._target_site] = self.goal
         self.data.ctrl[:] = 0.0
         self._slide_targets = [0.0, 0.0]
