@@ -1,12 +1,13 @@
 """How the scripted Chip push (the authors' demonstration script) ends, episode by episode.
 
-    python analysis/chip_push_outcomes.py [--episodes 40] [--seed 0] [--uncertainties]
+    python analysis/chip_push_outcomes.py [--episodes 40] [--seed 0] [--uncertainties [--no-kick]]
                                           [--stiffness K]
 
 Runs ``ChipDemoScript`` on ``scape/Chip-v0`` (position control, uncertainties off as in the
-authors' demos, unless ``--uncertainties``; ``--stiffness K`` holds the wrist at k = K k_max in
-stiffness control instead) from reset(seed), reset(seed + 1), ... and sorts every episode into one
-outcome:
+authors' demos, unless ``--uncertainties``: the paper's set, position noise, velocity kick and
+control failure; with ``--no-kick`` the authors' code's set, without the kick; ``--stiffness K``
+holds the wrist at k = K k_max in stiffness control instead) from reset(seed), reset(seed + 1), ...
+and sorts every episode into one outcome:
 
   success     the chip ends within the goal distance;
   not engaged the fingertip never came within the script's reach tolerance of the chip, so the
@@ -29,6 +30,7 @@ import numpy as np
 import scape  # noqa: F401
 from scape.tasks.chip import model as chip_model
 from scape.tasks.chip.demos import ChipDemoScript
+from scape.tasks.chip.env import FRAGILITY_THRESHOLD
 
 LIFT = 0.02   # m above the resting height
 HORIZON = 50
@@ -65,11 +67,25 @@ def episode_outcome(env: gym.Env, seed: int, stiffness: float | None) -> tuple[s
     return outcome, peak, closest
 
 
+def push_outcomes(episodes: int, seed: int = 0, uncertainties: bool | dict[str, bool] = False,
+                  stiffness: float | None = None) -> dict[str, list[tuple[float, float]]]:
+    """outcome -> [(peak touch force N, closest approach m)] of ``episodes`` scripted episodes."""
+    control = "position" if stiffness is None else "stiffness"
+    env = gym.make("scape/Chip-v0", control=control, uncertainties=uncertainties)
+    results: dict[str, list[tuple[float, float]]] = defaultdict(list)
+    for episode in range(episodes):
+        outcome, peak, closest = episode_outcome(env, seed + episode, stiffness)
+        results[outcome].append((peak, closest))
+    return results
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--uncertainties", action="store_true", help="position noise, kick, control failure on")
+    parser.add_argument("--no-kick", action="store_true",
+                        help="with --uncertainties: no velocity kick (the authors' code)")
     parser.add_argument("--stiffness", type=float, default=None, metavar="K",
                         help="stiffness control with k held at K k_max (0 < K <= 1)")
     args = parser.parse_args()
@@ -77,16 +93,18 @@ def main() -> None:
         parser.error("--episodes must be at least 1")
     if args.stiffness is not None and not 0 < args.stiffness <= 1:
         parser.error("--stiffness must be in (0, 1]")
+    if args.no_kick and not args.uncertainties:
+        parser.error("--no-kick needs --uncertainties")
+    uncertainties: bool | dict[str, bool] = args.uncertainties
+    if args.no_kick:
+        uncertainties = {"observation_noise": True, "velocity_perturbation": False, "control_failure": True}
+    results = push_outcomes(args.episodes, args.seed, uncertainties, args.stiffness)
     control = "position" if args.stiffness is None else "stiffness"
-    env = gym.make("scape/Chip-v0", control=control, uncertainties=args.uncertainties)
-    results: dict[str, list[tuple[float, float]]] = defaultdict(list)
-    for episode in range(args.episodes):
-        outcome, peak, closest = episode_outcome(env, args.seed + episode, args.stiffness)
-        results[outcome].append((peak, closest))
     print(f"{args.episodes} scripted episodes, {control} control"
           + (f" at k = {args.stiffness:g} k_max" if args.stiffness else "")
-          + f", uncertainties {'on' if args.uncertainties else 'off'}")
-    threshold = env.unwrapped.fragility_threshold
+          + f", uncertainties {'on' if args.uncertainties else 'off'}"
+          + (" (no velocity kick)" if args.no_kick else ""))
+    threshold = FRAGILITY_THRESHOLD
     print(f"{'outcome':<13}{'episodes':>9}{'safe':>6}{'median peak force N':>21}{'closest approach cm':>21}")
     for outcome in ("success", "not engaged", "fell off", "lifted", "missed"):
         rows = np.array(results.get(outcome, []), dtype=float).reshape(-1, 2)

@@ -46,6 +46,7 @@ CHIP_X_RANGE = 0.25              # m: chip x + U(-0.25, 0.25)
 GOAL_BASE = (1.015, 0.78, -0.09)   # m: goal = base + (U(-0.24, 0.21), u, u), u ~ U(0, 0.3)
 GOAL_X = (GOAL_BASE[0] - 0.24, GOAL_BASE[0] + 0.21)   # m, goal x range
 GOAL_UP_SLOPE = 0.30             # m: u, up the incline's (y, z) diagonal
+FRAGILITY_THRESHOLD = 200.0      # N of filtered touch force: the chip breaks above it
 TRUE_FORCE_TAU = 0.1             # s, the touch sensor's filter (authors' code)
 SETTLE_STEPS = 10
 
@@ -90,7 +91,7 @@ class ChipEnv(TaskEnv):
     def __init__(self, control: str = "stiffness",
                  uncertainties: bool | Mapping[str, bool] | Uncertainties = True,
                  distance_threshold: float = 0.05, force_weight: float = 2e-2,
-                 fragility_threshold: float = 200.0, k_lim_min: float = K_LIM_MIN,
+                 fragility_threshold: float = FRAGILITY_THRESHOLD, k_lim_min: float = K_LIM_MIN,
                  render_mode: str | None = None, render_size: tuple[int, int] = (480, 640)) -> None:
         super().__init__()
         self._init_task(control, uncertainties, render_mode)
