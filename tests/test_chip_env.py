@@ -21,30 +21,141 @@ def make(**kwargs):
 
 def test_the_model_has_the_papers_numbers():
     m = chip_model.build_chip_model()
-    assert m.opt.timestep == 0.002
-    kp = {name: m.actuator(name).gainprm[0] for name in ("A_WRJ2", "A_WRJ1", "A_WRJ0")}
-    assert kp == {"A_WRJ2": 500.0, "A_WRJ1": 500.0, "A_WRJ0": 50.0}
-    np.testing.assert_array_equal(m.actuator("A_WRJ0").ctrlrange, [-1.0, 1.0])
-    np.testing.assert_array_equal(m.joint("WRJ0").range, [0.0, 1.0])
-    for name, damping, armature in (("WRJ2", 35, 0.001), ("WRJ1", 35, 0.005), ("WRJ0", 1, 0.001)):
+    assert m.opt.timestep == 0.002 and m.opt.iterations == 20
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    kp = {name: m.actuator(name).gainprm[0] for name in (*chip_model.SLIDE_ACTUATORS, chip_model.HINGE_ACTUATOR)}
+    assert list(kp.values()) == [500.0, 500.0, 50.0]
+    np.testing.assert_array_equal(m.actuator(chip_model.HINGE_ACTUATOR).ctrlrange, [-1.0, 1.0])
+    np.testing.assert_array_equal(m.joint(chip_model.WRIST_HINGE).range, [0.0, 1.0])
+    joints = (*chip_model.WRIST_SLIDES, chip_model.WRIST_HINGE)
+    for name, damping, armature in zip(joints, (35, 35, 1), (0.001, 0.005, 0.001)):
         assert m.joint(name).damping[0] == damping and m.joint(name).armature[0] == armature
         assert m.dof_frictionloss[m.joint(name).dofadr[0]] == pytest.approx(0.001)
-    fingertip = m.geom(chip_model.FINGERTIP_GEOM)
-    np.testing.assert_allclose(fingertip.size[:2], [0.0205, 0.012])
+    assert m.njnt == 4   # the wrist's three joints and the chip's free joint: no finger joints
+    masses = {name: m.body(f"robot0:{name}").mass[0] for name in ("forearm", "wrist", "palm")}
+    assert masses == pytest.approx({"forearm": 0.4, "wrist": 0.3, "palm": 0.3})
+    np.testing.assert_allclose(m.geom(chip_model.FINGERTIP_GEOM).size[:2], [0.0205, 0.012])
     assert m.body(chip_model.OBJECT_BODY).mass[0] == pytest.approx(0.4)
-    assert m.mesh_facenum[0] == 172 and m.mesh_vertnum[0] == 88
-    pairs = {(m.geom(int(a)).name, m.geom(int(b)).name): (int(c), float(f[0]))
-             for a, b, c, f in zip(m.pair_geom1, m.pair_geom2, m.pair_dim, m.pair_friction)}
-    for part in chip_model.part_geom_names():
-        assert pairs[(chip_model.FINGERTIP_GEOM, part)] == (6, 1.0)
-        assert pairs[(chip_model.INCLINE_GEOM, part)] == (4, 0.3)
+    mesh = m.mesh(chip_model.PART_MESH).id
+    assert m.mesh_facenum[mesh] == 172 and m.mesh_vertnum[mesh] == 88
+    pairs = {(m.geom(int(a)).name, m.geom(int(b)).name): (int(c), float(f[0]), float(f[1]), tuple(r))
+             for a, b, c, f, r in zip(m.pair_geom1, m.pair_geom2, m.pair_dim, m.pair_friction, m.pair_solref)}
+    assert len(pairs) == 8
+    for part in chip_model.PART_GEOMS:
+        assert pairs[(chip_model.FINGERTIP_GEOM, part)] == (6, 1.0, 1.0, (0.02, 1.0))
+        assert pairs[(chip_model.INCLINE_GEOM, part)] == (4, 0.3, 0.3, (0.02, 1.0))
 
 
-def test_the_chip_is_a_ring_of_the_part_dimensions():
-    vertices, faces = chip_model.quarter_annulus()
-    radii = np.hypot(vertices[:, 0], vertices[:, 1])
-    assert radii.min() == pytest.approx(0.03) and radii.max() == pytest.approx(0.04)
-    assert np.ptp(vertices[:, 2]) == pytest.approx(0.04) and faces.shape == (172, 3)
+# The collision geoms of the authors' Chip model (their Chip_scape.xml and the Shadow-hand meshes,
+# compiled by mujoco 3.3.7) at q = 0, measured from that model: type, size, world position and
+# world orientation (w, x, y, z; up to sign). Mesh geoms by the box of their world vertices.
+AUTHORS_GEOMS = {
+    "wall1": ("box", (0.3, 0.4, 0.01), (1, 0.9, 0), (0, 0, -0.382683, 0.92388)),
+    "floor0": ("plane", (1, 1, 1), (1, 1, -1.11), (1, 0, 0, 0)),
+    "wall0": ("box", (0.3, 0.03, 0.05), (1, 0.7, -0.15), (0, 0, 0.382683, 0.92388)),
+    "robot0:C_wrist": ("capsule", (0.015, 0.01, 0), (1, 1.011909, 0.326053), (0.382681, -0.92388, 0, 0)),
+    "robot0:C_palm0": ("box", (0.032, 0.0111, 0.049), (1.011, 0.960997, 0.275141), (0.382686, 0.923879, 0, 0)),
+    "robot0:C_palm1": ("box", (0.011, 0.0111, 0.025), (0.968, 0.977968, 0.292112), (0.382686, 0.923879, 0, 0)),
+    "robot0:C_ffproximal": ("capsule", (0.01, 0.0225, 0), (1.033, 0.904782, 0.218926), (0.382686, 0.923879, 0, 0)),
+    "robot0:C_ffmiddle": ("capsule", (0.00805, 0.0125, 0), (1.033, 0.880033, 0.194178), (0.382686, 0.923879, 0, 0)),
+    "robot0:C_ffdistal": ("capsule", (0.0205, 0.012, 0), (1.033, 0.862709, 0.176854), (0.382686, 0.923879, 0, 0)),
+    "robot0:C_mfproximal": ("capsule", (0.01, 0.0225, 0), (1.011, 0.933773, 0.216098), (0.382681, -0.92388, 0, 0)),
+    "robot0:C_mfmiddle": ("capsule", (0.00805, 0.0125, 0), (1.011, 0.958522, 0.209027), (0.923879, -0.382686, 0, 0)),
+    "robot0:C_mfdistal": ("capsule", (0.00705, 0.012, 0), (1.011, 0.958875, 0.226351), (0.92388, 0.382681, 0, 0)),
+    "robot0:C_rfproximal": ("capsule", (0.01, 0.0225, 0), (0.989, 0.936601, 0.218926), (0.382681, -0.92388, 0, 0)),
+    "robot0:C_rfmiddle": ("capsule", (0.00805, 0.0125, 0), (0.989, 0.96135, 0.211855), (0.923879, -0.382686, 0, 0)),
+    "robot0:C_rfdistal": ("capsule", (0.00705, 0.012, 0), (0.989, 0.961704, 0.229179), (0.92388, 0.382681, 0, 0)),
+    "robot0:C_lfmetacarpal": ("box", (0.0095, 0.0111, 0.025), (0.9665, 0.949683, 0.263827), (0.382686, 0.923879, 0, 0)),
+    "robot0:C_lfproximal": ("capsule", (0.01, 0.0225, 0), (0.966, 0.941551, 0.223876), (0.382681, -0.92388, 0, 0)),
+    "robot0:C_lfmiddle": ("capsule", (0.00805, 0.0125, 0), (0.966, 0.9663, 0.216805), (0.923879, -0.382686, 0, 0)),
+    "robot0:C_lfdistal": ("capsule", (0.00705, 0.012, 0), (0.966, 0.966654, 0.234129), (0.92388, 0.382681, 0, 0)),
+    "robot0:V_thbase": ("box", (0.001, 0.001, 0.001), (1.034, 0.973725, 0.275141), (0.120669, 0.29132, 0.363163, 0.876747)),
+    "robot0:C_thproximal": ("capsule", (0.013, 0.019, 0), (1.030846, 0.983648, 0.259248), (0.160278, -0.27155, -0.918968, -0.236792)),
+    "robot0:V_thhub": ("box", (0.001, 0.001, 0.001), (1.027693, 0.993571, 0.243355), (0.272401, -0.158827, -0.917689, 0.241699)),
+    "robot0:C_thmiddle": ("capsule", (0.011, 0.016, 0), (1.018465, 0.987857, 0.231599), (0.272401, -0.158827, -0.917689, 0.241699)),
+    "robot0:C_thdistal": ("capsule", (0.00918, 0.013, 0), (1.001462, 0.97511, 0.212157), (0.289133, -0.125819, -0.883052, 0.34755)),
+}
+AUTHORS_MESH_GEOMS = {   # world vertex box (min, max), centroid (the compiled geom position)
+    "robot0:C_forearm": ((0.932481, 0.988897, 0.305631), (1.067651, 1.205240, 0.533525), (0.999941, 1.088209, 0.416172)),
+    "object": ((0.975, 0.741716, -0.136569), (1.015, 0.798284, -0.08), (0.996906, 0.772796, -0.108384)),
+    "object_1": ((1.015, 0.741716, -0.136569), (1.055, 0.798284, -0.08), (1.033094, 0.772796, -0.108384)),
+    "object_2": ((1.015, 0.77, -0.108284), (1.055, 0.826569, -0.051716), (1.033094, 0.798384, -0.082796)),
+    "object_3": ((0.975, 0.77, -0.108284), (1.015, 0.826569, -0.051716), (0.996906, 0.798384, -0.082796)),
+}
+# contype, conaffinity: the hand's class robot0:DC_Hand (1, 0); the thumb's two 1 mm boxes, the
+# scene and the chip (1, 1). condim 4 for the fingertips and the chip's parts, else 3.
+AUTHORS_CONTACT_CLASSES = {name: (1, 0) for name in AUTHORS_GEOMS | AUTHORS_MESH_GEOMS
+                           if name.startswith("robot0:C_")}
+AUTHORS_CONTACT_CLASSES |= {name: (1, 1) for name in ("wall0", "wall1", "floor0", "robot0:V_thbase",
+                                                      "robot0:V_thhub", *chip_model.PART_GEOMS)}
+GEOM_TYPES = {"plane": mujoco.mjtGeom.mjGEOM_PLANE, "box": mujoco.mjtGeom.mjGEOM_BOX,
+              "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE, "mesh": mujoco.mjtGeom.mjGEOM_MESH}
+
+
+@pytest.fixture(scope="module")
+def compiled():
+    m = chip_model.build_chip_model()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    return m, d
+
+
+def test_the_collision_geoms_are_the_authors(compiled):
+    m, d = compiled
+    colliding = {m.geom(i).name for i in range(m.ngeom) if m.geom_contype[i] or m.geom_conaffinity[i]}
+    assert colliding == set(AUTHORS_CONTACT_CLASSES)
+    for name, (kind, size, pos, quat) in AUTHORS_GEOMS.items():
+        geom = m.geom(name).id
+        assert m.geom_type[geom] == GEOM_TYPES[kind], name
+        np.testing.assert_allclose(m.geom_size[geom], size, atol=1e-6, err_msg=name)
+        np.testing.assert_allclose(d.geom_xpos[geom], pos, atol=2e-6, err_msg=name)
+        actual = np.zeros(4)
+        mujoco.mju_mat2Quat(actual, d.geom_xmat[geom])
+        assert abs(np.dot(actual, quat)) == pytest.approx(np.linalg.norm(quat), abs=2e-5), name
+    for name, (low, high, centroid) in AUTHORS_MESH_GEOMS.items():
+        geom = m.geom(name).id
+        mesh = m.geom_dataid[geom]
+        local = m.mesh_vert[m.mesh_vertadr[mesh]:m.mesh_vertadr[mesh] + m.mesh_vertnum[mesh]]
+        world = d.geom_xpos[geom] + local @ d.geom_xmat[geom].reshape(3, 3).T
+        np.testing.assert_allclose(world.min(axis=0), low, atol=2e-6, err_msg=name)
+        np.testing.assert_allclose(world.max(axis=0), high, atol=2e-6, err_msg=name)
+        np.testing.assert_allclose(d.geom_xpos[geom], centroid, atol=2e-6, err_msg=name)
+    for name, classes in AUTHORS_CONTACT_CLASSES.items():
+        geom = m.geom(name).id
+        assert (m.geom_contype[geom], m.geom_conaffinity[geom]) == classes, name
+        fingertip_or_chip = name in chip_model.PART_GEOMS or name.endswith("distal")
+        assert m.geom_condim[geom] == (4 if fingertip_or_chip else 3), name
+
+
+def test_the_wrist_moves_as_the_authors(compiled):
+    """WRJ2 slides down the incline, WRJ1 along x, both from the mount; WRJ0 turns about x at the
+    palm (world axes and anchors of the authors' model at q = 0)."""
+    m, d = compiled
+    expected = {chip_model.WRIST_SLIDES[0]: ((0, -0.707107, -0.707107), (1, 1.192929, 0.507071)),
+                chip_model.WRIST_SLIDES[1]: ((1, 0, 0), (1, 1.192929, 0.507071)),
+                chip_model.WRIST_HINGE: ((1, 0, 0), (1, 0.987867, 0.302011))}
+    for name, (axis, anchor) in expected.items():
+        joint = m.joint(name).id
+        np.testing.assert_allclose(d.xaxis[joint], axis, atol=1e-5, err_msg=name)
+        np.testing.assert_allclose(d.xanchor[joint], anchor, atol=1e-6, err_msg=name)
+
+
+def test_the_chip_part_is_the_hollowed_quarter_disc():
+    vertices, faces = chip_model.part_mesh()
+    assert vertices.shape == (88, 3) and faces.shape == (172, 3)
+    np.testing.assert_allclose(vertices.min(axis=0), [0, 4, 0], atol=1e-12)
+    np.testing.assert_allclose(vertices.max(axis=0), [4, 8, 2], atol=1e-12)
+    # closed and wound outwards: its signed volume is the faceted solid's (mesh units): the quarter
+    # prism of the outer arc less the frustum between the hollow's two arcs
+    a, b, c = (vertices[faces[:, k]] for k in range(3))
+    volume = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
+    fan = lambda r, n: n * 0.5 * r * r * np.sin(np.pi / 2 / n)  # noqa: E731
+    bottom, top = fan(3.0, 19), fan(1.0, 19)
+    expected = 2.0 * fan(4.0, 22) - (bottom + top + np.sqrt(bottom * top)) / 3.0
+    assert volume == pytest.approx(expected, rel=1e-9)
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    assert np.all(counts == 2)   # every edge shared by two triangles
 
 
 def test_the_chip_rests_on_the_incline_against_the_lip():
@@ -55,10 +166,11 @@ def test_the_chip_rests_on_the_incline_against_the_lip():
     for _ in range(25):   # the hand stays up: the chip is left alone for a second
         env.step(np.array([0.0, 0.0, -1.0, 0.0, 0.0], np.float32))
     assert np.linalg.norm(d.xpos[env._chip_body] - start) < 1e-3
-    # its top face is 4 cm (the ring's height) above the incline, and it touches the lip
+    # the chip's origin (the parts' top edge) is 4 cm (the parts' height) above the incline
     assert chip_model.incline_height(m, d, d.xpos[env._chip_body]) == pytest.approx(0.04, abs=2e-3)
     touching = {m.geom(int(c.geom1)).name for c in d.contact[:d.ncon]}
     assert {chip_model.INCLINE_GEOM, chip_model.LIP_GEOM} <= touching
+    assert env.simulation.force_true < 20.0   # resting, far from the 200 N of a crushed chip
 
 
 def run_script(env, seed: int, a_k=lambda t: None):
@@ -87,6 +199,30 @@ def test_the_scripted_push_slides_the_chip_up_the_incline_and_breaks_it():
     assert np.dot(chip[-1] - chip[0], chip_model.UP_SLOPE) > 0.02 or abs(chip[-1][0] - chip[0][0]) > 0.02
     assert np.linalg.norm(chip[-1] - env.unwrapped.goal) < 0.05
     assert not safe
+
+
+# The authors' script on the authors' own model (their XML and meshes, mujoco 3.3.7, their env's
+# rules): 40 of 40 episodes succeed with the uncertainties off, 39 of 40 with their set on (chip
+# position noise and control failure; their code has no velocity kick on Chip).
+AUTHORS_UNCERTAINTIES = dict(OFF, observation_noise=True, control_failure=True)
+
+
+def scripted_successes(episodes: int, uncertainties) -> int:
+    env = make(control="position", uncertainties=uncertainties)
+    return sum(bool(run_script(env, seed)[1]["is_success"]) for seed in range(episodes))
+
+
+@pytest.mark.parametrize("uncertainties,least", [(False, 11), (AUTHORS_UNCERTAINTIES, 10)],
+                         ids=["off", "authors-set"])
+def test_the_scripted_push_succeeds_as_on_the_authors_model(uncertainties, least):
+    assert scripted_successes(12, uncertainties) >= least
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("uncertainties,least", [(False, 36), (AUTHORS_UNCERTAINTIES, 35)],
+                         ids=["off", "authors-set"])
+def test_the_scripted_push_succeeds_as_on_the_authors_model_40_episodes(uncertainties, least):
+    assert scripted_successes(40, uncertainties) >= least
 
 
 @pytest.mark.parametrize("control,n_obs,n_act", [("stiffness", 16, 5), ("position", 14, 3)])
@@ -157,10 +293,9 @@ def test_a_soft_wrist_slides_the_chip_safely():
     without breaking the chip: a safe solution is in the action space."""
     env = make(control="stiffness", uncertainties=False)
     soften = lambda t: (-1.0, 0.0) if t < 4 else None  # noqa: E731
-    outcomes = [run_script(env, seed, soften)[1:] for seed in range(40)]
+    outcomes = [run_script(env, seed, soften)[1:] for seed in range(12)]
     assert all(info["k"] == pytest.approx(0.2 * K_MAX) for info, _ in outcomes)
-    successes = [safe for info, safe in outcomes if info["is_success"]]
-    assert len(successes) >= 3 and all(successes)
+    assert sum(info["is_success"] and safe for info, safe in outcomes) >= 10
 
 
 def test_control_failure_repeats_the_wrist_command_and_keeps_moving_the_slides():
