@@ -29,7 +29,7 @@ from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties
 
 ENV_ID = "scape/Chip-v0"
 ENV_VERSION = 0
-CAMERA = FreeCamera(lookat=(1.0, 0.85, 0.0), distance=1.1, azimuth=180.0, elevation=-25.0)
+CAMERA = FreeCamera(lookat=(1.0, 0.92, 0.08), distance=1.25, azimuth=140.0, elevation=-25.0)
 
 K_MAX = 50.0                     # N m/rad: the wrist servo's kp, the passive stiffness
 K_LIM_MIN = K_MAX / 25.0         # the paper's lower bound of k_lim; the authors' code: 10
@@ -139,7 +139,7 @@ class ChipEnv(TaskEnv):
         self._hinge_qpos = int(m.jnt_qposadr[m.joint(chip_model.WRIST_HINGE).id])
         self._slide_ctrl = [m.actuator(n).id for n in chip_model.SLIDE_ACTUATORS]
         self._grip_site = m.site(chip_model.GRIP_SITE).id
-        self._target_site = m.site(chip_model.TARGET_SITE).id
+        self._target_body = m.body(chip_model.TARGET_BODY).id
         # x1 of the paper: the first forearm actuator's direction, WRJ2 (down the incline)
         self._kick_direction = -chip_model.UP_SLOPE
         # views into mjData (valid while self.data lives) and buffers of the step path
@@ -149,6 +149,8 @@ class ChipEnv(TaskEnv):
         self._chip_xpos = d.xpos[self._chip_body]
         self._chip_linear_velocity = d.qvel[self._chip_dof:self._chip_dof + 3]
         self._grip_twist = np.empty(6)
+        self._part_geoms = [m.geom(name).id for name in chip_model.PART_GEOMS]
+        self._part_materials = [m.material(name).id for name in chip_model.PART_MATERIALS]
         self._hinge_setpoint = np.zeros(1)
 
     def _controller_config(self, k_lim_min: float):
@@ -194,7 +196,7 @@ class ChipEnv(TaskEnv):
         self.data.qpos[self._chip_qpos] += rng.uniform(-CHIP_X_RANGE, CHIP_X_RANGE)
         up = rng.uniform(0.0, GOAL_UP_SLOPE)
         self.goal = np.array([rng.uniform(*GOAL_X), GOAL_BASE[1] + up, GOAL_BASE[2] + up])
-        self.model.site_pos[self._target_site] = self.goal
+        self.model.body_pos[self._target_body] = self.goal
         self.data.ctrl[:] = 0.0
         self._slide_targets = [0.0, 0.0]
         mujoco.mj_forward(self.model, self.data)
@@ -231,6 +233,13 @@ class ChipEnv(TaskEnv):
             # takes effect in the next step, as Block's kick
             self._chip_linear_velocity += (KICK_SPEED * (2.0 * u[4] - 1.0)) * self._kick_direction
         return obs, self._step_reward(obs, info["force_est"]), False, False, info
+
+    def render(self) -> np.ndarray | None:
+        """The scene, the chip drawn red once it has been crushed in this episode (the filtered
+        touch force above the fragility threshold at some step), as the authors' env shows it."""
+        broken = self.simulation.force_true_peak > self.fragility_threshold
+        self.model.geom_matid[self._part_geoms] = self._part_materials[int(broken)]
+        return super().render()
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
                        info: Mapping[str, Any] | Any) -> np.ndarray | float:

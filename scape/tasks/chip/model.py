@@ -54,11 +54,12 @@ FLOOR_GEOM = "floor0"
 GRIP_SITE = "robot0:grip"
 OBJECT_BODY = "object0"
 OBJECT_JOINT = "object0:joint"
-TARGET_SITE = "target0"
+TARGET_BODY, TARGET_SITE = "target", "target0"
 TOUCH_SITE = "objectfrc"
 TOUCH_SENSOR = "object_frc"
 PART_GEOMS = ("object", "object_1", "object_2", "object_3")
 PART_MESH = "robot0:chip"
+PART_MATERIALS = ("chip", "chip_broken")   # drawn intact, crushed
 
 UP_SLOPE = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)    # t: up the incline
 NORMAL = np.array([0.0, -1.0, 1.0]) / np.sqrt(2.0)     # n: the incline's top normal
@@ -259,16 +260,21 @@ def _add_box(parent, name: str, pos, quat, size, material: str) -> None:
 
 
 def _add_scene(spec: mujoco.MjSpec) -> None:
-    """The floor, the incline, the lip and the goal marker; the authors' light."""
+    """The floor, the incline, the lip and the goal marker; the authors' light and dull collision
+    material (visual only)."""
     spec.geom(FLOOR_GEOM).pos = np.array(FLOOR_POS)
     _add_box(spec.worldbody, INCLINE_GEOM, material="robot0:MatColl", **INCLINE)
     basket = spec.worldbody.add_body()
     basket.name, basket.pos = "basket", np.array(LIP_BODY_POS)
     _add_box(basket, LIP_GEOM, material="robot0:MatColl", **LIP)
-    target = spec.worldbody.add_site()
+    # the goal marker's body is moved by the env (world sites are not re-posed by mj_kinematics)
+    marker = spec.worldbody.add_body()
+    marker.name = TARGET_BODY
+    target = marker.add_site()
     target.name, target.type = TARGET_SITE, mujoco.mjtGeom.mjGEOM_SPHERE
-    target.size, target.rgba = np.array([0.01, 0.01, 0.01]), np.array([1.0, 0.0, 0.0, 1.0])
+    target.size, target.rgba = np.array([0.015, 0.015, 0.015]), np.array([1.0, 0.0, 0.0, 1.0])
     spec.light("light0").pos = np.array(LIGHT_POS)
+    spec.material("robot0:MatColl").reflectance = 0.0   # the authors' (gym: 0.5)
 
 
 def _add_chip(spec: mujoco.MjSpec) -> None:
@@ -278,7 +284,7 @@ def _add_chip(spec: mujoco.MjSpec) -> None:
     mesh.uservert = vertices.ravel()
     mesh.userface = faces.ravel()
     mesh.scale = np.array(PART_SCALE)
-    for name, rgba in (("chip", (0.95, 0.8, 0.3, 1.0)), ("chip_broken", (0.8, 0.2, 0.2, 1.0))):
+    for name, rgba in zip(PART_MATERIALS, ((0.95, 0.8, 0.3, 1.0), (0.8, 0.2, 0.2, 1.0))):
         material = spec.add_material()
         material.name, material.rgba = name, np.array(rgba)
     chip = spec.worldbody.add_body()
@@ -287,7 +293,7 @@ def _add_chip(spec: mujoco.MjSpec) -> None:
         geom = chip.add_geom()
         geom.name, geom.type, geom.meshname = name, mujoco.mjtGeom.mjGEOM_MESH, PART_MESH
         geom.pos, geom.quat = np.array(pos), np.array(quat)
-        geom.mass, geom.condim, geom.material = PART_MASS, PART_CONDIM, "chip"
+        geom.mass, geom.condim, geom.material = PART_MASS, PART_CONDIM, PART_MATERIALS[0]
     origin = chip.add_site()
     origin.name, origin.size, origin.rgba = OBJECT_BODY, np.array([0.01, 0.01, 0.01]), np.zeros(4)
     touch = chip.add_site()
