@@ -10,8 +10,8 @@ so its action is -(y + z) of a world offset):
 3. hold: ``a = [0, 0, 1]`` to the end.
 
 ``aim_offset_x`` (0 by default, as the authors' script) shifts the point aimed at along x. Only
-successful episodes are kept (final chip within the env's goal distance); in this model about one
-attempt in four succeeds (the fingertip has to land on the chip's opening before sliding it).
+successful episodes are kept (final chip within the env's goal distance); in this model, as in the
+authors' own, nearly every attempt succeeds, and crushes the chip on the way.
 """
 from __future__ import annotations
 
