@@ -72,6 +72,7 @@ MOUNT_ANGLE_X = 2.35619            # rad about world x: local z points down the 
 FOREARM_MASS = 0.4                 # kg (gym: 4)
 FINGERTIP_RADIUS = 0.0205          # m (gym: 0.00705)
 GYM_GRIP_SITE = "robot0:Tch_fftip"
+REACH_SITES_BODY = "floor0"        # the reach task's target and finger sites (gym)
 # name, type, axis, range, damping, armature, body; class defaults: frictionloss 0.001, margin 0.01
 WRIST_JOINTS = (
     ("robot0:WRJ2", "slide", (0.0, 0.0, 1.0), (-0.5, 0.5), 35.0, 0.001, FOREARM),
@@ -216,7 +217,7 @@ def _strip_gym_hand(spec: mujoco.MjSpec) -> None:
         spec.delete(element)
     for joint in list(spec.joints):
         spec.delete(joint)
-    spec.delete(spec.body(FLOOR_GEOM))   # the reach task's target and finger sites
+    spec.delete(spec.body(REACH_SITES_BODY))
 
 
 def _modify_hand(spec: mujoco.MjSpec) -> None:
