@@ -221,6 +221,7 @@ def _strip_gym_hand(spec: mujoco.MjSpec) -> None:
 
 
 def _modify_hand(spec: mujoco.MjSpec) -> None:
+    """The authors' changes to gym's hand: mount, masses, fixed finger poses, fingertip, grip site."""
     mount = spec.body(HAND_MOUNT)
     mount.pos = np.array(MOUNT_POS)
     _orient(mount, _about((1.0, 0.0, 0.0), MOUNT_ANGLE_X))
@@ -230,6 +231,10 @@ def _modify_hand(spec: mujoco.MjSpec) -> None:
     _orient(spec.body(THUMB_BASE), _about((0.0, 1.0, 0.0), THUMB_BASE_ANGLE_Y))
     spec.geom(FINGERTIP_GEOM).size[0] = FINGERTIP_RADIUS
     spec.site(GYM_GRIP_SITE).name = GRIP_SITE
+
+
+def _add_wrist(spec: mujoco.MjSpec) -> None:
+    """The wrist's two slides and hinge and their position actuators."""
     for name, kind, axis, limits, damping, armature, body in WRIST_JOINTS:
         joint = spec.body(body).add_joint()
         joint.name = name
@@ -279,6 +284,7 @@ def _add_scene(spec: mujoco.MjSpec) -> None:
 
 
 def _add_chip(spec: mujoco.MjSpec) -> None:
+    """The chip: its part mesh, its body with the four parts, its sites and free joint, its pairs."""
     vertices, faces = part_mesh()
     mesh = spec.add_mesh()
     mesh.name = PART_MESH
@@ -295,18 +301,22 @@ def _add_chip(spec: mujoco.MjSpec) -> None:
         geom.name, geom.type, geom.meshname = name, mujoco.mjtGeom.mjGEOM_MESH, PART_MESH
         geom.pos, geom.quat = np.array(pos), np.array(quat)
         geom.mass, geom.condim, geom.material = PART_MASS, PART_CONDIM, PART_MATERIALS[0]
+    _add_chip_sites(chip)
+    chip.add_freejoint().name = OBJECT_JOINT
+    for part in PART_GEOMS:
+        _add_pair(spec, FINGERTIP_GEOM, part, FINGERTIP_PAIR_CONDIM)
+    for part in PART_GEOMS:
+        _add_pair(spec, INCLINE_GEOM, part, INCLINE_PAIR_CONDIM, INCLINE_FRICTION)
+
+
+def _add_chip_sites(chip) -> None:
+    """The chip's origin site and the touch volume of the ground-truth force."""
     origin = chip.add_site()
     origin.name, origin.size, origin.rgba = OBJECT_BODY, np.array([0.01, 0.01, 0.01]), np.zeros(4)
     touch = chip.add_site()
     touch.name, touch.type = TOUCH_SITE, mujoco.mjtGeom.mjGEOM_CYLINDER
     touch.pos, touch.quat = (np.array(v) for v in TOUCH_SITE_POSE)
     touch.size, touch.rgba = np.array([*TOUCH_SITE_SIZE, 0.0]), np.zeros(4)
-    joint = chip.add_freejoint()
-    joint.name = OBJECT_JOINT
-    for part in PART_GEOMS:
-        _add_pair(spec, FINGERTIP_GEOM, part, FINGERTIP_PAIR_CONDIM)
-    for part in PART_GEOMS:
-        _add_pair(spec, INCLINE_GEOM, part, INCLINE_PAIR_CONDIM, INCLINE_FRICTION)
 
 
 def _add_pair(spec: mujoco.MjSpec, geom1: str, geom2: str, condim: int,
@@ -338,6 +348,7 @@ def chip_spec() -> mujoco.MjSpec:
     spec.modelname = "scape_chip"
     _strip_gym_hand(spec)
     _modify_hand(spec)
+    _add_wrist(spec)
     _add_scene(spec)
     _add_chip(spec)
     _add_sensors(spec)
