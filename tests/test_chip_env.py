@@ -286,7 +286,12 @@ def test_goals_on_the_incline_and_chip_placement():
         heights.append(chip_model.incline_height(env.model, env.data, env.goal))
         xs.append(env.data.xpos[env._chip_body][0] - env.initial_chip[0])
         assert 1.015 - 0.24 <= env.goal[0] <= 1.015 + 0.21
-    np.testing.assert_allclose(heights, heights[0], atol=1e-9)   # the chip's resting height
+        up = env.goal[1] - 0.78
+        assert 0.0 <= up <= 0.3 and env.goal[2] == pytest.approx(-0.09 + up)
+        marker = env.data.site_xpos[env.model.site(chip_model.TARGET_SITE).id]
+        np.testing.assert_allclose(marker, env.goal, atol=1e-12)   # drawn where it is
+    # all on the incline, 1.1 cm above its surface (the authors' goal base)
+    np.testing.assert_allclose(heights, 0.0112132, atol=1e-6)
     assert np.all(np.abs(xs) <= 0.25) and np.ptp(xs) > 0.2
 
 
