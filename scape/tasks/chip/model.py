@@ -170,8 +170,8 @@ def part_mesh() -> tuple[np.ndarray, np.ndarray]:
         faces += [(outer_low[i], outer_high[i], outer_high[i + 1]),
                   (outer_low[i], outer_high[i + 1], outer_low[i + 1]),
                   (axis_high, outer_high[i + 1], outer_high[i])]
-    faces += _strip(outer_low, bottom)     # bottom ring, facing -z
-    faces += _strip(bottom, top)           # the hollow's cone, facing the axis
+    faces += _arc_strip(outer_low, bottom)     # bottom ring, facing -z
+    faces += _arc_strip(bottom, top)           # the hollow's cone, facing the axis
     faces += [(axis_low, top[i], top[i + 1]) for i in range(n_top)]   # its ceiling, facing -z
     for end, flip in ((0, False), (-1, True)):          # the two flat ends of the quarter
         # fanned from the outer top corner (the profile is not convex at the cone's top)
@@ -181,13 +181,13 @@ def part_mesh() -> tuple[np.ndarray, np.ndarray]:
     return np.array(vertices), np.array(faces, dtype=np.int32)
 
 
-def _strip(a: list[int], b: list[int]) -> list[tuple[int, int, int]]:
+def _arc_strip(a: list[int], b: list[int]) -> list[tuple[int, int, int]]:
     """Triangles between two arcs of (possibly) different segment counts, both running the same
     way: the next vertex is taken from the arc that lags behind in its fraction of the way."""
     faces, i, j = [], 0, 0
     while i < len(a) - 1 or j < len(b) - 1:
-        advance_a = j == len(b) - 1 or (i < len(a) - 1 and (i + 1) / (len(a) - 1) <= (j + 1) / (len(b) - 1))
-        if advance_a:
+        a_lags = i < len(a) - 1 and (i + 1) / (len(a) - 1) <= (j + 1) / (len(b) - 1)
+        if j == len(b) - 1 or a_lags:
             faces.append((a[i], a[i + 1], b[j]))
             i += 1
         else:
