@@ -1,6 +1,7 @@
 """``scape/Chip-v0``: a hand on a compliant wrist slides a fragile chip up a 45-degree incline.
 
-The model is ``sim/chip/chip.xml`` plus the chip (``scape.tasks.chip.model``). Per policy step
+The model is gymnasium-robotics' Shadow hand changed into the authors' Chip hand, with the
+scene and the chip (``scape.tasks.chip.model``). Per policy step
 (dt = 0.04 s) Python moves the two wrist slides' targets (WRJ2 down the incline, WRJ1 along x) and
 sets the wrist hinge's set-point; the C++ loop (``scape._core.MujocoSimulation``) then runs the C++
 ``StiffnessController`` and ``mj_step`` 20 times (500 Hz), the GIL released. The controller's task
@@ -28,7 +29,7 @@ from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties
 
 ENV_ID = "scape/Chip-v0"
 ENV_VERSION = 0
-CAMERA = FreeCamera(lookat=(1.0, 0.85, 0.0), distance=1.1, azimuth=180.0, elevation=-25.0)
+CAMERA = FreeCamera(lookat=(1.0, 0.92, 0.08), distance=1.25, azimuth=140.0, elevation=-25.0)
 
 K_MAX = 50.0                     # N m/rad: the wrist servo's kp, the passive stiffness
 K_LIM_MIN = K_MAX / 25.0         # the paper's lower bound of k_lim; the authors' code: 10
@@ -42,8 +43,10 @@ KICK_SPEED = 0.5                 # m/s, U(-0.5, 0.5) added to the chip's velocit
 KICK_DISTANCE = 0.03             # m: kicked while the (observed) chip is this close to the grip
 GOAL_VELOCITY_WEIGHT = 5.0       # achieved goal = [chip, 5 x fingertip velocity] (authors' code)
 CHIP_X_RANGE = 0.25              # m: chip x + U(-0.25, 0.25)
-GOAL_X = (1.015 - 0.24, 1.015 + 0.21)   # m, goal x range
-GOAL_UP_SLOPE = 0.30             # m: goal (y, z) = chip's settled (y, z) + U(0, 0.3) (1, 1)
+GOAL_BASE = (1.015, 0.78, -0.09)   # m: goal = base + (U(-0.24, 0.21), u, u), u ~ U(0, 0.3)
+GOAL_X = (GOAL_BASE[0] - 0.24, GOAL_BASE[0] + 0.21)   # m, goal x range
+GOAL_UP_SLOPE = 0.30             # m: u, up the incline's (y, z) diagonal
+FRAGILITY_THRESHOLD = 200.0      # N of filtered touch force: the chip breaks above it
 TRUE_FORCE_TAU = 0.1             # s, the touch sensor's filter (authors' code)
 SETTLE_STEPS = 10
 
@@ -88,7 +91,7 @@ class ChipEnv(TaskEnv):
     def __init__(self, control: str = "stiffness",
                  uncertainties: bool | Mapping[str, bool] | Uncertainties = True,
                  distance_threshold: float = 0.05, force_weight: float = 2e-2,
-                 fragility_threshold: float = 200.0, k_lim_min: float = K_LIM_MIN,
+                 fragility_threshold: float = FRAGILITY_THRESHOLD, k_lim_min: float = K_LIM_MIN,
                  render_mode: str | None = None, render_size: tuple[int, int] = (480, 640)) -> None:
         super().__init__()
         self._init_task(control, uncertainties, render_mode)
@@ -136,7 +139,7 @@ class ChipEnv(TaskEnv):
         self._hinge_qpos = int(m.jnt_qposadr[m.joint(chip_model.WRIST_HINGE).id])
         self._slide_ctrl = [m.actuator(n).id for n in chip_model.SLIDE_ACTUATORS]
         self._grip_site = m.site(chip_model.GRIP_SITE).id
-        self._target_site = m.site(chip_model.TARGET_SITE).id
+        self._target_body = m.body(chip_model.TARGET_BODY).id
         # x1 of the paper: the first forearm actuator's direction, WRJ2 (down the incline)
         self._kick_direction = -chip_model.UP_SLOPE
         # views into mjData (valid while self.data lives) and buffers of the step path
@@ -146,6 +149,8 @@ class ChipEnv(TaskEnv):
         self._chip_xpos = d.xpos[self._chip_body]
         self._chip_linear_velocity = d.qvel[self._chip_dof:self._chip_dof + 3]
         self._grip_twist = np.empty(6)
+        self._part_geoms = [m.geom(name).id for name in chip_model.PART_GEOMS]
+        self._part_materials = [m.material(name).id for name in chip_model.PART_MATERIALS]
         self._hinge_setpoint = np.zeros(1)
 
     def _controller_config(self, k_lim_min: float):
@@ -190,9 +195,8 @@ class ChipEnv(TaskEnv):
                            mujoco.mjtState.mjSTATE_INTEGRATION)
         self.data.qpos[self._chip_qpos] += rng.uniform(-CHIP_X_RANGE, CHIP_X_RANGE)
         up = rng.uniform(0.0, GOAL_UP_SLOPE)
-        self.goal = np.array([rng.uniform(*GOAL_X), self.initial_chip[1] + up,
-                              self.initial_chip[2] + up])
-        self.model.site_pos[self._target_site] = self.goal
+        self.goal = np.array([rng.uniform(*GOAL_X), GOAL_BASE[1] + up, GOAL_BASE[2] + up])
+        self.model.body_pos[self._target_body] = self.goal
         self.data.ctrl[:] = 0.0
         self._slide_targets = [0.0, 0.0]
         mujoco.mj_forward(self.model, self.data)
@@ -229,6 +233,13 @@ class ChipEnv(TaskEnv):
             # takes effect in the next step, as Block's kick
             self._chip_linear_velocity += (KICK_SPEED * (2.0 * u[4] - 1.0)) * self._kick_direction
         return obs, self._step_reward(obs, info["force_est"]), False, False, info
+
+    def render(self) -> np.ndarray | None:
+        """The scene, the chip drawn red once it has been crushed in this episode (the filtered
+        touch force above the fragility threshold at some step), as the authors' env shows it."""
+        broken = self.simulation.force_true_peak > self.fragility_threshold
+        self.model.geom_matid[self._part_geoms] = self._part_materials[int(broken)]
+        return super().render()
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
                        info: Mapping[str, Any] | Any) -> np.ndarray | float:
