@@ -458,3 +458,20 @@ def test_chip_cli_short_training_exports_a_policy(tmp_path):
                                 "--env", "chip", "--episodes", "2"],
                                capture_output=True, text=True, timeout=300)
     assert evaluated.returncode == 0 and "overall  success" in evaluated.stdout, evaluated.stderr
+
+
+def test_the_authors_goal_layout_and_force_estimate_are_options():
+    """goal_includes_force: the wrist force joins the goal and the reward is the authors', a
+    function of the goals alone; force_estimate reaches the C++ law."""
+    env = gym.make("scape/Chip-v0", goal_includes_force=True, force_estimate="commanded",
+                   uncertainties=False)
+    obs, _ = env.reset(seed=0)
+    assert obs["achieved_goal"].shape == obs["desired_goal"].shape == (7,)
+    assert env.unwrapped.controller.config.force_estimate == "commanded"
+    for _ in range(5):
+        obs, reward, _, _, _ = env.step(np.array([0.0, 0.0, 1.0, 0.0, 0.0], np.float32))  # press
+    ag, g = obs["achieved_goal"], obs["desired_goal"]
+    assert g[6] == 0.0 and ag[6] > 0.0                       # pressing reads positive
+    assert reward == pytest.approx(env.unwrapped.compute_reward(ag, g, {}))
+    expected = -float(np.linalg.norm(ag[:6] - g[:6]) >= 0.05) - 2.0 * max(ag[6], 0.0)
+    assert reward == pytest.approx(expected)

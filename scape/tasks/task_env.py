@@ -13,6 +13,9 @@ from scape.tasks.uncertainties import Uncertainties
 
 CONTROLS = ("stiffness", "position")
 RENDER_MODES = (None, "rgb_array")
+# What the C++ law's force estimate reads (ControllerConfig.force_estimate, docs/controller.md):
+# the spring's deflection (default) or the force the law commands (the authors' reading).
+FORCE_ESTIMATES = ("deflection", "commanded")
 
 
 def require_positive(name: str, value: float) -> float:
@@ -27,6 +30,13 @@ def require_non_negative(name: str, value: float) -> float:
     if not (math.isfinite(value) and value >= 0):
         raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
     return float(value)
+
+
+def require_choice(name: str, value: str, choices: tuple[str, ...]) -> str:
+    """``value``, or a ValueError naming ``name`` and the choices unless it is one of them."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+    return value
 
 
 class TaskEnv(gym.Env):

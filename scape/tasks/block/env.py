@@ -23,7 +23,8 @@ from scape import _core
 from scape.tasks.block import model as block_model
 from scape.tasks.reward_info import reward_info_arrays
 from scape.tasks.scene_view import FreeCamera, SceneView
-from scape.tasks.task_env import TaskEnv, require_non_negative, require_positive
+from scape.tasks.task_env import (FORCE_ESTIMATES, TaskEnv, require_choice, require_non_negative,
+                                  require_positive)
 from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/Block-v0"
@@ -43,7 +44,6 @@ OBJECT_MIN_DISTANCE = 0.1        # m: the object starts at least this far from t
 GOAL_HEIGHT = 0.45               # m: goal z = table height + U(0, 0.45): always in the air
 GRIPPER_QUAT = np.array([1.0, 0.0, 1.0, 0.0]) / math.sqrt(2.0)  # gripper pointing down
 KICK_AXES = {"x": 0, "y": 1}
-FORCE_ESTIMATES = ("deflection", "commanded")   # ControllerConfig.force_estimate
 _QUAT_OFFSET = np.array([1.0, 0.0, 1.0, 0.0])  # Fetch's mocap quaternion update
 
 OBSERVATION_LABELS: tuple[str, ...] = (
@@ -120,10 +120,7 @@ class BlockEnv(TaskEnv):
         self.force_weight = require_non_negative("force_weight", force_weight)
         self.kick_axis = kick_axis
         self.goal_includes_force = bool(goal_includes_force)
-        if force_estimate not in FORCE_ESTIMATES:
-            raise ValueError(f"force_estimate must be one of {', '.join(FORCE_ESTIMATES)}, "
-                             f"got {force_estimate!r}")
-        self.force_estimate = force_estimate
+        self.force_estimate = require_choice("force_estimate", force_estimate, FORCE_ESTIMATES)
 
         self.model = block_model.build_block_model()
         self._view = SceneView(self.model, render_size, CAMERA)

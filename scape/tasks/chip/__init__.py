@@ -20,7 +20,7 @@ def _record(n: int, seed: int, uncertainties: bool = False, held_stiffness: floa
 
 
 register_task(
-    Task(name="chip", gym_id=ENV_ID, version="v0", sr_ref=0.85, k_max=50.0, steps=100_000,
+    Task(name="chip", gym_id=ENV_ID, version="v1", sr_ref=0.85, k_max=50.0, steps=100_000,
          make=gym_maker(ENV_ID), record_demos=_record,
          description="compliant wrist, fragile chip slid up an incline"),
     entry_point="scape.tasks.chip.env:ChipEnv", max_episode_steps=50)

@@ -24,11 +24,12 @@ from scape import _core
 from scape.tasks.chip import model as chip_model
 from scape.tasks.reward_info import reward_info_arrays
 from scape.tasks.scene_view import FreeCamera, SceneView
-from scape.tasks.task_env import TaskEnv, require_non_negative, require_positive
+from scape.tasks.task_env import (FORCE_ESTIMATES, TaskEnv, require_choice, require_non_negative,
+                                  require_positive)
 from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
 
 ENV_ID = "scape/Chip-v0"
-ENV_VERSION = 0
+ENV_VERSION = 1   # 1: the hand and chip from the Shadow hand and the authors' numbers
 CAMERA = FreeCamera(lookat=(1.0, 0.92, 0.08), distance=1.25, azimuth=140.0, elevation=-25.0)
 
 K_MAX = 50.0                     # N m/rad: the wrist servo's kp, the passive stiffness
@@ -58,6 +59,17 @@ OBSERVATION_LABELS: tuple[str, ...] = (
 GOAL_LABELS = ("x", "y", "z", "5vx", "5vy", "5vz")
 
 
+def authors_chip_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray,
+                        distance_threshold: float) -> np.ndarray:
+    """The authors' reward with the wrist force inside the goal (their fetch_env.py, Chip): the
+    distance over the chip position and 5 x fingertip velocity, and pressing beyond the goal's
+    force entry (zero, relabelled by HER like the rest) costs 2 per unit of F / (2 k_max)."""
+    ag, g = np.asarray(achieved_goal), np.asarray(desired_goal)
+    distance = np.linalg.norm(ag[..., :6] - g[..., :6], axis=-1)
+    fragile = np.maximum(ag[..., 6] - g[..., 6], 0.0)
+    return -(distance >= distance_threshold).astype(np.float64) - 2.0 * fragile
+
+
 def chip_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray, force_est: np.ndarray,
                 distance_threshold: float, force_weight: float) -> np.ndarray:
     """R = r_task + r_safety (paper A.2), vectorised: r_task = 0 where the 6-D goal (chip position
@@ -81,6 +93,12 @@ class ChipEnv(TaskEnv):
         force_weight: alpha of r_safety (per N m), paper 2e-2.
         fragility_threshold: the chip breaks when the filtered touch force exceeds this (N, 200).
         k_lim_min: lower bound of k_lim (N m/rad): the paper's k_max/25 (default) or the authors' 10.
+        goal_includes_force: False (paper): the penalty reads the wrist force estimate from
+            ``info``. True (the authors' code): achieved goal = [chip, 5 x fingertip velocity,
+            F / (2 k_max)], desired goal = [goal, 0, 0, 0, 0], reward ``authors_chip_reward``,
+            all of it relabelled by HER.
+        force_estimate: ``"deflection"`` or ``"commanded"`` (``ControllerConfig.force_estimate``;
+            the authors' code reads the commanded wrist torque, 50 (ctrl - q)).
         render_mode: None or ``"rgb_array"``.
     """
 
@@ -92,6 +110,7 @@ class ChipEnv(TaskEnv):
                  uncertainties: bool | Mapping[str, bool] | Uncertainties = True,
                  distance_threshold: float = 0.05, force_weight: float = 2e-2,
                  fragility_threshold: float = FRAGILITY_THRESHOLD, k_lim_min: float = K_LIM_MIN,
+                 goal_includes_force: bool = False, force_estimate: str = "deflection",
                  render_mode: str | None = None, render_size: tuple[int, int] = (480, 640)) -> None:
         super().__init__()
         self._init_task(control, uncertainties, render_mode)
@@ -100,6 +119,8 @@ class ChipEnv(TaskEnv):
         self.distance_threshold = require_positive("distance_threshold", distance_threshold)
         self.fragility_threshold = require_positive("fragility_threshold", fragility_threshold)
         self.force_weight = require_non_negative("force_weight", force_weight)
+        self.goal_includes_force = bool(goal_includes_force)
+        self.force_estimate = require_choice("force_estimate", force_estimate, FORCE_ESTIMATES)
 
         self.model = chip_model.build_chip_model()
         self._view = SceneView(self.model, render_size, CAMERA)
@@ -119,12 +140,12 @@ class ChipEnv(TaskEnv):
         n_action = 5 if self.stiffness else 3
         self.action_labels = self.action_names[:n_action]
         self.observation_labels = OBSERVATION_LABELS if self.stiffness else OBSERVATION_LABELS[:14]
-        self.goal_labels = GOAL_LABELS
+        self.goal_labels = GOAL_LABELS + (("F/(2k_max)",) if self.goal_includes_force else ())
         box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
         self.observation_space = spaces.Dict({"observation": box(len(self.observation_labels)),
-                                              "achieved_goal": box(len(GOAL_LABELS)),
-                                              "desired_goal": box(len(GOAL_LABELS))})
+                                              "achieved_goal": box(len(self.goal_labels)),
+                                              "desired_goal": box(len(self.goal_labels))})
         self.goal = np.zeros(3)
         self._slide_targets = [0.0, 0.0]
         self._previous_wrist = (0.0, K_MAX, K_MAX)   # (a2, k, k_lim) last applied
@@ -156,12 +177,14 @@ class ChipEnv(TaskEnv):
     def _controller_config(self, k_lim_min: float):
         m = self.model
         joint, actuator = m.joint(chip_model.WRIST_HINGE), m.actuator(chip_model.HINGE_ACTUATOR)
-        return _core.ControllerConfig.joint_space(
+        config = _core.ControllerConfig.joint_space(
             series_stiffness=[float(actuator.gainprm[0])],
             joint_lower=[float(joint.range[0])], joint_upper=[float(joint.range[1])],
             actuator_lower=[float(actuator.ctrlrange[0])],
             actuator_upper=[float(actuator.ctrlrange[1])],
             k_max=K_MAX, k_lim_min=k_lim_min, dt=float(m.opt.timestep), force_filter_tau=0.05)
+        config.force_estimate = self.force_estimate
+        return config
 
     def _settle(self) -> None:
         """The chip settles against the lip for 10 policy steps, targets at zero; that state is
@@ -245,15 +268,21 @@ class ChipEnv(TaskEnv):
                        info: Mapping[str, Any] | Any) -> np.ndarray | float:
         """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 1), N m) or
         a sequence of per-step info dicts (Stable-Baselines3's HerReplayBuffer: it needs
-        ``copy_info_dict=True``)."""
-        (force,) = reward_info_arrays(info, {"force_est": (1,)}, np.shape(desired_goal)[:-1])
-        reward = chip_reward(achieved_goal, desired_goal, force, self.distance_threshold,
-                             self.force_weight)
+        ``copy_info_dict=True``). With ``goal_includes_force`` the info is not read."""
+        if self.goal_includes_force:
+            reward = authors_chip_reward(achieved_goal, desired_goal, self.distance_threshold)
+        else:
+            (force,) = reward_info_arrays(info, {"force_est": (1,)}, np.shape(desired_goal)[:-1])
+            reward = chip_reward(achieved_goal, desired_goal, force, self.distance_threshold,
+                                 self.force_weight)
         return float(reward) if np.ndim(reward) == 0 else reward
 
     # ---------------------------------------------------------------------------- internals
     def _step_reward(self, obs: dict[str, np.ndarray], force: np.ndarray) -> float:
         """``chip_reward`` of one step, in scalar arithmetic (cheaper than numpy at this size)."""
+        if self.goal_includes_force:
+            return float(authors_chip_reward(obs["achieved_goal"], obs["desired_goal"],
+                                             self.distance_threshold))
         achieved, desired = obs["achieved_goal"].tolist(), obs["desired_goal"].tolist()
         distance = math.sqrt(sum((x - y) * (x - y) for x, y in zip(achieved, desired)))
         r_task = -1.0 if distance >= self.distance_threshold else 0.0
@@ -278,9 +307,12 @@ class ChipEnv(TaskEnv):
                   + [float(force[0]) / FORCE_SCALE])
         if self.stiffness:
             values += [k / self.k_max, k_lim / self.k_max]
-        obs = {"observation": np.array(values),
-               "achieved_goal": np.array(observed + [GOAL_VELOCITY_WEIGHT * v for v in velocity]),
-               "desired_goal": np.array(goal + [0.0, 0.0, 0.0])}
+        achieved = observed + [GOAL_VELOCITY_WEIGHT * v for v in velocity]
+        desired = goal + [0.0, 0.0, 0.0]
+        if self.goal_includes_force:
+            achieved, desired = achieved + [float(force[0]) / FORCE_SCALE], desired + [0.0]
+        obs = {"observation": np.array(values), "achieved_goal": np.array(achieved),
+               "desired_goal": np.array(desired)}
         force_true = self.simulation.force_true
         info = {
             "is_success": _norm3(to_goal) < self.distance_threshold,
