@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import scape  # noqa: F401
-from scape.tasks.nufingers.env import CONTROL_FAILURE_PROBABILITY, NuFingersEnv, nufingers_reward
+from scape.tasks.nufingers.env import NuFingersEnv, nufingers_reward
+from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY
 from scape.tasks.nufingers.randomisation import DEFAULT_RANGES
 
 OFF = {"observation_noise": False, "velocity_perturbation": False, "control_failure": False}

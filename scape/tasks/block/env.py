@@ -17,15 +17,13 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from gymnasium import spaces
 
 from scape import _core
 from scape.tasks.block import model as block_model
-from scape.tasks.reward_info import reward_info_arrays
 from scape.tasks.scene_view import FreeCamera, SceneView
 from scape.tasks.task_env import (FORCE_ESTIMATES, TaskEnv, require_choice, require_non_negative,
                                   require_positive)
-from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
+from scape.tasks.uncertainties import Uncertainties
 
 ENV_ID = "scape/Block-v0"
 ENV_VERSION = 0
@@ -101,7 +99,8 @@ class BlockEnv(TaskEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
-    reward_info_keys = ("force_est",)
+    reward_info_shapes = {"force_est": (2,)}
+    step_draws = 5     # [control failure, noise x, y, z, kick]
     action_names = ("dx", "dy", "dz", "g", "a_k", "a_klim")
 
     def __init__(self, control: str = "stiffness",
@@ -141,15 +140,9 @@ class BlockEnv(TaskEnv):
         self.action_labels = self.action_names[:n_action]
         self.observation_labels = OBSERVATION_LABELS if self.stiffness else OBSERVATION_LABELS[:13]
         self.goal_labels = ("x", "y", "z") + (("F_l", "F_r") if self.goal_includes_force else ())
-        box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
-        n_goal = len(self.goal_labels)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
-        self.observation_space = spaces.Dict({"observation": box(len(self.observation_labels)),
-                                              "achieved_goal": box(n_goal),
-                                              "desired_goal": box(n_goal)})
+        self._init_spaces(len(self.observation_labels), len(self.goal_labels), n_action)
         self.goal = np.zeros(3)
-        self._previous_finger = (0.0, K_MAX, K_MAX)   # (g, k, k_lim) last applied
-        self._has_reset = False
+        self._last_applied = (0.0, K_MAX, K_MAX)   # the finger part (g, k, k_lim) last applied
 
     # ----------------------------------------------------------------------------------- set-up
     def _ids(self) -> None:
@@ -199,30 +192,14 @@ class BlockEnv(TaskEnv):
             self.simulation.step(self._finger_q(), K_MAX, K_MAX, PHYSICS_STEPS)
         self.initial_grip = d.site_xpos[self._grip_site].copy()
         self.table_height = float(d.site_xpos[self._object_site][2])
-        self._initial_state = self._get_state()
-
-    def _get_state(self) -> np.ndarray:
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        state = np.empty(mujoco.mj_stateSize(self.model, spec))
-        mujoco.mj_getState(self.model, self.data, state, spec)
-        return state
-
-    def _reset_controller(self) -> None:
-        self.controller.reset()
-        self.stiffness_command.reset()
-        self.simulation.reset_force_filter(0.0)
-        self.simulation.reset_stats()
+        self._initial_state = self._physics_state()
 
     def _finger_q(self) -> np.ndarray:
         return self.data.qpos[self._finger_qpos].copy()
 
-    # ------------------------------------------------------------------------------- Gym API
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        super().reset(seed=seed)
-        rng = self.np_random
-        mujoco.mj_setState(self.model, self.data, self._initial_state,
-                           mujoco.mjtState.mjSTATE_INTEGRATION)
+    # ------------------------------------------------------------------------------ task hooks
+    def _reset_episode(self, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        self._restore_physics_state(self._initial_state)
         grip_xy = self.initial_grip[:2]
         object_xy = grip_xy.copy()
         while np.linalg.norm(object_xy - grip_xy) < OBJECT_MIN_DISTANCE:
@@ -235,25 +212,14 @@ class BlockEnv(TaskEnv):
         mujoco.mj_forward(self.model, self.data)
         self._reset_controller()
         self.controller.set_setpoint(self._finger_q(), K_MAX, K_MAX)
-        self._previous_finger = (0.0, K_MAX, K_MAX)
-        self._has_reset = True
+        self._last_applied = (0.0, K_MAX, K_MAX)
         return self._observe(rng.uniform(-1.0, 1.0, size=3), control_failure=False)
 
-    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        if not self._has_reset:
-            raise RuntimeError("call reset() before step()")
-        a = checked_action(action, self.action_space.shape[0], self.control)
-        u = self.np_random.uniform(size=5).tolist()  # [control failure, noise x, y, z, kick], fixed count
-        if self.stiffness:
-            k, k_lim = self.stiffness_command.apply(float(a[4]), float(a[5]))
-        else:
-            k, k_lim = K_MAX, K_MAX
-        failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
-        if failed:   # the finger part repeats; the arm motion and the stiffness integrators go on
-            g, k, k_lim = self._previous_finger
-        else:
-            g = float(a[3])
-            self._previous_finger = (g, k, k_lim)
+    def _step_episode(self, a: np.ndarray, u: list[float], failed: bool
+                      ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        k, k_lim = self._stiffness_action(a)
+        # control failure: the finger part repeats; the arm motion and the stiffness integrators go on
+        g, k, k_lim = self._repeat_if_failed(failed, (float(a[3]), k, k_lim))
         self._move_arm(a[:3])
         x_d = np.minimum(np.maximum(self._finger_q() + g, -1.0), 1.0)
         self.simulation.step(x_d, k, k_lim, PHYSICS_STEPS)
@@ -262,26 +228,15 @@ class BlockEnv(TaskEnv):
         if self.uncertainties.velocity_perturbation and info["object_grip_distance"] < KICK_DISTANCE:
             # takes effect in the next step, like the authors' kick applied while observing
             self.data.qvel[self._kick_qvel] += KICK_SPEED * (2.0 * u[4] - 1.0)
-        reward = self._reward(obs["achieved_goal"], obs["desired_goal"], info["force_est"])
-        return obs, float(reward), False, False, info
-
-    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
-                       info: Mapping[str, Any] | Any) -> np.ndarray | float:
-        """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 2), N) or a
-        sequence of per-step info dicts (Stable-Baselines3's HerReplayBuffer: it needs
-        ``copy_info_dict=True``). With ``goal_includes_force`` the info is not read."""
-        force = None
-        if not self.goal_includes_force:
-            (force,) = reward_info_arrays(info, {"force_est": (2,)}, np.shape(desired_goal)[:-1])
-        reward = self._reward(achieved_goal, desired_goal, force)
-        return float(reward) if np.ndim(reward) == 0 else reward
+        return obs, self._step_reward(obs, info), False, False, info
 
     def _reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
-                force_est: np.ndarray | None) -> np.ndarray:
-        if self.goal_includes_force:
-            return authors_block_reward(achieved_goal, desired_goal, self.distance_threshold)
+                force_est: np.ndarray) -> np.ndarray:
         return block_reward(achieved_goal, desired_goal, force_est, self.distance_threshold,
                             self.force_weight)
+
+    def _goal_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return authors_block_reward(achieved_goal, desired_goal, self.distance_threshold)
 
     # ---------------------------------------------------------------------------- internals
     def _move_arm(self, delta: np.ndarray) -> None:

@@ -18,15 +18,13 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from gymnasium import spaces
 
 from scape import _core
 from scape.tasks.chip import model as chip_model
-from scape.tasks.reward_info import reward_info_arrays
 from scape.tasks.scene_view import FreeCamera, SceneView
 from scape.tasks.task_env import (FORCE_ESTIMATES, TaskEnv, require_choice, require_non_negative,
                                   require_positive)
-from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
+from scape.tasks.uncertainties import Uncertainties
 
 ENV_ID = "scape/Chip-v0"
 ENV_VERSION = 1   # 1: the hand and chip from the Shadow hand and the authors' numbers
@@ -103,7 +101,8 @@ class ChipEnv(TaskEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
-    reward_info_keys = ("force_est",)
+    reward_info_shapes = {"force_est": (1,)}
+    step_draws = 5     # [control failure, noise x, y, z, kick]
     action_names = ("a0", "a1", "a2", "a_k", "a_klim")
 
     def __init__(self, control: str = "stiffness",
@@ -141,15 +140,10 @@ class ChipEnv(TaskEnv):
         self.action_labels = self.action_names[:n_action]
         self.observation_labels = OBSERVATION_LABELS if self.stiffness else OBSERVATION_LABELS[:14]
         self.goal_labels = GOAL_LABELS + (("F/(2k_max)",) if self.goal_includes_force else ())
-        box = lambda n: spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
-        self.observation_space = spaces.Dict({"observation": box(len(self.observation_labels)),
-                                              "achieved_goal": box(len(self.goal_labels)),
-                                              "desired_goal": box(len(self.goal_labels))})
+        self._init_spaces(len(self.observation_labels), len(self.goal_labels), n_action)
         self.goal = np.zeros(3)
         self._slide_targets = [0.0, 0.0]
-        self._previous_wrist = (0.0, K_MAX, K_MAX)   # (a2, k, k_lim) last applied
-        self._has_reset = False
+        self._last_applied = (0.0, K_MAX, K_MAX)   # the wrist part (a2, k, k_lim) last applied
 
     # ----------------------------------------------------------------------------------- set-up
     def _ids(self) -> None:
@@ -196,26 +190,14 @@ class ChipEnv(TaskEnv):
         for _ in range(SETTLE_STEPS):
             self.simulation.step(np.zeros(1), K_MAX, K_MAX, PHYSICS_STEPS)
         self.initial_chip = self.data.xpos[self._chip_body].copy()
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        self._initial_state = np.empty(mujoco.mj_stateSize(self.model, spec))
-        mujoco.mj_getState(self.model, self.data, self._initial_state, spec)
-
-    def _reset_controller(self) -> None:
-        self.controller.reset()
-        self.stiffness_command.reset()
-        self.simulation.reset_force_filter(0.0)
-        self.simulation.reset_stats()
+        self._initial_state = self._physics_state()
 
     def _hinge_q(self) -> float:
         return float(self.data.qpos[self._hinge_qpos])
 
-    # ------------------------------------------------------------------------------- Gym API
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        super().reset(seed=seed)
-        rng = self.np_random
-        mujoco.mj_setState(self.model, self.data, self._initial_state,
-                           mujoco.mjtState.mjSTATE_INTEGRATION)
+    # ------------------------------------------------------------------------------ task hooks
+    def _reset_episode(self, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        self._restore_physics_state(self._initial_state)
         self.data.qpos[self._chip_qpos] += rng.uniform(-CHIP_X_RANGE, CHIP_X_RANGE)
         up = rng.uniform(0.0, GOAL_UP_SLOPE)
         self.goal = np.array([rng.uniform(*GOAL_X), GOAL_BASE[1] + up, GOAL_BASE[2] + up])
@@ -225,25 +207,15 @@ class ChipEnv(TaskEnv):
         mujoco.mj_forward(self.model, self.data)
         self._reset_controller()
         self.controller.set_setpoint(np.array([self._hinge_q()]), K_MAX, K_MAX)
-        self._previous_wrist = (0.0, K_MAX, K_MAX)
-        self._has_reset = True
+        self._last_applied = (0.0, K_MAX, K_MAX)
         return self._observe(rng.uniform(-1.0, 1.0, size=3), control_failure=False)
 
-    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        if not self._has_reset:
-            raise RuntimeError("call reset() before step()")
-        a = checked_action(action, self.action_space.shape[0], self.control).tolist()
-        u = self.np_random.uniform(size=5).tolist()  # [control failure, noise x, y, z, kick], fixed count
-        if self.stiffness:
-            k, k_lim = self.stiffness_command.apply(a[3], a[4])
-        else:
-            k, k_lim = K_MAX, K_MAX
-        failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
-        if failed:   # the wrist part repeats; the slides and the stiffness integrators go on
-            a2, k, k_lim = self._previous_wrist
-        else:
-            a2 = a[2]
-            self._previous_wrist = (a2, k, k_lim)
+    def _step_episode(self, action: np.ndarray, u: list[float], failed: bool
+                      ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        a = action.tolist()
+        k, k_lim = self._stiffness_action(a)
+        # control failure: the wrist part repeats; the slides and the stiffness integrators go on
+        a2, k, k_lim = self._repeat_if_failed(failed, (a[2], k, k_lim))
         targets, ctrl = self._slide_targets, self._ctrl
         for i in (0, 1):
             targets[i] = min(max(targets[i] + SLIDE_STEP * a[i], -SLIDE_LIMIT), SLIDE_LIMIT)
@@ -255,7 +227,15 @@ class ChipEnv(TaskEnv):
         if self.uncertainties.velocity_perturbation and info["chip_grip_distance"] < KICK_DISTANCE:
             # takes effect in the next step, as Block's kick
             self._chip_linear_velocity += (KICK_SPEED * (2.0 * u[4] - 1.0)) * self._kick_direction
-        return obs, self._step_reward(obs, info["force_est"]), False, False, info
+        return obs, self._step_reward(obs, info), False, False, info
+
+    def _reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
+                force_est: np.ndarray) -> np.ndarray:
+        return chip_reward(achieved_goal, desired_goal, force_est, self.distance_threshold,
+                           self.force_weight)
+
+    def _goal_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return authors_chip_reward(achieved_goal, desired_goal, self.distance_threshold)
 
     def render(self) -> np.ndarray | None:
         """The scene, the chip drawn red once it has been crushed in this episode (the filtered
@@ -264,29 +244,15 @@ class ChipEnv(TaskEnv):
         self.model.geom_matid[self._part_geoms] = self._part_materials[int(broken)]
         return super().render()
 
-    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray,
-                       info: Mapping[str, Any] | Any) -> np.ndarray | float:
-        """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 1), N m) or
-        a sequence of per-step info dicts (Stable-Baselines3's HerReplayBuffer: it needs
-        ``copy_info_dict=True``). With ``goal_includes_force`` the info is not read."""
-        if self.goal_includes_force:
-            reward = authors_chip_reward(achieved_goal, desired_goal, self.distance_threshold)
-        else:
-            (force,) = reward_info_arrays(info, {"force_est": (1,)}, np.shape(desired_goal)[:-1])
-            reward = chip_reward(achieved_goal, desired_goal, force, self.distance_threshold,
-                                 self.force_weight)
-        return float(reward) if np.ndim(reward) == 0 else reward
-
     # ---------------------------------------------------------------------------- internals
-    def _step_reward(self, obs: dict[str, np.ndarray], force: np.ndarray) -> float:
+    def _step_reward(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> float:
         """``chip_reward`` of one step, in scalar arithmetic (cheaper than numpy at this size)."""
         if self.goal_includes_force:
-            return float(authors_chip_reward(obs["achieved_goal"], obs["desired_goal"],
-                                             self.distance_threshold))
+            return super()._step_reward(obs, info)
         achieved, desired = obs["achieved_goal"].tolist(), obs["desired_goal"].tolist()
         distance = math.sqrt(sum((x - y) * (x - y) for x, y in zip(achieved, desired)))
         r_task = -1.0 if distance >= self.distance_threshold else 0.0
-        return r_task - self.force_weight * abs(float(force[0]))
+        return r_task - self.force_weight * abs(float(info["force_est"][0]))
 
     def _observe(self, noise: tuple[float, float, float], control_failure: bool
                  ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:

@@ -18,7 +18,6 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from gymnasium import spaces
 
 from scape import _core
 from scape.tasks.nufingers.observation import (
@@ -36,10 +35,9 @@ from scape.tasks.nufingers.randomisation import (
 )
 from scape.paths import sim_dir
 from scape.tasks.nufingers.robot import controller_config, load_nufingers
-from scape.tasks.reward_info import reward_info_arrays
 from scape.tasks.scene_view import SceneView
 from scape.tasks.task_env import TaskEnv, require_non_negative, require_positive
-from scape.tasks.uncertainties import CONTROL_FAILURE_PROBABILITY, Uncertainties, checked_action
+from scape.tasks.uncertainties import Uncertainties
 
 ENV_ID = "scape/NuFingers-v0"
 ENV_VERSION = 0
@@ -130,7 +128,8 @@ class NuFingersEnv(TaskEnv):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
     # The per-step info entries compute_reward reads (stored with every transition and demo).
-    reward_info_keys = ("force_est", "joint_motion")
+    reward_info_shapes = {"force_est": (2,), "joint_motion": (4,)}
+    step_draws = 3     # [control failure, angle noise, velocity kick]
     goal_labels = ("phi",)
 
     def __init__(
@@ -222,20 +221,11 @@ class NuFingersEnv(TaskEnv):
         n_action = 4 if self.stiffness else 2
         self.action_labels = ("a_l", "a_theta", "a_k", "a_klim")[:n_action]
         self.observation_labels = STIFFNESS_LABELS if self.stiffness else POSITION_LABELS
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_action,), dtype=np.float32)
-        n_obs = observation_size(self.stiffness)
-        self.observation_space = spaces.Dict(
-            {
-                "observation": spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64),
-                "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64),
-                "desired_goal": spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64),
-            }
-        )
+        self._init_spaces(observation_size(self.stiffness), 1, n_action)
 
         self.goal = 0.0
         self.object_parameters: ObjectParameters = self._editor.read()
-        self._previous_action = np.zeros(n_action)
-        self._has_reset = False
+        self._last_applied = np.zeros(n_action)
 
     # ----------------------------------------------------------------------------------- set-up
     def _set_transmission(self, tendon_stiffness: np.ndarray, motor_damping: float) -> None:
@@ -286,12 +276,8 @@ class NuFingersEnv(TaskEnv):
         tendon = np.concatenate([self._routing[0] @ q[0:2], self._routing[1] @ q[2:4]])
         return tendon / self.motor_pulley_radius
 
-    # ------------------------------------------------------------------------------- Gym API
-    def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        super().reset(seed=seed)
-        rng = self.np_random
+    # ------------------------------------------------------------------------------ task hooks
+    def _reset_episode(self, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         # Random numbers are drawn in a fixed order and number, whatever is switched on and in
         # both control modes, so that a seed gives the same episode everywhere.
         u_goal = rng.uniform(size=2)
@@ -310,19 +296,12 @@ class NuFingersEnv(TaskEnv):
         self.simulation.reset_stats()
         mujoco.mj_forward(self.model, self.data)
         self.observer.reset(self.home_q)
-        self._previous_action = np.zeros(self.action_space.shape[0])
-
-        self._has_reset = True
+        self._last_applied = np.zeros(self.action_space.shape[0])
         return self._observe(u_noise, control_failure=False)
 
-    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        if not self._has_reset:
-            raise RuntimeError("call reset() before step()")
-        action = checked_action(action, self.action_space.shape[0], self.control)
-        u = self.np_random.random(3).tolist()  # U(0, 1): [control failure, angle noise, velocity kick]
-        failed = self.uncertainties.control_failure and u[0] < CONTROL_FAILURE_PROBABILITY
-        applied = self._previous_action if failed else action
-        self._previous_action = applied
+    def _step_episode(self, action: np.ndarray, u: list[float], failed: bool
+                      ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        applied = self._repeat_if_failed(failed, action)
         law_action = applied if self.stiffness else np.concatenate([applied, np.zeros(2)])
         x_d, k, k_lim = self.action_law.apply(law_action)
         if self.uncertainties.velocity_perturbation and self.simulation.force_true > GRASP_FORCE:
@@ -340,19 +319,10 @@ class NuFingersEnv(TaskEnv):
         )
         return obs, reward, False, False, info
 
-    def compute_reward(
-        self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Mapping[str, Any] | Any
-    ) -> np.ndarray | float:
-        """Vectorised reward for HER. ``info``: a dict of arrays (``force_est`` (..., 2),
-        ``joint_motion`` (..., 4)), or a sequence of per-step info dicts (as Stable-Baselines3's
-        HerReplayBuffer passes them; it needs ``copy_info_dict=True``)."""
-        force, motion = reward_info_arrays(info, {"force_est": (2,), "joint_motion": (4,)},
-                                           np.shape(desired_goal)[:-1])
-        reward = nufingers_reward(
-            achieved_goal, desired_goal, force, motion, self.success_threshold, self.force_weight,
-            self.motion_weight,
-        )
-        return float(reward) if np.ndim(reward) == 0 else reward
+    def _reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, force_est: np.ndarray,
+                joint_motion: np.ndarray) -> np.ndarray:
+        return nufingers_reward(achieved_goal, desired_goal, force_est, joint_motion,
+                                self.success_threshold, self.force_weight, self.motion_weight)
 
     # ---------------------------------------------------------------------------- internals
     @property
