@@ -87,6 +87,19 @@ def task_names() -> list[str]:
     return sorted(TASKS)
 
 
+def demo_recorder(module: str, attempts_per_demo: int, **fixed: Any) -> Callable[..., Any]:
+    """``Task.record_demos`` for a task whose ``module`` (e.g. ``scape.tasks.block.demos``) has a
+    ``record_demos(n, seed, uncertainties, max_attempts, held_stiffness, **env_kwargs)``: at most
+    ``attempts_per_demo`` scripted attempts per kept demonstration, ``fixed`` env kwargs."""
+    def record(n: int, seed: int, uncertainties: bool = False,
+               held_stiffness: float | None = None, **env_kwargs: Any):
+        recorder = importlib.import_module(module).record_demos
+        return recorder(n=n, seed=seed, uncertainties=uncertainties,
+                        max_attempts=attempts_per_demo * n, held_stiffness=held_stiffness,
+                        **fixed, **env_kwargs)
+    return record
+
+
 def gym_maker(gym_id: str, **fixed: Any) -> Callable[..., Any]:
     """``Task.make`` for an env that takes ``control``, ``uncertainties`` and ``force_weight``."""
     def make(control: str, force_penalty: bool = True, **kwargs: Any):

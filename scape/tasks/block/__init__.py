@@ -6,21 +6,12 @@ uncertainties and demonstrations.
 """
 from __future__ import annotations
 
-from scape.tasks import Task, gym_maker, register_task
+from scape.tasks import Task, demo_recorder, gym_maker, register_task
 
 ENV_ID = "scape/Block-v0"
 
-
-def _record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None,
-            **env_kwargs):
-    from scape.tasks.block.demos import record_demos
-
-    return record_demos(n=n, seed=seed, uncertainties=uncertainties, max_attempts=10 * n,
-                        held_stiffness=held_stiffness, **env_kwargs)
-
-
 register_task(
     Task(name="block", gym_id=ENV_ID, version="v0", sr_ref=0.65, k_max=250.0, steps=50_000,
-         make=gym_maker(ENV_ID), record_demos=_record,
+         make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.block.demos", 10),
          description="Fetch gripper, fragile pick-and-place"),
     entry_point="scape.tasks.block.env:BlockEnv", max_episode_steps=50)

@@ -6,21 +6,12 @@ uncertainties and demonstrations.
 """
 from __future__ import annotations
 
-from scape.tasks import Task, gym_maker, register_task
+from scape.tasks import Task, demo_recorder, gym_maker, register_task
 
 ENV_ID = "scape/Chip-v0"
 
-
-def _record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None,
-            **env_kwargs):
-    from scape.tasks.chip.demos import record_demos
-
-    return record_demos(n=n, seed=seed, uncertainties=uncertainties, max_attempts=20 * n,
-                        held_stiffness=held_stiffness, **env_kwargs)
-
-
 register_task(
     Task(name="chip", gym_id=ENV_ID, version="v1", sr_ref=0.85, k_max=50.0, steps=100_000,
-         make=gym_maker(ENV_ID), record_demos=_record,
+         make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.chip.demos", 20),
          description="compliant wrist, fragile chip slid up an incline"),
     entry_point="scape.tasks.chip.env:ChipEnv", max_episode_steps=50)

@@ -8,20 +8,10 @@ experiment, docs/transfer.md). docs/nufingers_env.md describes the model, observ
 """
 from __future__ import annotations
 
-from scape.tasks import Task, gym_maker, register_task
+from scape.tasks import Task, demo_recorder, gym_maker, register_task
 
 _ENTRY_POINT = "scape.tasks.nufingers.env:NuFingersEnv"
 _T = 75  # 15 s at 0.2 s per step
-
-
-def _demo_recorder(transmission: str):
-    def record(n: int, seed: int, uncertainties: bool = False, held_stiffness: float | None = None,
-            **env_kwargs):
-        from scape.tasks.nufingers.demos import record_demos
-
-        return record_demos(n=n, seed=seed, uncertainties=uncertainties, transmission=transmission,
-                            max_attempts=10 * n, held_stiffness=held_stiffness, **env_kwargs)
-    return record
 
 
 # Policies of these envs run on the robot (scape-deploy, scape-transfer): its series springs.
@@ -39,6 +29,7 @@ for _name, _gym_id, _transmission, _randomised, _description in (
         _kwargs["domain_randomisation"] = False
     register_task(
         Task(name=_name, gym_id=_gym_id, version="v0", sr_ref=0.65, k_max=1.0, steps=100_000,
-             make=gym_maker(_gym_id), record_demos=_demo_recorder(_transmission),
+             make=gym_maker(_gym_id), record_demos=demo_recorder("scape.tasks.nufingers.demos", 10,
+                                                      transmission=_transmission),
              description=_description, demo_env_kwargs={"transmission": _transmission}),
         entry_point=_ENTRY_POINT, max_episode_steps=_T, gym_kwargs=_kwargs)
