@@ -77,41 +77,41 @@ TEST(JointSpaceController, ForceEstimateAndFilter) {
   EXPECT_DOUBLE_EQ(ctrl.k_lim_min(), 2.0);
 }
 
+// Two control cycles of the gripper at q towards x_d (k = 100 N/m), unfiltered; the servo follows
+// its command. Returns the force estimate; `limited` tells whether the joint-limit rule acted.
+DofVec estimate_after_two_cycles(scape::ForceEstimate mode, const DofVec& q, const DofVec& x_d,
+                                 DofVec& cmd, bool& limited) {
+  scape::ControllerConfig config = gripper();
+  config.force_estimate = mode;
+  config.force_filter_tau = 0.0;
+  StiffnessController ctrl(config);
+  EXPECT_TRUE(ctrl.set_setpoint(x_d, 100.0, 250.0));
+  EXPECT_TRUE(ctrl.update(q, q, cmd));
+  EXPECT_TRUE(ctrl.update(q, cmd, cmd));
+  limited = ctrl.joint_limited();
+  return ctrl.force_estimate();
+}
+
 // A full close on nothing: the fingers rest on their lower limit (q = 0) and the set-point asks
 // for more. The deflection estimate reads the command after the joint-limit rule (nothing: the push
-// is dropped); the commanded estimate reads k (x_d - q), the push the law asks for.
+// is dropped); the commanded estimate reads k (x_d - q), the push the law asks for. Away from the
+// limits the two agree.
 TEST(JointSpaceController, ForceEstimateAtAJointLimit) {
-  const DofVec q = Vec2::Zero(), x_d = Vec2::Constant(-1.0);
-  for (const auto mode : {scape::ForceEstimate::kSpringDeflection, scape::ForceEstimate::kCommandedForce}) {
-    scape::ControllerConfig config = gripper();
-    config.force_estimate = mode;
-    config.force_filter_tau = 0.0;
-    StiffnessController ctrl(config);
-    DofVec cmd;
-    ASSERT_TRUE(ctrl.set_setpoint(x_d, 100.0, 250.0));
-    ASSERT_TRUE(ctrl.update(q, q, cmd));
-    ASSERT_TRUE(ctrl.update(q, cmd, cmd));
-    EXPECT_TRUE(ctrl.joint_limited());
-    EXPECT_EQ(cmd, q);  // the servo is not driven past the limit in either mode
-    const double expected = mode == scape::ForceEstimate::kCommandedForce ? -100.0 : 0.0;
-    for (int i = 0; i < 2; ++i) EXPECT_NEAR(ctrl.force_estimate()[i], expected, 1e-12);
+  using scape::ForceEstimate;
+  DofVec cmd;
+  bool limited = false;
+  for (const auto mode : {ForceEstimate::kSpringDeflection, ForceEstimate::kCommandedForce}) {
+    const DofVec f = estimate_after_two_cycles(mode, Vec2::Zero(), Vec2::Constant(-1.0), cmd, limited);
+    EXPECT_TRUE(limited);
+    EXPECT_EQ(cmd, DofVec(Vec2::Zero()));  // the servo is not driven past the limit in either mode
+    const double expected = mode == ForceEstimate::kCommandedForce ? -100.0 : 0.0;
+    for (int i = 0; i < 2; ++i) EXPECT_NEAR(f[i], expected, 1e-12);
   }
-  // Away from the limits the two estimates agree.
-  const DofVec q_free = Vec2(0.02, 0.03), x_free = Vec2(0.01, 0.01);
-  DofVec f[2];
-  int m = 0;
-  for (const auto mode : {scape::ForceEstimate::kSpringDeflection, scape::ForceEstimate::kCommandedForce}) {
-    scape::ControllerConfig config = gripper();
-    config.force_estimate = mode;
-    config.force_filter_tau = 0.0;
-    StiffnessController ctrl(config);
-    DofVec cmd;
-    ASSERT_TRUE(ctrl.set_setpoint(x_free, 100.0, 250.0));
-    ASSERT_TRUE(ctrl.update(q_free, q_free, cmd));
-    ASSERT_TRUE(ctrl.update(q_free, cmd, cmd));
-    f[m++] = ctrl.force_estimate();
-  }
-  for (int i = 0; i < 2; ++i) EXPECT_NEAR(f[0][i], f[1][i], 1e-9);
+  const DofVec q = Vec2(0.02, 0.03), x_d = Vec2(0.01, 0.01);
+  const DofVec deflection = estimate_after_two_cycles(ForceEstimate::kSpringDeflection, q, x_d, cmd, limited);
+  EXPECT_FALSE(limited);
+  const DofVec commanded = estimate_after_two_cycles(ForceEstimate::kCommandedForce, q, x_d, cmd, limited);
+  for (int i = 0; i < 2; ++i) EXPECT_NEAR(deflection[i], commanded[i], 1e-9);
 }
 
 TEST(JointSpaceController, LimitsAndFaults) {
