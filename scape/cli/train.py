@@ -18,6 +18,9 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
+from scape.cli import arguments
+from scape.cli.signals import command, exit_status
+
 
 # Options that configure a run, with their TrainConfig field; --resume refuses them when they
 # differ from the stored run.
@@ -29,6 +32,16 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "algorithm": "algorithm"}
 
 
+def demo_file(text: str) -> str:
+    """--demos: a demonstration file to read, or where to make one (when absent)."""
+    path = Path(text)
+    return str(arguments.input_file(text) if path.exists() else
+               arguments.output_file_in_new_folder(text))
+
+
+demo_file.bad = ["", ".", "/proc/x/d.npz", "/dev/null/d.npz"]   # type: ignore[attr-defined]
+
+
 def _parser() -> argparse.ArgumentParser:
     from scape.learner.ddpg_bc import ALGORITHMS
     from scape.learner.presets import METHODS
@@ -37,25 +50,25 @@ def _parser() -> argparse.ArgumentParser:
 
     d = TrainConfig()
     names = task_names()
-    p = argparse.ArgumentParser(prog="scape-train", description="Train SCAPE (DDPG + HER + BC).")
+    p = arguments.Parser(prog="scape-train", description="Train SCAPE (DDPG + HER + BC).")
     # Run options default to None so that --resume can tell what the user gave; the defaults
     # shown are TrainConfig's.
     p.add_argument("--env", default=None,
                    help="task (default %s): " % d.env + "; ".join(
                        f"{n} ({TASKS[n].description})" for n in names))
     p.add_argument("--method", default=None, help=f"preset (default {d.method}): " + ", ".join(METHODS))
-    p.add_argument("--seed", type=int, default=None, help=f"seed (default {d.seed})")
-    p.add_argument("--steps", type=int, default=None,
+    p.add_argument("--seed", type=arguments.seed, default=None, help=f"seed (default {d.seed})")
+    p.add_argument("--steps", type=arguments.count(0), default=None,
                    help="exploration env steps per stage (default: the task's, the authors' budget: "
                         + ", ".join(f"{n} {TASKS[n].steps:g}" for n in names)
                         + "; epochs = steps // (cycles*T))")
-    p.add_argument("--epochs", type=int, default=None, help="number of epochs (overrides --steps)")
-    p.add_argument("--cycles", type=int, default=None, help=f"cycles per epoch (default {d.cycles})")
-    p.add_argument("--batches", type=int, default=None,
+    p.add_argument("--epochs", type=arguments.count(0), default=None, help="number of epochs (overrides --steps)")
+    p.add_argument("--cycles", type=arguments.count(1), default=None, help=f"cycles per epoch (default {d.cycles})")
+    p.add_argument("--batches", type=arguments.count(0), default=None,
                    help=f"gradient steps per cycle (default {d.batches})")
-    p.add_argument("--test-episodes", type=int, default=None,
+    p.add_argument("--test-episodes", type=arguments.count(1), default=None,
                    help=f"evaluation episodes per epoch (default {d.test_episodes})")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=arguments.workers, default=None,
                    help=f"exploration workers (default {d.workers}; the authors' setup: 8): per "
                         "cycle one episode each, per gradient step N x the batch, per epoch N x "
                         "the test episodes; envs step in parallel; --steps stays per worker")
@@ -64,18 +77,18 @@ def _parser() -> argparse.ArgumentParser:
                         "bound of the latest evaluations' overall success, pooled over at least "
                         "--regulator-episodes, reaches SR_ref; latest: the authors' latest-"
                         "evaluation rule)")
-    p.add_argument("--regulator-episodes", type=int, default=None,
+    p.add_argument("--regulator-episodes", type=arguments.count(1), default=None,
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),
                    help=f"actor-critic under the cloning term, Q-filter and regulator (default "
                         f"{d.algorithm}: the paper's DDPG; td3: twin critics, target-policy "
                         "noise, delayed actor steps; docs/learner.md)")
-    p.add_argument("--out", default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
-    p.add_argument("--demos", default=None, help="demonstration file (made there when absent; "
+    p.add_argument("--out", type=arguments.output_dir, default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
+    p.add_argument("--demos", type=demo_file, default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--device", default=None, help="torch device (cpu)")
-    p.add_argument("--threads", type=int, default=None,
+    p.add_argument("--threads", type=arguments.threads, default=None,
                    help=f"torch threads (default {d.threads}: the networks are small, see docs/learner.md)")
     p.add_argument("--matmul", default=None, choices=["auto", "float32", "bfloat16"],
                    help="precision of the layers' matrix products in the gradient step (default "
@@ -125,6 +138,38 @@ def passive_openmp() -> None:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
+# What a run directory holds before its first checkpoint, all written by the trainer.
+_FIRST_EPOCH_FILES = ("config.json", "metrics.csv", "policy.pt", ".policy.pt.tmp", "policy.pt.tmp",
+                      "checkpoint.pt.tmp", "events.out.tfevents.*")
+
+
+def _discard_unstarted_run(out: Path, ancestor: Path) -> bool:
+    """Remove a run directory this command made that holds no checkpoint yet (its files are the
+    trainer's), and the empty folders made above it up to ``ancestor``; True when removed."""
+    if not out.is_dir() or (out / "checkpoint.pt").exists():
+        return False
+    for pattern in _FIRST_EPOCH_FILES:
+        for path in out.glob(pattern):
+            if path.is_file():
+                path.unlink()
+    folder = out.resolve()
+    try:
+        while folder != ancestor and folder != folder.parent:
+            folder.rmdir()            # only when empty: a file the trainer did not write stays
+            folder = folder.parent
+    except OSError:
+        pass
+    return not out.exists()
+
+
+def _nearest_existing(path: Path) -> Path:
+    path = path.resolve()
+    while not path.exists():
+        path = path.parent
+    return path
+
+
+@command("scape-train")
 def main(argv: list[str] | None = None) -> int:
     passive_openmp()
     from scape.learner.trainer import TrainConfig, Trainer, TrainError
@@ -134,6 +179,13 @@ def main(argv: list[str] | None = None) -> int:
     d = TrainConfig()
     out = Path(args.out or f"runs/{given.get('env', d.env)}_{given.get('method', d.method)}"
                f"_s{given.get('seed', d.seed)}")
+    ancestor = _nearest_existing(out)     # what existed before: a new run dir is removed on failure
+    new_run = not out.exists()
+    if args.out is None:
+        try:
+            arguments.output_dir(str(out))
+        except argparse.ArgumentTypeError as error:
+            return arguments.fail("scape-train", f"run directory {out}: {error}")
     try:
         if args.resume:
             cfg = _resumed_config(out, args)
@@ -143,12 +195,18 @@ def main(argv: list[str] | None = None) -> int:
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)
         row = trainer.train()
     except TrainError as error:
-        print(f"scape-train: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"scape-train: interrupted; continue with: scape-train --out {out} --resume",
-              file=sys.stderr)
-        return 130
+        if new_run:
+            _discard_unstarted_run(out, ancestor)
+        return arguments.fail("scape-train", error)
+    except KeyboardInterrupt as stop:
+        if (out / "checkpoint.pt").is_file():
+            print(f"scape-train: interrupted; continue with: scape-train --out {out} --resume",
+                  file=sys.stderr)
+        else:
+            removed = new_run and _discard_unstarted_run(out, ancestor)
+            print("scape-train: interrupted before the first epoch ended: nothing to resume"
+                  + (f" ({out} removed)" if removed else ""), file=sys.stderr)
+        return exit_status(stop)
     if row:
         print(f"done: {row['epoch']} epochs, {row['env_steps']} env steps, "
               f"{row['wall_time_s']:.0f} s; eval task {row['eval_task_success']:.2f}, "
