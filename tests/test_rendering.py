@@ -129,7 +129,7 @@ def test_scape_eval_writes_a_gif_of_the_first_episodes(policy_file, tmp_path, ca
     (["--video", "{tmp}/eval.avi"], "unknown video format '.avi'"),
     (["--video", "{tmp}/eval"], "unknown video format '(no extension)'"),
     (["--video", "{tmp}"], "unknown video format"),
-    (["--video", "{tmp}/eval.gif", "--video-episodes", "0"], "--video-episodes = 0 must be at least 1"),
+    (["--video", "{tmp}/eval.gif", "--video-episodes", "0"], "--video-episodes: must be at least 1, got 0"),
     (["--video", "{tmp}/eval.gif", "--video-episodes", "3"], "--video-episodes = 3 is more than --episodes = 1"),
 ])
 def test_scape_eval_refuses_bad_video_arguments_in_one_line(policy_file, tmp_path, capsys, extra, expected):

@@ -17,6 +17,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from scape.cli import arguments
+from scape.cli.signals import command, write_atomic
+
 
 class EvalError(Exception):
     pass
@@ -89,41 +92,33 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
     return {**evaluation_summary(rows, T), "seed": seed, "meta": meta, "video": video_info}
 
 
+@command("scape-eval")
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="scape-eval", description="Evaluate a SCAPE policy.")
-    p.add_argument("--policy", required=True, help="RUN/policy.pt")
+    p = arguments.Parser(prog="scape-eval", description="Evaluate a SCAPE policy.")
+    p.add_argument("--policy", required=True, type=arguments.input_file, help="RUN/policy.pt")
     p.add_argument("--env", default=None,
                    help="task (default: the one the policy was trained on, from its metadata)")
-    p.add_argument("--episodes", type=int, default=100)
-    p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    p.add_argument("--video", default=None, metavar="FILE",
+    p.add_argument("--episodes", type=arguments.count(1), default=100)
+    p.add_argument("--seed", type=arguments.seed, default=10_000, help="seed of the first episode")
+    p.add_argument("--threads", type=arguments.threads, default=1, help="torch threads (default 1)")
+    p.add_argument("--video", type=video_file, default=None, metavar="FILE",
                    help="record the first --video-episodes episodes from env.render() into FILE (.gif)")
-    p.add_argument("--video-episodes", type=int, default=1, metavar="N",
+    p.add_argument("--video-episodes", type=arguments.count(1), default=None, metavar="N",
                    help="episodes in the video (default 1; at most --episodes)")
-    p.add_argument("--json", default=None, metavar="FILE",
+    p.add_argument("--json", type=arguments.output_file, default=None, metavar="FILE",
                    help="also write the result as JSON to FILE (e.g. RUN/eval.json)")
+    p.add_argument("--force", action="store_true", help="replace an existing --json or --video file")
     args = p.parse_args(argv)
     from scape.cli.train import passive_openmp
     passive_openmp()
     try:
-        if args.episodes <= 0:
-            raise EvalError("--episodes must be positive")
-        if args.video is not None:
-            from scape.video import VideoError, check_video_path
-            if args.video_episodes < 1:
-                raise EvalError(f"--video-episodes = {args.video_episodes} must be at least 1")
-            if args.video_episodes > args.episodes:
-                raise EvalError(f"--video-episodes = {args.video_episodes} is more than --episodes = "
-                                f"{args.episodes}")
-            try:
-                check_video_path(args.video)  # before any episode runs
-            except VideoError as error:
-                raise EvalError(f"--video: {error}") from None
-        if args.json is not None and (Path(args.json).is_dir()
-                                      or not Path(args.json).parent.is_dir()):
-            raise EvalError(f"--json: cannot write {args.json} (a directory, or its folder is "
-                            "missing)")
+        _check_outputs(args)
+    except arguments.UsageError as error:
+        return arguments.fail("scape-eval", error)
+    try:
+        if args.video is not None and args.video_episodes > args.episodes:
+            raise EvalError(f"--video-episodes = {args.video_episodes} is more than --episodes = "
+                            f"{args.episodes}")
         import torch
         torch.set_num_threads(args.threads)
         res = evaluate(args.policy, args.env, args.episodes, args.seed, video=args.video,
@@ -148,18 +143,42 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def video_file(text: str) -> Path:
+    """--video: a known video format, in a folder this command can write."""
+    from scape.video import VideoError, check_video_path
+
+    try:
+        check_video_path(text)
+    except VideoError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return arguments.output_file(text)
+
+
+video_file.bad = ["eval.avi", "eval", ".", "/nonexistent/eval.gif", "/proc/x/eval.gif"]  # type: ignore[attr-defined]
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """What scape-eval writes, before any episode: --video-episodes only with --video, at most
+    --episodes; seeds in range; no file replaced without --force."""
+    if args.video_episodes is not None and args.video is None:
+        raise arguments.UsageError("--video-episodes applies only with --video")
+    args.video_episodes = 1 if args.video_episodes is None else args.video_episodes
+    arguments.check_seeds("--seed", args.seed, args.episodes)
+    for option, path in (("--json", args.json), ("--video", args.video)):
+        arguments.refuse_existing(option, path, args.force)
+    if args.json is not None and args.video is not None and args.json.resolve() == args.video.resolve():
+        raise arguments.UsageError("--json and --video name the same file")
+
+
 def _write_json(path: Path, res: dict, run: Path) -> None:
     """The result as JSON, written atomically; with the env steps of the run the policy is in."""
     import json
-    import os
 
     from scape.run_dir import eval_to_json, read_metrics
 
     rows = read_metrics(run)
     env_steps = int(rows[-1]["env_steps"]) if rows else None
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(eval_to_json(res, env_steps), indent=2) + "\n")
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(eval_to_json(res, env_steps), indent=2) + "\n")
 
 
 if __name__ == "__main__":
