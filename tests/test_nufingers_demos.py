@@ -108,12 +108,11 @@ def test_demos_at_a_held_stiffness_hold_k_and_replay(tmp_path):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--stiffness", "0"], "--stiffness must be in (0, 1]"),
-    (["--stiffness", "1.5"], "--stiffness must be in (0, 1]"),
+    (["--stiffness", "0"], "argument --stiffness: must be a finite number in (0, 1]"),
+    (["--stiffness", "1.5"], "argument --stiffness: must be a finite number in (0, 1]"),
     (["--stiffness", "0.1", "--augment"], "not allowed with argument"),
 ])
 def test_cli_refuses_a_held_stiffness_out_of_range_or_with_augment(argv, message, tmp_path, capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        demos_main(["--env", "nufingers", "--out", str(tmp_path / "d.npz"), *argv])
-    assert exit_info.value.code == 2 and message in capsys.readouterr().err
+    assert demos_main(["--env", "nufingers", "--out", str(tmp_path / "d.npz"), *argv]) == 2
+    assert message in capsys.readouterr().err
     assert not (tmp_path / "d.npz").exists()

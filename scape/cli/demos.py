@@ -14,38 +14,36 @@ import sys
 
 import numpy as np
 
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {value}")
-    return value
+from scape.cli import arguments
+from scape.cli.signals import command
 
 
+@command("scape-demos")
 def main(argv: list[str] | None = None) -> int:
     from scape.tasks import DEFAULT_TASK, get_task, task_names
 
-    parser = argparse.ArgumentParser(prog="scape-demos", description=__doc__.splitlines()[0])
+    parser = arguments.Parser(prog="scape-demos", description=__doc__.splitlines()[0])
     parser.add_argument("--env", default=DEFAULT_TASK, choices=task_names(),
                         help=f"task (default {DEFAULT_TASK})")
-    parser.add_argument("--n", type=_positive_int, default=25,
+    parser.add_argument("--n", type=arguments.count(1), default=25,
                         help="number of successful demos (default 25)")
-    parser.add_argument("--out", required=True, help="output .npz file")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the first attempt (default 0)")
+    parser.add_argument("--out", required=True, type=arguments.output_file_in_new_folder,
+                        help="output .npz file (its folder is made when missing)")
+    parser.add_argument("--force", action="store_true", help="replace an existing --out file")
+    parser.add_argument("--seed", type=arguments.seed, default=0, help="seed of the first attempt (default 0)")
     parser.add_argument("--uncertainties", action="store_true",
                         help="record with observation noise, kicks and control failures (default off)")
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--augment", action="store_true",
                         help="write the stiffness-control augmentation (k = k_lim = k_max) instead")
-    source.add_argument("--stiffness", type=float, metavar="K",
+    source.add_argument("--stiffness", type=arguments.number(0.0, 1.0, low_open=True), metavar="K",
                         help="record the script in stiffness control with k held at K k_max, "
                              "0 < K <= 1 (a diagnostic, not the paper's augmentation)")
     args = parser.parse_args(argv)
-    if args.stiffness is not None and not 0.0 < args.stiffness <= 1.0:
-        parser.error(f"--stiffness must be in (0, 1] (a fraction of k_max), got {args.stiffness:g}")
+    try:
+        arguments.refuse_existing("--out", args.out, args.force)
+    except arguments.UsageError as error:
+        return arguments.fail("scape-demos", error)
 
     from scape.demos import augment_to_stiffness, save_demos
 

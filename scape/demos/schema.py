@@ -28,6 +28,7 @@ kwargs, ``env.reset(seed=episode_seed[i])`` followed by ``actions[i]`` replays e
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,8 +113,14 @@ def save_demos(path: str | Path, demos: DemoSet) -> Path:
         "episode_seed": demos.episode_seed,
         **{"info_" + k: v for k, v in demos.info.items()},
     }
-    with path.open("wb") as f:
-        np.savez_compressed(f, metadata=np.array(json.dumps(metadata, sort_keys=True)), **arrays)
+    tmp = path.with_name(f".{path.name}.tmp")   # a stop mid-write leaves no half-written file
+    try:
+        with tmp.open("wb") as f:
+            np.savez_compressed(f, metadata=np.array(json.dumps(metadata, sort_keys=True)), **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 
