@@ -13,6 +13,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from scape.cli import arguments
+from scape.cli.signals import command
+
 
 class PlotError(Exception):
     pass
@@ -84,23 +87,34 @@ def plot(runs: list[Path], out: Path) -> list[Path]:
         fig.suptitle(title)
         fig.tight_layout()
         path = out / name
-        fig.savefig(path, dpi=110)
+        _save_atomic(fig, path)
         plt.close(fig)
         written.append(path)
     return written
 
 
+def _save_atomic(fig, path: Path) -> None:
+    """The figure as PNG, through a temporary file: a stop never leaves half a PNG."""
+    import os
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        fig.savefig(tmp, dpi=110, format="png")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+@command("scape-plot")
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="scape-plot", description="Plot SCAPE training curves.")
-    p.add_argument("runs", nargs="+", help="run directories written by scape-train")
-    p.add_argument("--out", default="figures", help="output folder for the PNGs")
+    p = arguments.Parser(prog="scape-plot", description="Plot SCAPE training curves.")
+    p.add_argument("runs", nargs="+", type=arguments.input_dir, help="run directories written by scape-train")
+    p.add_argument("--out", type=arguments.output_dir, default="figures",
+                   help="output folder for the PNGs (made when missing; its figures are replaced)")
     args = p.parse_args(argv)
     try:
-        runs = [Path(r) for r in args.runs]
-        for r in runs:
-            if not r.is_dir():
-                raise PlotError(f"{r} is not a directory")
-        written = plot(runs, Path(args.out))
+        written = plot(args.runs, args.out)
     except PlotError as error:
         print(f"scape-plot: error: {error}", file=sys.stderr)
         return 2

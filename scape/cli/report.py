@@ -19,6 +19,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from scape.cli import arguments
+from scape.cli.signals import command, write_atomic
+
 
 class ReportError(Exception):
     pass
@@ -38,6 +41,15 @@ def replace_section(document: str, name: str, text: str) -> str:
     return f"{head}{begin}\n{text}{end}{tail}"
 
 
+def markdown_page(text: str) -> Path:
+    """--into: an existing page this command may edit (between its markers only)."""
+    path = arguments.input_file(text)
+    return arguments.output_file(str(path))
+
+
+markdown_page.bad = arguments.input_file.bad     # type: ignore[attr-defined]
+
+
 def transfer_report(paths: list[Path], out: Path, into: Path | None = None,
                     name: str | None = None) -> list[Path]:
     """``transfer.md`` (and the ``--into`` section, default name ``transfer``) from the runs'
@@ -53,11 +65,11 @@ def transfer_report(paths: list[Path], out: Path, into: Path | None = None,
         raise ReportError("no run directory with a transfer.json (scape-transfer --json "
                           "RUN/transfer.json) in " + " ".join(str(p) for p in paths))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "transfer.md").write_text(text)
+    write_atomic(out / "transfer.md", text)
     written = [out / "transfer.md"]
     if into is not None:
         try:
-            into.write_text(replace_section(into.read_text(), name or "transfer", text))
+            write_atomic(into, replace_section(into.read_text(), name or "transfer", text))
         except ReportError as error:
             raise ReportError(f"{into} {error}") from None
         written.append(into)
@@ -89,7 +101,7 @@ def report(paths: list[Path], out: Path, plots: bool = True, threshold: float = 
         folder = out if len(by_env) == 1 else out / env
         folder.mkdir(parents=True, exist_ok=True)
         text = table(runs, threshold)
-        (folder / "table.md").write_text(text)
+        write_atomic(folder / "table.md", text)
         written.append(folder / "table.md")
         if document is not None:
             try:
@@ -102,39 +114,39 @@ def report(paths: list[Path], out: Path, plots: bool = True, threshold: float = 
             except PlotError as error:
                 raise ReportError(str(error)) from None
     if into is not None:
-        into.write_text(document)
+        write_atomic(into, document)
         written.append(into)
     return written
 
 
+@command("scape-report")
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="scape-report",
-                                description="Result tables and plots from run directories.")
-    p.add_argument("runs", nargs="+", help="run directories, or folders holding them")
-    p.add_argument("--out", required=True, help="folder for table.md and the figures")
-    p.add_argument("--into", default=None, metavar="FILE.md",
+    p = arguments.Parser(prog="scape-report",
+                         description="Result tables and plots from run directories.")
+    p.add_argument("runs", nargs="+", type=arguments.input_dir,
+                   help="run directories, or folders holding them")
+    p.add_argument("--out", required=True, type=arguments.output_dir,
+                   help="folder for table.md and the figures (made when missing; they are replaced)")
+    p.add_argument("--into", default=None, type=markdown_page, metavar="FILE.md",
                    help="also replace the table between the scape-report markers of FILE.md")
     p.add_argument("--name", default=None, help="the markers' name in --into (default: the env)")
-    p.add_argument("--threshold", type=float, default=0.9,
+    p.add_argument("--threshold", type=arguments.number(0.0, 1.0), default=None,
                    help="success of the 'first overall >= X' column (default 0.9)")
     p.add_argument("--no-plots", action="store_true", help="tables only")
     p.add_argument("--transfer", action="store_true",
                    help="the transfer table (docs/transfer.md) from the runs' scape-transfer --json files")
     args = p.parse_args(argv)
     try:
-        out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise ReportError(f"--out {out} is a file, not a folder")
-        into = Path(args.into) if args.into else None
-        if into is not None and not into.is_file():
-            raise ReportError(f"--into {into} is not a file")
-        if not 0.0 <= args.threshold <= 1.0:
-            raise ReportError(f"--threshold must be within [0, 1], got {args.threshold}")
+        out, into = args.out, args.into
+        if args.name is not None and into is None:
+            raise ReportError("--name names the markers of --into; give --into FILE.md")
+        if args.transfer and (args.no_plots or args.threshold is not None):
+            raise ReportError("--no-plots and --threshold do not apply with --transfer")
         if args.transfer:
-            written = transfer_report([Path(r) for r in args.runs], out, into, args.name)
+            written = transfer_report(args.runs, out, into, args.name)
         else:
-            written = report([Path(r) for r in args.runs], out, not args.no_plots, args.threshold,
-                             into, args.name)
+            threshold = 0.9 if args.threshold is None else args.threshold
+            written = report(args.runs, out, not args.no_plots, threshold, into, args.name)
     except ReportError as error:
         print(f"scape-report: error: {error}", file=sys.stderr)
         return 2
