@@ -17,30 +17,33 @@ import signal
 import sys
 from pathlib import Path
 
+from scape.cli import arguments
+from scape.cli.signals import command, exit_status
+
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = arguments.Parser(
         prog="scape-sweep", description="Train and evaluate envs x methods x seeds on Ray.",
         epilog="Options after -- go to every new trial's scape-train (e.g. -- --cycles 5 "
                "--no-compile).")
     p.add_argument("--envs", nargs="+", required=True, help="tasks (scape-train --env)")
     p.add_argument("--methods", nargs="+", required=True, help="presets (scape-train --method)")
-    p.add_argument("--seeds", nargs="+", type=int, required=True, help="seeds")
-    p.add_argument("--workers", type=int, default=1,
+    p.add_argument("--seeds", nargs="+", type=arguments.seed, required=True, help="seeds")
+    p.add_argument("--workers", type=arguments.workers, default=1,
                    help="exploration workers per trial (scape-train --workers; default 1); also "
                         "the CPUs each trial asks Ray for")
-    p.add_argument("--steps", type=int, default=None, help="scape-train --steps for every trial")
-    p.add_argument("--epochs", type=int, default=None, help="scape-train --epochs for every trial")
-    p.add_argument("--out", default="runs", help="root of the run directories (default runs)")
-    p.add_argument("--demos", default=None,
+    p.add_argument("--steps", type=arguments.count(0), default=None, help="scape-train --steps for every trial")
+    p.add_argument("--epochs", type=arguments.count(0), default=None, help="scape-train --epochs for every trial")
+    p.add_argument("--out", type=arguments.output_dir, default="runs", help="root of the run directories (default runs)")
+    p.add_argument("--demos", type=arguments.output_dir, default=None,
                    help="folder of the demonstration files ENV_position.npz, made there when "
                         "absent (default OUT/demos)")
-    p.add_argument("--eval-episodes", type=int, default=100,
+    p.add_argument("--eval-episodes", type=arguments.count(1), default=100,
                    help="episodes of the final evaluation (default 100)")
     p.add_argument("--address", default=None,
                    help="join an existing Ray cluster (HOST:PORT, ray://HOST:PORT or auto); "
                         "default: an embedded local cluster")
-    p.add_argument("--cpus", type=int, default=None,
+    p.add_argument("--cpus", type=arguments.count(1), default=None,
                    help="CPUs of the embedded cluster (default: all of this machine)")
     p.add_argument("--netns", action="store_true",
                    help="run inside a new network namespace with only loopback up (embedded "
@@ -60,10 +63,11 @@ def _train_options(args: argparse.Namespace, extra: list[str]) -> list[str]:
     for name in ("steps", "epochs"):
         value = getattr(args, name)
         if value is not None:
-            if value < 0:
-                raise SweepError(f"--{name} must be 0 or more, got {value}")
             options += [f"--{name}", str(value)]
-    _, unknown = train_parser().parse_known_args(options)
+    try:        # every value checked here, before Ray starts: not by a failing trial
+        unknown = train_parser().check_known(options)
+    except arguments.UsageError as error:
+        raise SweepError(f"scape-train options after --: {error}") from None
     if unknown:
         raise SweepError(f"scape-train does not know {' '.join(unknown)}")
     if args.workers != 1 and train_parser().parse_known_args(["--workers", str(args.workers)])[1]:
@@ -83,9 +87,6 @@ def _check(args: argparse.Namespace) -> None:
     if args.address is not None and (args.netns or args.cpus is not None):
         raise SweepError("--address joins an existing cluster; --netns and --cpus apply only "
                          "to the embedded one")
-    for option, path in (("--out", args.out), ("--demos", args.demos)):
-        if path is not None and Path(path).exists() and not Path(path).is_dir():
-            raise SweepError(f"{option} {path} is a file, not a folder")
 
 
 _REEXECUTED = "SCAPE_SWEEP_IN_NETNS"
@@ -109,6 +110,7 @@ def _into_loopback_namespace(argv: list[str]) -> None:
     exec_in_loopback_namespace(program + argv)
 
 
+@command("scape-sweep")
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     extra: list[str] = []
@@ -116,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         at = argv.index("--")
         argv, extra = argv[:at], argv[at + 1:]
     args = _parser().parse_args(argv)
+    stopped_by: list[int] = []           # the signal that stopped the sweep
     from scape.sweep.netns import NamespaceError
     from scape.sweep.trials import SweepError
 
@@ -137,15 +140,20 @@ def main(argv: list[str] | None = None) -> int:
         out.mkdir(parents=True, exist_ok=True)
         from scape.sweep.run import request_stop
 
+        def on_signal(signum: int, frame: object) -> None:
+            stopped_by.append(signum)
+            request_stop(signum, frame)
+
         for signum in (signal.SIGINT, signal.SIGTERM):   # stop the trials, keep checkpoints
-            signal.signal(signum, request_stop)
-        return run_sweep(trials, opts)
+            signal.signal(signum, on_signal)
+        status = run_sweep(trials, opts)
+        return exit_status(stopped_by[0]) if status == 130 and stopped_by else status
     except (SweepError, NamespaceError) as error:
         print(f"scape-sweep: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:      # before the trials started (demonstrations, Ray's start)
+    except KeyboardInterrupt as stop:      # before the trials started (demonstrations, Ray's start)
         print("scape-sweep: interrupted before the trials started", file=sys.stderr)
-        return 130
+        return exit_status(stopped_by[0] if stopped_by else stop)
 
 
 if __name__ == "__main__":

@@ -153,7 +153,8 @@ def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_opti
             train += ["--workers", str(workers)]
     train.append("--no-progress")
     evaluate = ["-m", "scape.cli.evaluate", "--policy", str(run / "policy.pt"), "--env", trial.env,
-                "--episodes", str(eval_episodes), "--json", str(run / EVAL_JSON)]
+                "--episodes", str(eval_episodes), "--json", str(run / EVAL_JSON),
+                "--force"]   # a run trained further replaces its stale evaluation
     return TrialCommand(str(run), train, evaluate, cwd=str(out.resolve()),
                         env={"OMP_WAIT_POLICY": "PASSIVE"})
 
