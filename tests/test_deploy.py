@@ -119,7 +119,8 @@ def one_line_error(capsys) -> str:
 def test_a_success_threshold_out_of_range_is_refused_in_one_line(threshold, capsys):
     rc = main(["--sim", "--policy", "scripted:rotate", "--success-threshold", threshold])
     assert rc == 2
-    assert one_line_error(capsys).startswith("scape-deploy: --success-threshold must be a finite number > 0")
+    assert one_line_error(capsys).startswith(
+        "scape-deploy: error: argument --success-threshold: must be a finite number > 0")
 
 
 @pytest.mark.parametrize("content", [b"not a policy\n", b""])

@@ -11,7 +11,8 @@ action goes through the action law into a set-point (x_d, k, k_lim) for the
 C++ loop, which runs the stiffness controller at the loop rate and sends one MIT command per motor.
 ``--policy scripted:rotate`` / ``scripted:hold`` / ``scripted:stiff`` are built-in scripted policies.
 Exit status: 0 run completed, 1 fault or, on the sensor clock, a robot far slower than real time
-(motors were switched off), 2 bad configuration or policy.
+(motors were switched off), 2 bad configuration or policy, 130 / 143 stopped by SIGINT / SIGTERM
+(motors switched off, the summary printed).
 """
 from __future__ import annotations
 
@@ -28,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from scape.cli import arguments
+from scape.cli.signals import command, exit_status
 from scape.tasks.nufingers import ROBOT_ENV_IDS
 from scape.tasks.nufingers.env import ENV_ID, GOAL_MAX, GOAL_MIN, check_goal
 from scape.tasks.nufingers.observation import observation_size
@@ -169,29 +172,61 @@ CLOCK_EPS = 1e-6  # s: frame counts x period against sums of POLICY_DT (rounding
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="scape-deploy", description=__doc__.split("\n\n")[0])
+    p = arguments.Parser(prog="scape-deploy", description=__doc__.split("\n\n")[0])
     p.add_argument("--can", default="can0", help="SocketCAN interface (default can0)")
-    p.add_argument("--policy", required=True, help="TorchScript policy file or scripted:NAME")
-    p.add_argument("--goal", type=float, default=0.6,
+    p.add_argument("--policy", required=True, type=arguments.policy,
+                   help="TorchScript policy file or scripted:NAME")
+    p.add_argument("--goal", type=goal_angle, default=0.6,
                    help=f"object goal angle phi_goal (rad), {GOAL_MIN:.3f} <= |goal| <= {GOAL_MAX:.3f} (the env's goals)")
-    p.add_argument("--duration", type=float, default=15.0, help="run time (s), default one episode (15 s)")
-    p.add_argument("--rate", type=float, default=None,
+    p.add_argument("--duration", type=arguments.positive, default=15.0, help="run time (s), default one episode (15 s)")
+    p.add_argument("--rate", type=arguments.positive, default=None,
                    help="loop rate (Hz), default loop.rate_hz of the motor map; at most its sensor board's rate_hz")
-    p.add_argument("--motors", default=None, help="motor map (default hardware/nufingers/motors.yaml)")
-    p.add_argument("--log-bus", default=None, metavar="FILE", help="record the bus (candump format)")
-    p.add_argument("--log-csv", default=None, metavar="FILE", help="record the run (CSV, one row per status poll)")
+    p.add_argument("--motors", type=arguments.input_file, default=None, help="motor map (default hardware/nufingers/motors.yaml)")
+    p.add_argument("--log-bus", type=arguments.output_file, default=None, metavar="FILE", help="record the bus (candump format)")
+    p.add_argument("--log-csv", type=arguments.output_file, default=None, metavar="FILE", help="record the run (CSV, one row per status poll)")
     p.add_argument("--dry-run", action="store_true", help="check config, policy and bus; do not enable motors")
     p.add_argument("--sim", action="store_true", help="run the same policy path against the MuJoCo model")
     p.add_argument("--no-realtime", action="store_true", help="do not ask for SCHED_FIFO / mlockall")
-    p.add_argument("--status-every", type=float, default=1.0, help="live status line every N s (0: off)")
+    p.add_argument("--status-every", type=arguments.non_negative, default=1.0, help="live status line every N s (0: off)")
     p.add_argument("--policy-clock", choices=("wall", "sensor"), default="wall",
                    help="pace the policy and --duration by this machine's clock (wall) or by the sensor "
                         "board's joint frames (sensor: the robot's time; for an emulated robot)")
-    p.add_argument("--sensor-rate", type=float, default=None,
+    p.add_argument("--sensor-rate", type=arguments.positive, default=None,
                    help="joint frames per second of robot time (--policy-clock sensor; default: the sensor board's "
                         "bus.sensor_board.rate_hz in the motor map)")
-    p.add_argument("--success-threshold", type=float, default=math.pi / 16, help="|phi - goal| for success (rad)")
+    p.add_argument("--success-threshold", type=arguments.positive, default=math.pi / 16, help="|phi - goal| for success (rad)")
+    p.add_argument("--force", action="store_true", help="replace an existing --log-bus or --log-csv file")
     return p
+
+
+def goal_angle(text: str) -> float:
+    """--goal: a goal the env draws (check_goal)."""
+    try:
+        return check_goal(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+goal_angle.bad = ["nan", "inf", "0.3", "2.0", "x"]   # type: ignore[attr-defined]
+
+
+def check_modes(args: argparse.Namespace) -> None:
+    """Options that do not apply in the chosen mode are refused, and no log replaced unasked."""
+    if args.sim:
+        arguments.refuse_in_mode("--sim (no bus, no loop clock)", {
+            "--dry-run": args.dry_run, "--log-bus": args.log_bus, "--log-csv": args.log_csv,
+            "--rate": args.rate, "--sensor-rate": args.sensor_rate,
+            "--policy-clock sensor": args.policy_clock == "sensor" or None})
+    elif args.dry_run:
+        arguments.refuse_in_mode("--dry-run (the motors stay off, nothing is recorded)",
+                                 {"--log-bus": args.log_bus, "--log-csv": args.log_csv})
+    if args.sensor_rate is not None and args.policy_clock != "sensor":
+        raise arguments.UsageError("--sensor-rate applies only with --policy-clock sensor")
+    if args.log_bus is not None and args.log_csv is not None and \
+            args.log_bus.resolve() == args.log_csv.resolve():
+        raise arguments.UsageError("--log-bus and --log-csv name the same file")
+    arguments.refuse_existing("--log-bus", args.log_bus, args.force)
+    arguments.refuse_existing("--log-csv", args.log_csv, args.force)
 
 
 CSV_FIELDS = ["time", "state", "fault", "watchdog", "k", "k_lim", "object_angle", "object_force"] + \
@@ -333,24 +368,18 @@ def run_sim(args, policy) -> int:
     return 0
 
 
+@command("scape-deploy")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from scape import _core
     from scape.can.bus_log import BusLogger
     from scape.can.motor_config import MotorConfigError, backend_config, load_motor_config
     from scape.tasks.nufingers.robot import nufingers_controller_config
-    from scape.tasks.task_env import require_positive
 
     try:
-        args.goal = check_goal(args.goal)
-    except ValueError as error:
-        print(f"scape-deploy: --goal: {error}", file=sys.stderr)
-        return 2
-    try:
-        require_positive("--success-threshold", args.success_threshold)
-    except ValueError as error:
-        print(f"scape-deploy: {error}", file=sys.stderr)
-        return 2
+        check_modes(args)
+    except arguments.UsageError as error:
+        return arguments.fail("scape-deploy", error)
     try:
         config = load_motor_config(args.motors)
         policy = load_policy(args.policy)
@@ -477,6 +506,10 @@ def main(argv: list[str] | None = None) -> int:
     print("scape-deploy: summary " + json.dumps(summary), flush=True)
     if result.startswith(("fault", "start-up", "too slow")):
         return 1
+    if stop["signal"] is not None:
+        print(f"scape-deploy: stopped by {signal.Signals(stop['signal']).name}; the motors are off",
+              file=sys.stderr)
+        return exit_status(stop["signal"])
     return 0
 
 

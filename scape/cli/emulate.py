@@ -11,42 +11,45 @@ per line on stdin and answers each with one line ``scape-emulate: ok {JSON statu
 ``scape-emulate: error ...``): ``reset [SPEC ...]`` (home posture, motors off, fault clock stopped
 until the next enter-motor-mode, counters zero, the given faults replace the old ones), ``status``,
 ``quit``. End of input also ends it.
+Exit status: 0 after --duration or quit, 2 bad input, 130 / 143 stopped by SIGINT / SIGTERM.
 """
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import signal
 import sys
 import time
 
+from scape.cli import arguments
+from scape.cli.signals import command, exit_status
+
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="scape-emulate", description=__doc__.split("\n\n")[0])
+    p = arguments.Parser(prog="scape-emulate", description=__doc__.split("\n\n")[0])
     p.add_argument("--can", required=True, help="SocketCAN interface, e.g. vcan0")
-    p.add_argument("--motors", default=None, help="motor map (default hardware/nufingers/motors.yaml)")
-    p.add_argument("--sensor-rate", type=float, default=None,
+    p.add_argument("--motors", type=arguments.input_file, default=None, help="motor map (default hardware/nufingers/motors.yaml)")
+    p.add_argument("--sensor-rate", type=arguments.positive, default=None,
                    help="joint frames per second (default: the board's bus.sensor_board.rate_hz in the motor map)")
-    p.add_argument("--latency", type=float, default=0.0, help="reply latency (s)")
-    p.add_argument("--backlash", type=float, default=0.0, help="backlash between rotor and pulley (rad)")
-    p.add_argument("--friction", type=float, default=0.0, help="Coulomb friction on the rotor (N m)")
-    p.add_argument("--torque-limit", type=float, default=0.0, help="motor torque limit (N m; 0: the motor model's)")
-    p.add_argument("--encoder-resolution", type=float, default=0.0, help="rad per count of the motor encoder")
-    p.add_argument("--joint-noise", type=float, default=0.0, help="joint encoder noise, standard deviation (rad)")
-    p.add_argument("--object-noise", type=float, default=0.0, help="object angle noise, standard deviation (rad)")
-    p.add_argument("--object-angle", type=float, default=0.0, help="initial object angle (rad)")
+    p.add_argument("--latency", type=arguments.non_negative, default=0.0, help="reply latency (s)")
+    p.add_argument("--backlash", type=arguments.non_negative, default=0.0, help="backlash between rotor and pulley (rad)")
+    p.add_argument("--friction", type=arguments.non_negative, default=0.0, help="Coulomb friction on the rotor (N m)")
+    p.add_argument("--torque-limit", type=arguments.non_negative, default=0.0, help="motor torque limit (N m; 0: the motor model's)")
+    p.add_argument("--encoder-resolution", type=arguments.non_negative, default=0.0, help="rad per count of the motor encoder")
+    p.add_argument("--joint-noise", type=arguments.non_negative, default=0.0, help="joint encoder noise, standard deviation (rad)")
+    p.add_argument("--object-noise", type=arguments.non_negative, default=0.0, help="object angle noise, standard deviation (rad)")
+    p.add_argument("--object-angle", type=arguments.finite, default=0.0, help="initial object angle (rad)")
     p.add_argument("--fault", action="append", default=[], metavar="SPEC",
                    help="KIND[:MOTOR][=VALUE][@START[+DURATION]]; KIND: drop, delay (VALUE s), corrupt, "
                         "error (VALUE = code), silence, sensor-silence; START s after enter-motor-mode")
-    p.add_argument("--duration", type=float, default=0.0, help="exit after this many seconds (0: run until killed)")
-    p.add_argument("--status-every", type=float, default=0.0, help="print status every N s (0: never)")
-    p.add_argument("--physics-dt", type=float, default=0.002, help="physics step (s)")
-    p.add_argument("--max-lag", type=float, default=0.02,
+    p.add_argument("--duration", type=arguments.non_negative, default=0.0, help="exit after this many seconds (0: run until killed)")
+    p.add_argument("--status-every", type=arguments.non_negative, default=0.0, help="print status every N s (0: never)")
+    p.add_argument("--physics-dt", type=arguments.number(0.0, 0.01, low_open=True), default=0.002, help="physics step (s)")
+    p.add_argument("--max-lag", type=arguments.positive, default=0.02,
                    help="s the physics may fall behind real time before its simulated clock slows down instead")
-    p.add_argument("--poll-interval", type=float, default=50e-6,
+    p.add_argument("--poll-interval", type=arguments.number(0.0, 0.01, low_open=True), default=50e-6,
                    help="s between the robot's bus polls while it waits for a physics step (default 5e-5)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=arguments.seed, default=0)
     p.add_argument("--control", choices=("none", "stdin"), default="none",
                    help="stdin: take reset/status/quit commands on stdin (one emulator for many runs)")
     return p
@@ -75,27 +78,21 @@ def serve(emulator, args) -> None:
             print(f"scape-emulate: error {error}", flush=True)
 
 
-def check_numbers(args) -> None:
-    for name in ("latency", "backlash", "friction", "torque_limit", "encoder_resolution", "joint_noise",
-                 "object_noise"):
-        value = getattr(args, name)
-        if not math.isfinite(value) or value < 0:
-            raise ValueError(f"--{name.replace('_', '-')} = {value:g} must be a number >= 0")
-    if not (math.isfinite(args.physics_dt) and 0 < args.physics_dt <= 0.01):
-        raise ValueError(f"--physics-dt = {args.physics_dt:g} must be in (0, 0.01] s")
-    if not (math.isfinite(args.poll_interval) and 0 < args.poll_interval <= 0.01):
-        raise ValueError(f"--poll-interval = {args.poll_interval:g} must be in (0, 0.01] s")
-    if args.sensor_rate is not None and not (math.isfinite(args.sensor_rate) and args.sensor_rate > 0):
-        raise ValueError(f"--sensor-rate = {args.sensor_rate:g} must be a positive number")
+def check_modes(args: argparse.Namespace) -> None:
+    """With --control stdin the emulator runs until quit: --duration does not apply."""
+    if args.control == "stdin":
+        arguments.refuse_in_mode("--control stdin (it runs until quit)",
+                                 {"--duration": args.duration or None})
 
 
+@command("scape-emulate")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from scape.can.emulator import EmulatedNuFingers, Fault, RobotDynamics
     from scape.can.motor_config import ACTUATOR_NAMES, MotorConfigError, load_motor_config
 
     try:
-        check_numbers(args)
+        check_modes(args)
         config = load_motor_config(args.motors)
         faults = [Fault.parse(f, ACTUATOR_NAMES) for f in args.fault]
     except (MotorConfigError, ValueError) as error:
@@ -112,10 +109,10 @@ def main(argv: list[str] | None = None) -> int:
     except (RuntimeError, ValueError) as error:
         print(f"scape-emulate: cannot open SocketCAN bus {args.can}: {error}", file=sys.stderr)
         return 2
-    stop = {"flag": False}
+    stop = {"flag": False, "signal": None}
 
     def on_signal(signum, frame):  # noqa: ARG001
-        stop["flag"] = True
+        stop["flag"], stop["signal"] = True, signum
         if args.control == "stdin":
             raise SystemExit(0)  # leave the blocking read of stdin
 
@@ -129,7 +126,10 @@ def main(argv: list[str] | None = None) -> int:
     last = t0
     try:
         if args.control == "stdin":
-            serve(emulator, args)
+            try:
+                serve(emulator, args)
+            except SystemExit:     # a signal left the blocking read
+                pass
         while not stop["flag"] and args.control == "none" and (args.duration <= 0 or time.monotonic() - t0 < args.duration):
             time.sleep(0.05)
             if args.status_every > 0 and time.monotonic() - last >= args.status_every:
@@ -138,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         emulator.stop()
         print(f"scape-emulate: done {emulator.status()}", flush=True)
+    if stop["signal"] is not None:
+        print(f"scape-emulate: stopped by {signal.Signals(stop['signal']).name}", file=sys.stderr)
+        return exit_status(stop["signal"])
     return 0
 
 

@@ -22,7 +22,7 @@ contact force (filtered as the env filters it), for the robot and for ``--sim-ep
 (default: --episodes) of the same policy in simulation with the same seeds (the env with its
 training uncertainties). Success: |phi - goal| < pi/16 at the end (ground truth); safe: the peak
 force of the episode below the fragility threshold (4.5 N); overall: both, and no fault.
-Exit status: 0 done, 2 bad input.
+Exit status: 0 done, 2 bad input, 130 / 143 stopped by SIGINT / SIGTERM.
 """
 from __future__ import annotations
 
@@ -32,9 +32,11 @@ import math
 import sys
 import time
 from dataclasses import asdict
-from pathlib import Path
 
 import numpy as np
+
+from scape.cli import arguments
+from scape.cli.signals import command, write_atomic
 
 DYNAMICS = {  # option -> (RobotDynamics field, default)
     "latency": ("latency", "0.001:0.003"),
@@ -63,6 +65,19 @@ def parse_range(text: str, option: str) -> tuple[float, float]:
     return parts[0], parts[-1]
 
 
+def dynamics_range(text: str) -> str:
+    """A dynamics option's ``X`` or ``LO:HI``, checked; the text itself (it is reported as given)."""
+    try:
+        parse_range(text, "")
+    except TransferError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0 or LO:HI with 0 <= LO <= HI, "
+                                         f"got {text!r}") from None
+    return text
+
+
+dynamics_range.bad = ["-1", "nan", "3:1", "1:2:3", "x"]   # type: ignore[attr-defined]
+
+
 def draw_dynamics(ranges: dict, rng: np.random.Generator):
     from scape.can.emulator import RobotDynamics
 
@@ -71,18 +86,22 @@ def draw_dynamics(ranges: dict, rng: np.random.Generator):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="scape-transfer", description=__doc__.split("\n\n")[0])
-    p.add_argument("--policy", required=True, help="TorchScript policy (policy.pt) or scripted:NAME")
-    p.add_argument("--episodes", type=int, default=50)
-    p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode (as scape-eval)")
+    p = arguments.Parser(prog="scape-transfer", description=__doc__.split("\n\n")[0])
+    p.add_argument("--policy", required=True, type=arguments.policy,
+                   help="TorchScript policy (policy.pt) or scripted:NAME")
+    p.add_argument("--episodes", type=arguments.count(1), default=50)
+    p.add_argument("--seed", type=arguments.seed, default=10_000, help="seed of the first episode (as scape-eval)")
     p.add_argument("--bus", default="loopback", help="loopback (in process, lock-step) or a SocketCAN interface")
     for option, (_, default) in DYNAMICS.items():
-        p.add_argument(f"--{option}", default=default, metavar="X|LO:HI", help=f"default {default}")
-    p.add_argument("--sim-episodes", type=int, default=None, help="episodes in simulation (default --episodes; 0: none)")
-    p.add_argument("--rate", type=float, default=None, help="loop rate (Hz), default loop.rate_hz of the motor map")
-    p.add_argument("--motors", default=None, help="motor map (default hardware/nufingers/motors.yaml)")
+        p.add_argument(f"--{option}", type=dynamics_range, default=default, metavar="X|LO:HI",
+                       help=f"default {default}")
+    p.add_argument("--sim-episodes", type=arguments.count(0), default=None, help="episodes in simulation (default --episodes; 0: none)")
+    p.add_argument("--rate", type=arguments.positive, default=None, help="loop rate (Hz), default loop.rate_hz of the motor map")
+    p.add_argument("--motors", type=arguments.input_file, default=None, help="motor map (default hardware/nufingers/motors.yaml)")
     p.add_argument("--no-realtime", action="store_true", help="vcan: no SCHED_FIFO / mlockall")
-    p.add_argument("--json", default=None, metavar="FILE", help="write the episodes and the summary here")
+    p.add_argument("--json", type=arguments.output_file, default=None, metavar="FILE",
+                   help="write the episodes and the summary here")
+    p.add_argument("--force", action="store_true", help="replace an existing --json file")
     return p
 
 
@@ -224,10 +243,10 @@ def report(name: str, s: dict) -> str:
 def check_args(args, config) -> tuple[float, dict]:
     from scape.cli.deploy import deploy_rate_problem
 
-    if args.episodes <= 0:
-        raise TransferError(f"--episodes = {args.episodes} must be positive")
-    if args.sim_episodes is not None and args.sim_episodes < 0:
-        raise TransferError(f"--sim-episodes = {args.sim_episodes} must be >= 0")
+    arguments.check_seeds("--seed", args.seed, max(args.episodes, args.sim_episodes or 0))
+    arguments.refuse_existing("--json", args.json, args.force)
+    if args.bus == "loopback" and args.no_realtime:
+        raise TransferError("--no-realtime does not apply with --bus loopback (no real-time thread)")
     args.sensor_rate = None
     problem = deploy_rate_problem(args, config)
     if problem:
@@ -258,6 +277,7 @@ def open_robot(args, config):
     return robot
 
 
+@command("scape-transfer")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from scape.can.motor_config import MotorConfigError, load_motor_config
@@ -301,8 +321,8 @@ def main(argv: list[str] | None = None) -> int:
         summary["overall_ratio"] = ratio
         print(f"  robot / simulation overall success: {ratio:.3f}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"args": vars(args), "summary": summary, "episodes": rows,
-                                               "sim_episodes": sim_rows}, indent=1, default=str))
+        write_atomic(args.json, json.dumps({"args": vars(args), "summary": summary, "episodes": rows,
+                                            "sim_episodes": sim_rows}, indent=1, default=str))
     return 0
 
 

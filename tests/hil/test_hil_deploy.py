@@ -245,7 +245,7 @@ def test_sigterm_stops_in_order(emulator, tmp_path):
         os.waitpid(pid, 0)
         pytest.fail("scape-deploy did not stop after SIGTERM")
     out = out_path.read_text()
-    assert os.WEXITSTATUS(status) == 0, out
+    assert os.WEXITSTATUS(status) == 143, out    # 128 + SIGTERM, after the orderly stop
     summary = summary_of(out)
     assert summary["result"] == "stopped by signal SIGTERM", summary
     log = read_log(tmp_path / "bus.log")
