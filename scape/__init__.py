@@ -7,7 +7,11 @@ else OSMesa).
 """
 from __future__ import annotations
 
-from scape.rendering import choose_gl_backend as _choose_gl_backend
+from scape.cli.signals import quiet_start as _quiet_start
+
+_quiet_start()  # a scape-* command stopped while this loads: one line, no traceback
+
+from scape.rendering import choose_gl_backend as _choose_gl_backend  # noqa: E402
 
 _choose_gl_backend()  # MUJOCO_GL (EGL, else OSMesa) before mujoco reads it at import
 

@@ -35,6 +35,33 @@ def exit_status(stop: BaseException | int) -> int:
     return 128 + (signal.SIGTERM if isinstance(stop, Terminated) else signal.SIGINT)
 
 
+def _quiet_stop(signum: int, frame: object) -> None:  # noqa: ARG001
+    sys.stderr.write(f"{_started_as()}: interrupted ({signal.Signals(signum).name})\n")
+    sys.stderr.flush()
+    os._exit(128 + signum)       # nothing is written while the package loads
+
+
+def _started_as() -> str:
+    """The command's name: the script's (scape-train), or the module's for ``python -m``."""
+    argv = getattr(sys, "orig_argv", [])
+    if "-m" in argv[:-1]:
+        return argv[argv.index("-m") + 1]
+    return os.path.basename(sys.argv[0]) if sys.argv else "scape"
+
+
+def quiet_start() -> None:
+    """In a command started from the shell (a ``scape-*`` script or ``python -m``), before the
+    package's heavy imports: a signal while it loads ends it at once with the one line and
+    130 / 143 instead of a traceback out of an import. ``command`` takes over when main starts.
+    Anywhere else (a library user, pytest, a Ray worker) it does nothing."""
+    argv0 = sys.argv[0] if sys.argv else ""
+    if not (os.path.basename(argv0).startswith("scape-") or argv0 == "-m") or not _main_thread():
+        return
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        if signal.getsignal(signum) in (signal.default_int_handler, signal.SIG_DFL):
+            signal.signal(signum, _quiet_stop)
+
+
 def command(prog: str) -> Callable[[Callable[..., int]], Callable[..., int]]:
     """Decorate a command's ``main(argv) -> int`` with the signal rules above."""
     def decorate(main: Callable[..., int]) -> Callable[..., int]:
@@ -42,6 +69,8 @@ def command(prog: str) -> Callable[[Callable[..., int]], Callable[..., int]]:
         def run(argv: list[str] | None = None) -> int:
             in_main_thread = _main_thread()
             previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
+            if in_main_thread and signal.getsignal(signal.SIGINT) is _quiet_stop:
+                signal.signal(signal.SIGINT, signal.default_int_handler)
             try:
                 return main(argv)
             except SystemExit as done:       # the parser's errors and --help, as a status
@@ -53,7 +82,8 @@ def command(prog: str) -> Callable[[Callable[..., int]], Callable[..., int]]:
                 return exit_status(stop)
             finally:
                 if in_main_thread:
-                    signal.signal(signal.SIGTERM, previous)
+                    signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is _quiet_stop
+                                  else previous)
         return run
     return decorate
 
