@@ -70,11 +70,17 @@ def write_video(path: str | os.PathLike, frames: Sequence[np.ndarray], fps: floa
         raise VideoError(f"fps = {fps!r} must be a positive number")
     images = [Image.fromarray(f) for f in _as_frames(frames)]
     duration_ms = max(20, int(round(1000.0 / fps)))  # GIF delays are in 10 ms; browsers clamp < 20 ms
+    tmp = path.with_name(f".{path.name}.tmp")   # a stop mid-write leaves no half-written file
     try:
-        images[0].save(path, save_all=True, append_images=images[1:], duration=duration_ms, loop=0,
-                       optimize=False)
+        images[0].save(tmp, format="GIF", save_all=True,
+                       append_images=images[1:], duration=duration_ms, loop=0, optimize=False)
+        os.replace(tmp, path)
     except OSError as error:
+        tmp.unlink(missing_ok=True)
         raise VideoError(f"video {path}: cannot be written ({error.strerror or error})") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 
