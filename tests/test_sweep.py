@@ -33,7 +33,9 @@ def _error(capsys, argv) -> str:
 @pytest.mark.parametrize("argv,needle", [
     (["--envs", "bogus", "--methods", "scape", "--seeds", "0"], "unknown env 'bogus'"),
     (["--envs", "toy", "--methods", "nosuch", "--seeds", "0"], "unknown method 'nosuch'"),
-    (["--envs", "toy", "--methods", "scape", "--seeds", "-1"], "--seeds must be non-negative"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "-1"], "argument --seeds: a seed must be"),
+    (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--", "--cycles", "0"],
+     "options after --: argument --cycles: must be at least 1"),
     (["--envs", "toy", "--methods", "scape", "--seeds", "1", "1"], "--seeds lists a value twice"),
     (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--workers", "0"], "--workers"),
     (["--envs", "toy", "--methods", "scape", "--seeds", "0", "--steps", "-5"], "--steps"),
