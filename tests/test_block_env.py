@@ -175,10 +175,9 @@ def test_demos_cli(tmp_path, capsys):
     assert main(["--env", "block", "--n", "1", "--out", str(out)]) == 0
     assert load_demos(out).metadata["env_id"] == ENV_ID
     for bad in ("0", "-3", "x"):
-        with pytest.raises(SystemExit) as exit_info:
-            main(["--env", "block", "--n", bad, "--out", str(out)])
-        assert exit_info.value.code == 2
-    assert "--n: must be a whole number >= 1" in capsys.readouterr().err
+        assert main(["--env", "block", "--n", bad, "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "argument --n: must be at least 1" in err and "argument --n: expected a whole number" in err
 
 
 def test_env_throughput_stays_near_physics():

@@ -102,6 +102,12 @@ def test_every_option_with_a_value_is_checked(prog, monkeypatch):
                            "scape.cli.arguments (or choices), or list it in FREE_TEXT with why")
 
 
+@pytest.mark.parametrize("prog", FREE_TEXT)
+def test_every_free_text_option_exists(prog, monkeypatch):
+    options = {_name(a) for a in _value_actions(parser_of(prog, monkeypatch))}
+    assert set(FREE_TEXT[prog]) <= options, set(FREE_TEXT[prog]) - options
+
+
 def test_the_table_covers_all_nine_commands():
     assert {prog for prog, _, _ in CASES} == set(COMMANDS)
     assert len(CASES) > 150

@@ -169,7 +169,7 @@ def test_resume_with_two_workers_continues_exactly(tmp_path):
 def test_bad_worker_counts_are_refused(tmp_path, capsys, value):
     assert train_cli.main(["--env", "toy", "--workers", value, "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "--workers must be at least 1" in err
+    assert len(err.splitlines()) == 1 and "argument --workers: must be at least 1" in err
     assert not (tmp_path / "r").exists()
 
 

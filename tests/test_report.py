@@ -90,7 +90,7 @@ def test_report_writes_table_plots_and_page_section(runs, tmp_path):
 
 
 @pytest.mark.parametrize("make_args,needle", [
-    (lambda t, r: [str(t / "nothing"), "--out", str(t / "o")], "is not a directory"),
+    (lambda t, r: [str(t / "nothing"), "--out", str(t / "o")], "no such folder"),
     (lambda t, r: [str(t), "--out", str(t / "o")], "no run directory"),
     (lambda t, r: [str(r), "--out", str(t / "page.md")], "is a file"),
     (lambda t, r: [str(r), "--out", str(t / "o"), "--into", str(t / "page.md"), "--name", "x"],
@@ -112,7 +112,7 @@ def test_eval_json_into_a_missing_folder_is_refused_before_any_episode(runs, tmp
                           "--json", str(target)]) == 2
     captured = capsys.readouterr()
     err = captured.err.strip()
-    assert len(err.splitlines()) == 1 and err.startswith("scape-eval: error: --json") and not captured.out
+    assert len(err.splitlines()) == 1 and err.startswith("scape-eval: error: argument --json") and not captured.out
     assert not target.parent.exists()
 
 

@@ -9,7 +9,6 @@ stiffness control with k held at K k_max (docs/nufingers_env.md, Demonstrations)
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np

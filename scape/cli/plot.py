@@ -9,7 +9,6 @@ force), stiffness.png (k and k_lim), q.png (mean Q), all over env steps.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 

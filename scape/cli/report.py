@@ -15,7 +15,6 @@ the lines ``<!-- scape-report: NAME -->`` and ``<!-- /scape-report: NAME -->`` o
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
