@@ -173,7 +173,7 @@ CLOCK_EPS = 1e-6  # s: frame counts x period against sums of POLICY_DT (rounding
 
 def build_parser() -> argparse.ArgumentParser:
     p = arguments.Parser(prog="scape-deploy", description=__doc__.split("\n\n")[0])
-    p.add_argument("--can", default="can0", help="SocketCAN interface (default can0)")
+    p.add_argument("--can", default=None, help="SocketCAN interface (default can0)")
     p.add_argument("--policy", required=True, type=arguments.policy,
                    help="TorchScript policy file or scripted:NAME")
     p.add_argument("--goal", type=goal_angle, default=0.6,
@@ -213,13 +213,12 @@ goal_angle.bad = ["nan", "inf", "0.3", "2.0", "x"]   # type: ignore[attr-defined
 def check_modes(args: argparse.Namespace) -> None:
     """Options that do not apply in the chosen mode are refused, and no log replaced unasked."""
     if args.sim:
-        arguments.refuse_in_mode("--sim (no bus, no loop clock)", {
-            "--dry-run": args.dry_run, "--log-bus": args.log_bus, "--log-csv": args.log_csv,
-            "--rate": args.rate, "--sensor-rate": args.sensor_rate,
+        arguments.refuse_in_mode("--sim (the MuJoCo model: no bus, no motors, no loop clock)", {
+            "--can": args.can, "--motors": args.motors, "--dry-run": args.dry_run,
+            "--log-bus": args.log_bus, "--log-csv": args.log_csv, "--rate": args.rate,
+            "--sensor-rate": args.sensor_rate, "--no-realtime": args.no_realtime,
             "--policy-clock sensor": args.policy_clock == "sensor" or None})
-    elif args.dry_run:
-        arguments.refuse_in_mode("--dry-run (the motors stay off, nothing is recorded)",
-                                 {"--log-bus": args.log_bus, "--log-csv": args.log_csv})
+    args.can = args.can or "can0"
     if args.sensor_rate is not None and args.policy_clock != "sensor":
         raise arguments.UsageError("--sensor-rate applies only with --policy-clock sensor")
     if args.log_bus is not None and args.log_csv is not None and \

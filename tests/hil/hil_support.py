@@ -131,10 +131,10 @@ def emulator_server() -> EmulatorServer:
 def deploy_args(tmp: Path, policy: str, duration: float, *extra: str) -> list[str]:
     # The policy (0.2 s steps) and the duration on the emulator's simulated clock (its joint frames,
     # one per 1/RATE_HZ s of simulated time): in the VM the simulation runs slower than real time.
-    logs = [] if "--dry-run" in extra else ["--log-bus", str(tmp / "bus.log"), "--log-csv", str(tmp / "run.csv")]
     return ["--can", IFACE, "--policy", policy, "--duration", str(duration),
             "--rate", str(RATE_HZ), "--no-realtime", "--policy-clock", POLICY_CLOCK,
-            *(["--sensor-rate", str(RATE_HZ)] if POLICY_CLOCK == "sensor" else []), *logs, "--status-every", "1",
+            *(["--sensor-rate", str(RATE_HZ)] if POLICY_CLOCK == "sensor" else []),
+            "--log-bus", str(tmp / "bus.log"), "--log-csv", str(tmp / "run.csv"), "--status-every", "1",
             *(["--motors", MOTORS] if MOTORS else []), *extra]
 
 
