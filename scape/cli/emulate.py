@@ -79,10 +79,12 @@ def serve(emulator, args) -> None:
 
 
 def check_modes(args: argparse.Namespace) -> None:
-    """With --control stdin the emulator runs until quit: --duration does not apply."""
+    """With --control stdin the emulator runs until quit and reports when asked (status):
+    --duration and --status-every do not apply."""
     if args.control == "stdin":
-        arguments.refuse_in_mode("--control stdin (it runs until quit)",
-                                 {"--duration": args.duration or None})
+        arguments.refuse_in_mode("--control stdin (it runs until quit, status on request)",
+                                 {"--duration": args.duration or None,
+                                  "--status-every": args.status_every or None})
 
 
 @command("scape-emulate")
