@@ -189,6 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.resume:
             cfg = _resumed_config(out, args)
+            cfg.compile = cfg.compile and not args.no_compile   # a speed option: it applies
         else:
             cfg = TrainConfig(**given, compile=not args.no_compile)
             cfg.check()
