@@ -154,6 +154,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as stop:      # before the trials started (demonstrations, Ray's start)
         print("scape-sweep: interrupted before the trials started", file=sys.stderr)
         return exit_status(stopped_by[0] if stopped_by else stop)
+    except SystemExit as done:             # SIGTERM inside ray.init: its handler exits so
+        if done.code != signal.SIGTERM:
+            raise
+        print("scape-sweep: interrupted before the trials started", file=sys.stderr)
+        return exit_status(signal.SIGTERM)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import socket
+import threading
 from dataclasses import dataclass
 
 from scape.sweep.trials import SweepError
@@ -50,6 +52,7 @@ def connect(address: str | None, num_cpus: int | None = None) -> ClusterInfo:
         os.environ.setdefault("RAY_AUTH_MODE", "token")   # read when ray loads
     import ray
 
+    sigterm = signal.getsignal(signal.SIGTERM)   # ray.init replaces it with a bare sys.exit
     try:
         if address is None:
             ray.init(address="local", num_cpus=num_cpus, include_dashboard=False,
@@ -60,6 +63,9 @@ def connect(address: str | None, num_cpus: int | None = None) -> ClusterInfo:
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise SweepError(f"cannot {'start' if address is None else 'join'} a Ray cluster"
                          f"{'' if address is None else ' at ' + address}: {first}") from None
+    finally:
+        if threading.current_thread() is threading.main_thread() and sigterm is not None:
+            signal.signal(signal.SIGTERM, sigterm)
     nodes = [n for n in ray.nodes() if n.get("Alive")]
     cpus = [int(n.get("Resources", {}).get("CPU", 0)) for n in nodes]
     return ClusterInfo(address or "local", sorted({str(n["NodeManagerAddress"]) for n in nodes}),
