@@ -165,7 +165,8 @@ def check_seeds(option: str, first: int, n: int) -> None:
 
 # -- paths -------------------------------------------------------------------------------------
 
-def _nearest_existing(path: Path) -> Path:
+def nearest_existing(path: Path) -> Path:
+    """``path`` or the nearest folder above it that exists."""
     path = Path(os.path.abspath(path))
     while not path.exists():
         path = path.parent
@@ -189,7 +190,7 @@ def _creatable(path: Path, missing_folders: bool) -> None:
     if not missing_folders and not folder.is_dir():
         raise argparse.ArgumentTypeError(f"folder {folder} does not exist" if not folder.exists()
                                          else f"{folder} is not a folder")
-    existing = _nearest_existing(folder)
+    existing = nearest_existing(folder)
     if not existing.is_dir():
         raise argparse.ArgumentTypeError(f"{existing} is a file, not a folder")
     _probe(existing)

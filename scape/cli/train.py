@@ -139,8 +139,8 @@ def passive_openmp() -> None:
 
 
 # What a run directory holds before its first checkpoint, all written by the trainer.
-_FIRST_EPOCH_FILES = ("config.json", "metrics.csv", "policy.pt", ".policy.pt.tmp", "policy.pt.tmp",
-                      "checkpoint.pt.tmp", "events.out.tfevents.*")
+_FIRST_EPOCH_FILES = ("config.json", "metrics.csv", "policy.pt", "policy.pt.tmp", "checkpoint.pt.tmp",
+                      "events.out.tfevents.*")
 
 
 def _discard_unstarted_run(out: Path, ancestor: Path) -> bool:
@@ -162,13 +162,6 @@ def _discard_unstarted_run(out: Path, ancestor: Path) -> bool:
     return not out.exists()
 
 
-def _nearest_existing(path: Path) -> Path:
-    path = path.resolve()
-    while not path.exists():
-        path = path.parent
-    return path
-
-
 @command("scape-train")
 def main(argv: list[str] | None = None) -> int:
     passive_openmp()
@@ -179,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     d = TrainConfig()
     out = Path(args.out or f"runs/{given.get('env', d.env)}_{given.get('method', d.method)}"
                f"_s{given.get('seed', d.seed)}")
-    ancestor = _nearest_existing(out)     # what existed before: a new run dir is removed on failure
+    ancestor = arguments.nearest_existing(out).resolve()   # a new run dir is removed on failure
     new_run = not out.exists()
     if args.out is None:
         try:
