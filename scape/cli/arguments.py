@@ -47,7 +47,7 @@ class Parser(argparse.ArgumentParser):
             self.raise_errors = False
 
 
-def fail(prog: str, error: Exception) -> int:
+def fail(prog: str, error: Exception | str) -> int:
     """Print ``error`` as the one-line message of ``prog``; the exit status of bad input, 2."""
     print(f"{prog}: error: {error}", file=sys.stderr)
     return 2
@@ -68,8 +68,6 @@ def _whole(text: str) -> int:
         return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-
-
 
 
 @_checker("seed", ["-1", str(SEED_LIMIT), "1.5", "x"])
@@ -105,7 +103,7 @@ def cpus() -> int:
 
 def threads(text: str) -> int:
     """Torch threads: 1 to this machine's CPUs."""
-    return count(1, cpus(), f" (the CPUs of this machine)")(text)
+    return count(1, cpus(), " (the CPUs of this machine)")(text)
 
 
 threads.__name__ = "threads"
