@@ -19,6 +19,9 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
+from scape.cli import arguments
+from scape.cli.signals import command, exit_status
+
 
 # Options that configure a run, with their TrainConfig field; --resume refuses them when they
 # differ from the stored run.
@@ -32,6 +35,16 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "self_imitation": "self_imitation"}
 
 
+def demo_file(text: str) -> str:
+    """--demos: a demonstration file to read, or where to make one (when absent)."""
+    path = Path(text)
+    return str(arguments.input_file(text) if path.exists() else
+               arguments.output_file_in_new_folder(text))
+
+
+demo_file.bad = ["", ".", "/proc/x/d.npz", "/dev/null/d.npz"]   # type: ignore[attr-defined]
+
+
 def _parser() -> argparse.ArgumentParser:
     from scape.learner.ddpg_bc import ALGORITHMS
     from scape.learner.presets import METHODS
@@ -41,29 +54,29 @@ def _parser() -> argparse.ArgumentParser:
 
     d = TrainConfig()
     names = task_names()
-    p = argparse.ArgumentParser(prog="scape-train", description="Train SCAPE (DDPG + HER + BC).")
+    p = arguments.Parser(prog="scape-train", description="Train SCAPE (DDPG + HER + BC).")
     # Run options default to None so that --resume can tell what the user gave; the defaults
     # shown are TrainConfig's.
     p.add_argument("--env", default=None,
                    help="task (default %s): " % d.env + "; ".join(
                        f"{n} ({TASKS[n].description})" for n in names))
     p.add_argument("--method", default=None, help=f"preset (default {d.method}): " + ", ".join(METHODS))
-    p.add_argument("--seed", type=int, default=None, help=f"seed (default {d.seed})")
-    p.add_argument("--steps", type=int, default=None,
+    p.add_argument("--seed", type=arguments.seed, default=None, help=f"seed (default {d.seed})")
+    p.add_argument("--steps", type=arguments.count(0), default=None,
                    help="exploration env steps per stage (default: the task's, the authors' budget: "
                         + ", ".join(f"{n} {TASKS[n].steps:g}" for n in names)
                         + "; epochs = steps // (cycles*T))")
-    p.add_argument("--epochs", type=int, default=None, help="number of epochs (overrides --steps)")
-    p.add_argument("--cycles", type=int, default=None, help=f"cycles per epoch (default {d.cycles})")
-    p.add_argument("--batches", type=int, default=None,
+    p.add_argument("--epochs", type=arguments.count(0), default=None, help="number of epochs (overrides --steps)")
+    p.add_argument("--cycles", type=arguments.count(1), default=None, help=f"cycles per epoch (default {d.cycles})")
+    p.add_argument("--batches", type=arguments.count(0), default=None,
                    help=f"gradient steps per cycle (default {d.batches})")
-    p.add_argument("--test-episodes", type=int, default=None,
+    p.add_argument("--test-episodes", type=arguments.count(1), default=None,
                    help=f"evaluation episodes per epoch (default {d.test_episodes})")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--workers", type=arguments.workers, default=None,
                    help=f"exploration workers (default {d.workers}; the authors' setup: 8): per "
                         "cycle one episode each, per gradient step N x the batch, per epoch N x "
                         "the test episodes; envs step in parallel; --steps stays per worker")
-    p.add_argument("--env-kwargs", nargs="+", default=None, metavar="KEY=VALUE",
+    p.add_argument("--env-kwargs", nargs="+", type=arguments.key_value, default=None, metavar="KEY=VALUE",
                    help="env options (the env constructor's keyword arguments, e.g. "
                         "goal_includes_force=true force_estimate=commanded for block; "
                         "docs/tasks.md); stored in config.json and the policy")
@@ -76,7 +89,8 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"cloning source after the regulator's switch (default {d.self_imitation}: "
                         "the whole replay, the paper's; successful: only episodes that ended in "
                         "overall success)")
-    p.add_argument("--demo-stiffness", type=float, default=None, metavar="K",
+    p.add_argument("--demo-stiffness", type=arguments.number(0.0, 1.0, low_open=True),
+                   default=None, metavar="K",
                    help="demonstrations the run makes are the script in stiffness control at "
                         "k = K k_max, 0 < K <= 1, instead of the paper's augmentation (k = k_max); "
                         "a --demos file must have been recorded so (scape-demos --stiffness K)")
@@ -84,7 +98,7 @@ def _parser() -> argparse.ArgumentParser:
                    const=False, default=None,
                    help="the cloning term leaves out the stiffness entries (a_k, a_klim) of the "
                         "demonstrations' actions (default: clone all entries, the paper's)")
-    p.add_argument("--regulator-episodes", type=int, default=None,
+    p.add_argument("--regulator-episodes", type=arguments.count(1), default=None,
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),
                    help=f"actor-critic under the cloning term, Q-filter and regulator (default "
@@ -93,12 +107,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--paper", action="store_true",
                    help="the paper's method as written: none of the task's own defaults "
                         "(docs/tasks.md; Block: demonstrations at a held stiffness, ...)")
-    p.add_argument("--out", default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
-    p.add_argument("--demos", default=None, help="demonstration file (made there when absent; "
+    p.add_argument("--out", type=arguments.output_dir, default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
+    p.add_argument("--demos", type=demo_file, default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--device", default=None, help="torch device (cpu)")
-    p.add_argument("--threads", type=int, default=None,
+    p.add_argument("--threads", type=arguments.threads, default=None,
                    help=f"torch threads (default {d.threads}: the networks are small, see docs/learner.md)")
     p.add_argument("--matmul", default=None, choices=["auto", "float32", "bfloat16"],
                    help="precision of the layers' matrix products in the gradient step (default "
@@ -182,27 +196,55 @@ def passive_openmp() -> None:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
+# What a run directory holds before its first checkpoint, all written by the trainer.
+_FIRST_EPOCH_FILES = ("config.json", "metrics.csv", "policy.pt", "policy.pt.tmp", "checkpoint.pt.tmp",
+                      "events.out.tfevents.*")
+
+
+def _discard_unstarted_run(out: Path, ancestor: Path) -> bool:
+    """Remove a run directory this command made that holds no checkpoint yet (its files are the
+    trainer's), and the empty folders made above it up to ``ancestor``; True when removed."""
+    if not out.is_dir() or (out / "checkpoint.pt").exists():
+        return False
+    for pattern in _FIRST_EPOCH_FILES:
+        for path in out.glob(pattern):
+            if path.is_file():
+                path.unlink()
+    folder = out.resolve()
+    try:
+        while folder != ancestor and folder != folder.parent:
+            folder.rmdir()            # only when empty: a file the trainer did not write stays
+            folder = folder.parent
+    except OSError:
+        pass
+    return not out.exists()
+
+
+@command("scape-train")
 def main(argv: list[str] | None = None) -> int:
     passive_openmp()
     from scape.learner.trainer import TrainConfig, Trainer, TrainError
 
     args = _parser().parse_args(argv)
     d = TrainConfig()
-    if args.demo_stiffness is not None and not 0.0 < args.demo_stiffness <= 1.0:
-        print(f"scape-train: error: --demo-stiffness must be in (0, 1] (a fraction of k_max), "
-              f"got {args.demo_stiffness:g}", file=sys.stderr)
-        return 2
     if args.env_kwargs is not None:
         error = _parse_env_kwargs(args, args.env or d.env)
         if error:
-            print(f"scape-train: error: {error}", file=sys.stderr)
-            return 2
+            return arguments.fail("scape-train", error)
     given = _given(args)
     out = Path(args.out or f"runs/{given.get('env', d.env)}_{given.get('method', d.method)}"
                f"_s{given.get('seed', d.seed)}")
+    ancestor = arguments.nearest_existing(out).resolve()   # a new run dir is removed on failure
+    new_run = not out.exists()
+    if args.out is None:
+        try:
+            arguments.output_dir(str(out))
+        except argparse.ArgumentTypeError as error:
+            return arguments.fail("scape-train", f"run directory {out}: {error}")
     try:
         if args.resume:
             cfg = _resumed_config(out, args)
+            cfg.compile = cfg.compile and not args.no_compile   # a speed option: it applies
         else:
             cfg = TrainConfig(**_task_defaults(given, args.paper), **given,
                               compile=not args.no_compile)
@@ -210,12 +252,18 @@ def main(argv: list[str] | None = None) -> int:
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)
         row = trainer.train()
     except TrainError as error:
-        print(f"scape-train: error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"scape-train: interrupted; continue with: scape-train --out {out} --resume",
-              file=sys.stderr)
-        return 130
+        if new_run:
+            _discard_unstarted_run(out, ancestor)
+        return arguments.fail("scape-train", error)
+    except KeyboardInterrupt as stop:
+        if (out / "checkpoint.pt").is_file():
+            print(f"scape-train: interrupted; continue with: scape-train --out {out} --resume",
+                  file=sys.stderr)
+        else:
+            removed = new_run and _discard_unstarted_run(out, ancestor)
+            print("scape-train: interrupted before the first epoch ended: nothing to resume"
+                  + (f" ({out} removed)" if removed else ""), file=sys.stderr)
+        return exit_status(stop)
     if row:
         print(f"done: {row['epoch']} epochs, {row['env_steps']} env steps, "
               f"{row['wall_time_s']:.0f} s; eval task {row['eval_task_success']:.2f}, "
