@@ -348,9 +348,14 @@ class Trainer:
         self.metadata = self._metadata(obs_dim, goal_dim, action_dim)
 
     def _demo_path(self) -> Path:
+        """--demos, else ``demos/<env>_position.npz`` for the paper's demonstrations, with the
+        run's demo stiffness and env options in the name where they change what is recorded
+        (``demos/block_position_k0.4.npz``), so runs of another configuration never share it."""
         if self.cfg.demos:
             return Path(self.cfg.demos)
-        return Path("demos") / f"{self.spec.name}_position.npz"
+        held = f"_k{self.cfg.demo_stiffness:g}" if self.cfg.demo_stiffness > 0 else ""
+        options = "".join(f"_{k}-{str(v).lower()}" for k, v in sorted(self.cfg.env_kwargs.items()))
+        return Path("demos") / f"{self.spec.name}_position{held}{options}.npz"
 
     def _load_demos(self, obs_dim: int, action_dim: int) -> None:
         path = self._demo_path()

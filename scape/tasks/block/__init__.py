@@ -13,5 +13,8 @@ ENV_ID = "scape/Block-v0"
 register_task(
     Task(name="block", gym_id=ENV_ID, version="v0", sr_ref=0.65, k_max=250.0, steps=50_000,
          make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.block.demos", 10),
-         description="Fetch gripper, fragile pick-and-place"),
+         description="Fetch gripper, fragile pick-and-place",
+         # the Block screen's configuration (docs/block_env.md, "What the toolkit trains"):
+         # demonstrations at a held k = 0.4 k_max, the regulator never switching; --paper: off
+         train_defaults={"demo_stiffness": 0.4, "regulator": "never"}),
     entry_point="scape.tasks.block.env:BlockEnv", max_episode_steps=50)

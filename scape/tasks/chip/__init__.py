@@ -13,5 +13,8 @@ ENV_ID = "scape/Chip-v0"
 register_task(
     Task(name="chip", gym_id=ENV_ID, version="v1", sr_ref=0.85, k_max=50.0, steps=100_000,
          make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.chip.demos", 20),
-         description="compliant wrist, fragile chip slid up an incline"),
+         description="compliant wrist, fragile chip slid up an incline",
+         # the Block screen's configuration (docs/block_env.md, "What the toolkit trains"):
+         # demonstrations at a held k = 0.4 k_max, the regulator never switching; --paper: off
+         train_defaults={"demo_stiffness": 0.4, "regulator": "never"}),
     entry_point="scape.tasks.chip.env:ChipEnv", max_episode_steps=50)
