@@ -1,5 +1,6 @@
-// Python bindings of the CAN side: the MIT and sensor-board codecs (for tests and tools) and the
-// library's HardwareLoop (telemetry and statistics as dicts); nothing here runs control logic.
+// Python bindings of the CAN side: the motor-protocol seam and the MIT, ODrive and sensor-board
+// codecs (for tests and tools) and the library's HardwareLoop (telemetry and statistics as dicts);
+// nothing here runs control logic.
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -13,6 +14,8 @@
 #include "scape/can/can_transport.hpp"
 #include "scape/can/hardware_loop.hpp"
 #include "scape/can/mit_protocol.hpp"
+#include "scape/can/motor_protocol.hpp"
+#include "scape/can/odrive_protocol.hpp"
 #include "scape/can/sensor_board_protocol.hpp"
 #include "scape/realtime_loop.hpp"
 #include "scape/stiffness_controller.hpp"
@@ -30,8 +33,8 @@ static Range to_range(const py::dict& d, const char* key) {
   return Range{t.first, t.second};
 }
 
-MitRanges to_ranges(const py::dict& d) {
-  MitRanges r;
+MotorRanges to_ranges(const py::dict& d) {
+  MotorRanges r;
   r.position = to_range(d, "position");
   r.velocity = to_range(d, "velocity");
   r.torque = to_range(d, "torque");
@@ -51,11 +54,15 @@ CanBackendConfig to_backend_config(const py::dict& d) {
   if (d.contains("exit_repeats")) c.exit_repeats = d["exit_repeats"].cast<int>();
   if (d.contains("joint_limit_margin")) c.joint_limit_margin = d["joint_limit_margin"].cast<double>();
   auto motors = d["motors"].cast<py::list>();
-  if (motors.size() != 4) throw py::value_error("backend config needs exactly 4 motors");
-  for (size_t i = 0; i < 4; ++i) {
+  if (motors.empty() || motors.size() > static_cast<size_t>(kMaxMotors))
+    throw py::value_error("backend config needs 1.." + std::to_string(kMaxMotors) + " motors, got " +
+                          std::to_string(motors.size()));
+  c.motors.resize(motors.size());
+  for (size_t i = 0; i < motors.size(); ++i) {
     py::dict m = motors[i].cast<py::dict>();
     CanMotorConfig& o = c.motors[i];
     o.can_id = m["can_id"].cast<uint32_t>();
+    if (m.contains("protocol")) o.protocol = m["protocol"].cast<std::string>();
     o.ranges = to_ranges(m["ranges"].cast<py::dict>());
     o.extended_reply = m["extended_reply"].cast<bool>();
     o.direction = m["direction"].cast<int>();
@@ -90,16 +97,10 @@ py::bytes frame_bytes(const CanFrame& f) {
   return py::bytes(reinterpret_cast<const char*>(f.data), f.len);
 }
 
-template <size_t N>
-py::list to_list(const double (&v)[N]) {
+template <typename T, size_t N>
+py::list to_list(const T (&v)[N], int n) {
   py::list out;
-  for (size_t i = 0; i < N; ++i) out.append(v[i]);
-  return out;
-}
-
-py::list to_list(const int (&v)[4]) {
-  py::list out;
-  for (int x : v) out.append(x);
+  for (int i = 0; i < n && i < static_cast<int>(N); ++i) out.append(v[i]);
   return out;
 }
 
@@ -112,18 +113,18 @@ py::dict telemetry_dict(const CanTelemetry& t, const TransportStats& ts) {
   d["fault"] = to_string(static_cast<CanFault>(t.fault));
   d["fault_motor"] = t.fault_motor;
   d["fault_detail"] = t.fault_detail;
-  d["q"] = to_list(t.q);
-  d["motor_position"] = to_list(t.motor_position);
-  d["motor_velocity"] = to_list(t.motor_velocity);
-  d["motor_torque"] = to_list(t.motor_torque);
-  d["motor_temperature"] = to_list(t.motor_temperature);
-  d["motor_error"] = to_list(t.motor_error);
-  d["actuator_position"] = to_list(t.actuator_position);
-  d["actuator_command"] = to_list(t.actuator_command);
-  d["motor_command"] = to_list(t.motor_command);
-  d["x"] = to_list(t.x);
-  d["x_d"] = to_list(t.x_d);
-  d["force"] = to_list(t.force);
+  d["q"] = to_list(t.q, t.motors);
+  d["motor_position"] = to_list(t.motor_position, t.motors);
+  d["motor_velocity"] = to_list(t.motor_velocity, t.motors);
+  d["motor_torque"] = to_list(t.motor_torque, t.motors);
+  d["motor_temperature"] = to_list(t.motor_temperature, t.motors);
+  d["motor_error"] = to_list(t.motor_error, t.motors);
+  d["actuator_position"] = to_list(t.actuator_position, t.motors);
+  d["actuator_command"] = to_list(t.actuator_command, t.motors);
+  d["motor_command"] = to_list(t.motor_command, t.motors);
+  d["x"] = to_list(t.x, t.task_size);
+  d["x_d"] = to_list(t.x_d, t.task_size);
+  d["force"] = to_list(t.force, t.task_size);
   d["k"] = t.k;
   d["k_lim"] = t.k_lim;
   d["object_angle"] = t.object_angle;
@@ -138,9 +139,9 @@ py::dict telemetry_dict(const CanTelemetry& t, const TransportStats& ts) {
   d["commands_clamped"] = t.commands_clamped;
   d["send_failures"] = t.send_failures;
   d["rx_dropped"] = ts.rx_dropped;
-  d["latency_last_us"] = to_list(t.latency_last_us);
-  d["latency_max_us"] = to_list(t.latency_max_us);
-  d["latency_mean_us"] = to_list(t.latency_mean_us);
+  d["latency_last_us"] = to_list(t.latency_last_us, t.motors);
+  d["latency_max_us"] = to_list(t.latency_max_us, t.motors);
+  d["latency_mean_us"] = to_list(t.latency_mean_us, t.motors);
   return d;
 }
 
@@ -256,6 +257,97 @@ void bind_can(py::module_& m) {
           return frame_bytes(f);
         },
         py::arg("which"));
+  // The motor-protocol seam, by name: what the backend and the stand-in send and read.
+  m.def("motor_protocol_names", &motor_protocol_names, "The protocols a motor map can name.");
+  m.def("motor_command_frame",
+        [](const std::string& protocol, uint32_t motor_id, double position, double velocity, double kp, double kd,
+           double torque, const py::dict& ranges, bool extended) {
+          CanFrame f;
+          make_motor_protocol(protocol, to_ranges(ranges), extended)
+              ->command_frame(motor_id, MotorCommand{position, velocity, kp, kd, torque}, f);
+          return py::make_tuple(f.id, frame_bytes(f));
+        },
+        py::arg("protocol"), py::arg("motor_id"), py::arg("position"), py::arg("velocity"), py::arg("kp"),
+        py::arg("kd"), py::arg("torque"), py::arg("ranges"), py::arg("extended") = true,
+        "(id, data) of one command in `protocol`; seam units (rad, rad/s, N m).");
+  m.def("motor_engage_frames",
+        [](const std::string& protocol, uint32_t motor_id, double position, double kp, double kd,
+           const py::dict& ranges) {
+          CanFrame f[MotorProtocol::kMaxFrames];
+          const int n = make_motor_protocol(protocol, to_ranges(ranges))
+                            ->engage_frames(motor_id, MotorCommand{position, 0.0, kp, kd, 0.0}, f);
+          py::list out;
+          for (int k = 0; k < n; ++k) out.append(py::make_tuple(f[k].id, frame_bytes(f[k])));
+          return out;
+        },
+        py::arg("protocol"), py::arg("motor_id"), py::arg("position"), py::arg("kp"), py::arg("kd"), py::arg("ranges"));
+  m.def("motor_disable_frames",
+        [](const std::string& protocol, uint32_t motor_id, const py::dict& ranges) {
+          CanFrame f[MotorProtocol::kMaxFrames];
+          const int n = make_motor_protocol(protocol, to_ranges(ranges))->disable_frames(motor_id, f);
+          py::list out;
+          for (int k = 0; k < n; ++k) out.append(py::make_tuple(f[k].id, frame_bytes(f[k])));
+          return out;
+        },
+        py::arg("protocol"), py::arg("motor_id"), py::arg("ranges"));
+  m.def("motor_report_frames",
+        [](const std::string& protocol, uint32_t host_id, uint32_t motor_id, double position, double velocity,
+           double torque, double temperature, uint32_t error, bool enabled, bool status, const py::dict& ranges,
+           bool extended) {
+          MotorReply r;
+          r.motor_id = motor_id;
+          r.position = position;
+          r.velocity = velocity;
+          r.torque = torque;
+          r.temperature = temperature;
+          r.error = error;
+          r.enabled = enabled;
+          CanFrame f[MotorProtocol::kMaxFrames];
+          const int n = make_motor_protocol(protocol, to_ranges(ranges), extended)->report_frames(host_id, r, status, f);
+          py::list out;
+          for (int k = 0; k < n; ++k) out.append(py::make_tuple(f[k].id, frame_bytes(f[k])));
+          return out;
+        },
+        py::arg("protocol"), py::arg("host_id"), py::arg("motor_id"), py::arg("position"), py::arg("velocity"),
+        py::arg("torque") = 0.0, py::arg("temperature") = 0.0, py::arg("error") = 0, py::arg("enabled") = false,
+        py::arg("status") = true, py::arg("ranges"), py::arg("extended") = true,
+        "The frames a motor of `protocol` reports its state with, as (id, data).");
+  m.def("motor_decode_reply",
+        [](const std::string& protocol, uint32_t id, const py::bytes& data, const py::dict& ranges,
+           uint32_t host_id) -> py::object {
+          MotorReply r;
+          if (!make_motor_protocol(protocol, to_ranges(ranges))->decode_reply(to_frame(id, data), host_id, r))
+            return py::none();
+          py::dict d;
+          d["motor_id"] = r.motor_id;
+          d["state"] = r.state;
+          d["status"] = r.status;
+          d["position"] = r.position;
+          d["velocity"] = r.velocity;
+          d["torque"] = r.torque;
+          d["temperature"] = r.temperature;
+          d["error"] = r.error;
+          d["enabled"] = r.enabled;
+          return d;
+        },
+        py::arg("protocol"), py::arg("id"), py::arg("data"), py::arg("ranges"), py::arg("host_id") = 0,
+        "A motor's report decoded at the host, or None.");
+  m.def("motor_handle_frame",
+        [](const std::string& protocol, uint32_t motor_id, const std::vector<std::pair<uint32_t, py::bytes>>& frames,
+           const py::dict& ranges) {
+          auto p = make_motor_protocol(protocol, to_ranges(ranges));
+          MotorDrive d;
+          py::list kinds;
+          for (const auto& [id, data] : frames) kinds.append(static_cast<int>(p->handle_frame(to_frame(id, data), motor_id, d)));
+          py::dict out;
+          out["kinds"] = kinds;
+          out["enabled"] = d.enabled;
+          out["command"] = py::make_tuple(d.command.position, d.command.velocity, d.command.kp, d.command.kd,
+                                          d.command.torque);
+          return out;
+        },
+        py::arg("protocol"), py::arg("motor_id"), py::arg("frames"), py::arg("ranges"),
+        "The motor side: frames applied in order to a fresh drive; kinds (MotorFrameKind), enabled, command.");
   m.def("encode_sensor_joints",
         [](const std::vector<double>& q, int counter, int status) {
           if (q.size() != 4) throw py::value_error("q must have 4 entries [L1, L2, R1, R2]");
@@ -310,8 +402,8 @@ accepts it. For a HardwareLoop and an EmulatedRobot in one process where there i
       .def(py::init([] { return LoopbackBus::create(); }));
 
   py::class_<HardwareLoop>(m, "HardwareLoop", R"doc(
-The hardware control loop (cpp/include/scape/can/hardware_loop.hpp): a CAN transport, CanBackend (four
-MIT motors + sensor board) and the StiffnessController, run by a real-time thread (start/stop) or in
+The hardware control loop (cpp/include/scape/can/hardware_loop.hpp): a CAN transport, CanBackend (the
+motor map's motors, each in its protocol, + sensor board) and the StiffnessController, run by a real-time thread (start/stop) or in
 lock-step with an EmulatedRobot on a synthetic clock (scape._core.step_lockstep). backend_config is
 scape.can.motor_config.backend_config(cfg). Set-points go through a lock-free buffer; telemetry() and
 stats() read the running loop.
@@ -339,9 +431,13 @@ stats() read the running loop.
       .def("finish_steps", &HardwareLoop::finish_steps, "End a lock-step run: exit motor mode on every motor.")
       .def("set_setpoint",
            [](HardwareLoop& h, const std::vector<double>& x_d, double k, double k_lim) {
-             if (x_d.size() != 4) throw py::value_error("x_d must have 4 entries [l_L, theta_L, l_R, theta_R]");
+             const size_t n = static_cast<size_t>(h.task_size());
+             if (x_d.size() != n)
+               throw py::value_error("x_d must have " + std::to_string(n) + " entries (the task size), got " +
+                                     std::to_string(x_d.size()));
              Setpoint s;
-             for (int i = 0; i < 4; ++i) s.x_d[i] = x_d[i];
+             s.n = static_cast<int>(x_d.size());
+             for (size_t i = 0; i < x_d.size(); ++i) s.x_d[i] = x_d[i];
              s.k = k;
              s.k_lim = k_lim;
              h.set_setpoint(s);

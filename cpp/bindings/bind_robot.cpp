@@ -26,15 +26,27 @@ T* address_of(const py::object& obj, const char* what) {
   return reinterpret_cast<T*>(obj.attr("_address").cast<std::uintptr_t>());
 }
 
-EmulatedRobotConfig robot_config(const py::dict& backend, double sensor_rate_hz, int object_divider, uint64_t seed,
-                                 double max_lag, double poll_interval) {
+// The model's names of each motor's joint and actuator, and of the object's hinge and touch sensor.
+struct ModelNames {
+  std::vector<std::string> joints, actuators;
+  std::string object_joint, touch_sensor;
+};
+
+EmulatedRobotConfig robot_config(const py::dict& backend, const ModelNames& names, double sensor_rate_hz,
+                                 int object_divider, uint64_t seed, double max_lag, double poll_interval) {
   const CanBackendConfig c = to_backend_config(backend);
+  if (names.joints.size() != c.motors.size() || names.actuators.size() != c.motors.size())
+    throw py::value_error("robot: joints and actuators need one name per motor (" + std::to_string(c.motors.size()) +
+                          "), got " + std::to_string(names.joints.size()) + " and " +
+                          std::to_string(names.actuators.size()));
   EmulatedRobotConfig r;
-  for (int i = 0; i < 4; ++i) {
-    r.motor_ids[i] = c.motors[i].can_id;
-    r.ranges[i] = c.motors[i].ranges;
-    r.extended_reply[i] = c.motors[i].extended_reply;
+  for (size_t i = 0; i < c.motors.size(); ++i) {
+    const CanMotorConfig& m = c.motors[i];
+    r.motors.push_back(EmulatedMotorConfig{m.can_id, m.protocol, m.ranges, m.extended_reply, names.joints[i],
+                                           names.actuators[i]});
   }
+  r.object_joint = names.object_joint;
+  r.touch_sensor = names.touch_sensor;
   r.host_id = c.host_id;
   r.joints_id = c.joints_id;
   r.object_id = c.object_id;
@@ -49,12 +61,13 @@ EmulatedRobotConfig robot_config(const py::dict& backend, double sensor_rate_hz,
 // Keeps the Python model and data alive as long as the C++ robot lives.
 class PyRobot {
  public:
-  PyRobot(py::object model, py::object data, const py::dict& backend, const py::object& bus,
+  PyRobot(py::object model, py::object data, const py::dict& backend, const ModelNames& names, const py::object& bus,
           const std::string& interface, double sensor_rate_hz, int object_divider, uint64_t seed, double max_lag,
           double poll_interval)
       : model_(std::move(model)), data_(std::move(data)) {
-    const EmulatedRobotConfig c = robot_config(backend, sensor_rate_hz, object_divider, seed, max_lag, poll_interval);
-    const std::vector<uint32_t> ids(c.motor_ids.begin(), c.motor_ids.end());
+    const EmulatedRobotConfig c =
+        robot_config(backend, names, sensor_rate_hz, object_divider, seed, max_lag, poll_interval);
+    const std::vector<uint32_t> ids = EmulatedRobot::listen_ids(c);
     std::unique_ptr<CanTransport> transport;
     if (!bus.is_none()) {
       transport = bus.cast<std::shared_ptr<LoopbackBus>>()->endpoint(ids);
@@ -77,14 +90,14 @@ py::dict status_dict(const RobotStatus& s) {
   d["sim_time"] = s.sim_time;
   d["t"] = s.fault_time;
   d["lag_dropped"] = s.lag_dropped;
-  d["q"] = std::vector<double>(s.q, s.q + 4);
+  d["q"] = std::vector<double>(s.q, s.q + s.motors);
   d["phi"] = s.phi;
   d["force"] = s.force;
   d["force_filtered"] = s.force_filtered;
   d["force_peak"] = s.force_peak;
-  d["motor_position"] = std::vector<double>(s.motor_position, s.motor_position + 4);
-  d["motor_torque"] = std::vector<double>(s.motor_torque, s.motor_torque + 4);
-  d["enabled"] = std::vector<bool>(s.enabled, s.enabled + 4);
+  d["motor_position"] = std::vector<double>(s.motor_position, s.motor_position + s.motors);
+  d["motor_torque"] = std::vector<double>(s.motor_torque, s.motor_torque + s.motors);
+  d["enabled"] = std::vector<bool>(s.enabled, s.enabled + s.motors);
   d["diverged"] = s.diverged;
   d["commands"] = s.counts.commands;
   d["replies"] = s.counts.replies;
@@ -133,14 +146,25 @@ void bind_robot(py::module_& m) {
       .def_property_readonly("encoder_resolution", [](const RobotEffects& e) { return e.motor.encoder_resolution; });
 
   py::class_<PyRobot>(m, "EmulatedRobot", R"doc(
-The NuFingers robot in software on a CAN bus: four MIT-mode motors driving the MuJoCo model (model,
-data) through its series springs, and the sensor board. On a LoopbackBus (bus=) or a SocketCAN
-interface (interface=). backend_config: scape.can.motor_config.backend_config(cfg). Run it in
+A robot in software on a CAN bus: the motor map's motors (each in its protocol) driving the MuJoCo
+model (model, data) through its series springs, and the sensor board. On a LoopbackBus (bus=) or a
+SocketCAN interface (interface=). backend_config: scape.can.motor_config.backend_config(cfg); joints,
+actuators: the model's joint and position-actuator name of each motor; object_joint, touch_sensor:
+the object's hinge and touch sensor (the board's object frame). Run it in
 lock-step (HardwareLoop.step_with, advance) or on its own thread paced to real time (start/stop).
 reset() takes the posture from data (qpos, and ctrl = pulley angles).)doc")
-      .def(py::init<py::object, py::object, const py::dict&, const py::object&, const std::string&, double, int,
-                    uint64_t, double, double>(),
-           py::arg("model"), py::arg("data"), py::arg("backend_config"), py::arg("bus") = py::none(),
+      .def(py::init([](py::object model, py::object data, const py::dict& backend, std::vector<std::string> joints,
+                       std::vector<std::string> actuators, std::string object_joint, std::string touch_sensor,
+                       const py::object& bus, const std::string& interface, double sensor_rate_hz, int object_divider,
+                       uint64_t seed, double max_lag, double poll_interval) {
+             return std::make_unique<PyRobot>(std::move(model), std::move(data), backend,
+                                              ModelNames{std::move(joints), std::move(actuators),
+                                                         std::move(object_joint), std::move(touch_sensor)},
+                                              bus, interface, sensor_rate_hz, object_divider, seed, max_lag,
+                                              poll_interval);
+           }),
+           py::arg("model"), py::arg("data"), py::arg("backend_config"), py::arg("joints"), py::arg("actuators"),
+           py::arg("object_joint"), py::arg("touch_sensor"), py::arg("bus") = py::none(),
            py::arg("interface") = "", py::arg("sensor_rate_hz") = 500.0, py::arg("object_divider") = 5,
            py::arg("seed") = 0, py::arg("max_lag") = 0.02, py::arg("poll_interval") = 50e-6)
       .def("reset", [](PyRobot& r) { r.robot().reset(); })

@@ -8,7 +8,7 @@
 
 namespace scape::bindings {
 
-scape::can::MitRanges to_ranges(const pybind11::dict& d);
+scape::can::MotorRanges to_ranges(const pybind11::dict& d);
 scape::can::CanBackendConfig to_backend_config(const pybind11::dict& d);
 
 }  // namespace scape::bindings

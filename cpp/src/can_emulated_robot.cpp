@@ -1,6 +1,7 @@
 #include <cmath>
 #include <ctime>
 #include <stdexcept>
+#include <string>
 
 #include "scape/can/emulated_robot.hpp"
 #include "scape/can/sensor_board_protocol.hpp"
@@ -41,9 +42,16 @@ EmulatedRobot::EmulatedRobot(std::unique_ptr<CanTransport> transport, const mjMo
     throw std::invalid_argument("robot: sensor_rate_hz and force_filter_tau must be > 0, object_divider >= 1");
   if (!(config.poll_interval > 0.0) || config.poll_interval > 0.01)
     throw std::invalid_argument("robot: poll_interval must be in (0, 0.01] s");
-  for (int i = 0; i < 4; ++i) {
-    qpos_[i] = model->jnt_qposadr[id_of(model, mjOBJ_JOINT, config.joints[i], "joint")];
-    actuator_[i] = id_of(model, mjOBJ_ACTUATOR, config.actuators[i], "actuator");
+  n_ = static_cast<int>(config.motors.size());
+  if (n_ < 1 || n_ > kMaxMotors || n_ > kSensorBoardJoints)
+    throw std::invalid_argument("robot: " + std::to_string(n_) + " motors, need 1.." +
+                                std::to_string(kSensorBoardJoints) + " (the sensor board's joints)");
+  for (int i = 0; i < n_; ++i) {
+    const EmulatedMotorConfig& m = config.motors[i];
+    protocols_.push_back(make_motor_protocol(m.protocol, m.ranges, m.extended_reply));
+    cyclic_ = cyclic_ || !protocols_.back()->answers_frames();
+    qpos_[i] = model->jnt_qposadr[id_of(model, mjOBJ_JOINT, m.joint, "joint")];
+    actuator_[i] = id_of(model, mjOBJ_ACTUATOR, m.actuator, "actuator");
   }
   object_qpos_ = model->jnt_qposadr[id_of(model, mjOBJ_JOINT, config.object_joint, "joint")];
   touch_adr_ = model->sensor_adr[id_of(model, mjOBJ_SENSOR, config.touch_sensor, "sensor")];
@@ -55,12 +63,22 @@ EmulatedRobot::EmulatedRobot(std::unique_ptr<CanTransport> transport, const mjMo
 
 EmulatedRobot::~EmulatedRobot() { stop(); }
 
+std::vector<uint32_t> EmulatedRobot::listen_ids(const EmulatedRobotConfig& config) {
+  std::vector<uint32_t> ids;
+  uint32_t buf[MotorProtocol::kMaxFrames];
+  for (const EmulatedMotorConfig& m : config.motors) {
+    const int n = make_motor_protocol(m.protocol, m.ranges, m.extended_reply)->listen_ids(m.id, buf);
+    ids.insert(ids.end(), buf, buf + n);
+  }
+  return ids;
+}
+
 void EmulatedRobot::set_effects(const RobotEffects& effects) {
   if (running()) throw std::logic_error("robot: set_effects while the thread runs");
   check_effects(effects);
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < n_; ++i) {
     const double shaft = motors_[i].state().shaft;
-    motors_[i] = MotorModel(effects.motor, config_.ranges[i]);
+    motors_[i] = MotorModel(effects.motor, config_.motors[i].ranges);
     motors_[i].reset(shaft);
   }
   effects_ = effects;
@@ -75,19 +93,20 @@ void EmulatedRobot::set_faults(const RobotFault* faults, int n) {
 
 void EmulatedRobot::reset() {
   if (running()) throw std::logic_error("robot: reset while the thread runs");
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < n_; ++i) {
     motors_[i].reset(data_->ctrl[actuator_[i]]);
-    commands_[i] = MitCommand{};
-    enabled_[i] = false;
+    drives_[i] = MotorDrive{};
   }
   n_pending_ = 0;
   sim_time_ = 0.0;
   next_sensor_ = sensor_period_;  // the first joint frame one period after the reset
   force_filtered_ = force_peak_ = lag_dropped_ = 0.0;
-  enable_ns_ = -1;
+  // The fault clock: from the first frame that enables a motor, or from now where a motor reports
+  // cyclically (it is enabled only once every motor has reported).
+  enable_ns_ = cyclic_ ? 0 : -1;
   diverged_ = false;
   joints_counter_ = object_counter_ = 0;
-  sensor_cycles_ = 0;
+  sensor_cycles_ = report_cycles_ = 0;
   counts_ = RobotCounters{};
   CanFrame drain[64];
   while (transport_->receive(drain, 64) > 0) {
@@ -127,32 +146,38 @@ void EmulatedRobot::serve_bus() noexcept {
 
 void EmulatedRobot::handle(const CanFrame& f) noexcept {
   if (f.error) return;
-  int i = 0;
-  while (i < 4 && config_.motor_ids[i] != f.id) ++i;
-  if (i == 4) return;
-  MitSpecial which;
-  if (is_special(f, which)) {
-    ++counts_.specials;
-    if (which == MitSpecial::kEnterMotorMode) {
-      enabled_[i] = true;
-      if (enable_ns_ < 0) enable_ns_ = now_ns();
-    } else if (which == MitSpecial::kExitMotorMode) {
-      ++counts_.exits;
-      enabled_[i] = false;
-      commands_[i] = MitCommand{};
-    } else {
-      motors_[i].set_zero();
+  for (int i = 0; i < n_; ++i) {
+    MotorDrive& d = drives_[i];
+    const MotorFrameKind kind = protocols_[i]->handle_frame(f, config_.motors[i].id, d);
+    if (kind == MotorFrameKind::kNone) continue;
+    switch (kind) {
+      case MotorFrameKind::kEnable:
+        ++counts_.specials;
+        // Into the loop at the present position (ODrive syncs its input; MIT's gains are 0 here).
+        d.command.position = motors_[i].reported_position();
+        d.command.velocity = d.command.torque = 0.0;
+        if (enable_ns_ < 0) enable_ns_ = now_ns();
+        break;
+      case MotorFrameKind::kDisable:
+        ++counts_.specials;
+        ++counts_.exits;
+        break;
+      case MotorFrameKind::kZero:
+        ++counts_.specials;
+        motors_[i].set_zero();
+        break;
+      case MotorFrameKind::kCommand:
+        ++counts_.commands;
+        break;
+      default:
+        break;
     }
-  } else {
-    MitCommand c;
-    if (!decode_command(f, config_.ranges[i], c)) return;
-    ++counts_.commands;
-    commands_[i] = c;
+    if (protocols_[i]->answers_frames()) reply(i, true);
+    return;
   }
-  reply(i);
 }
 
-void EmulatedRobot::reply(int i) noexcept {
+void EmulatedRobot::reply(int i, bool status) noexcept {
   if (fault_active(RobotFaultKind::kSilence, -1) || fault_active(RobotFaultKind::kDrop, i)) {
     ++counts_.dropped;
     return;
@@ -160,30 +185,37 @@ void EmulatedRobot::reply(int i) noexcept {
   double code = 0.0;
   const bool error = fault_active(RobotFaultKind::kError, i, &code);
   const MotorModelState& s = motors_[i].state();
-  MitReply r;
-  r.motor_id = static_cast<uint8_t>(config_.motor_ids[i]);
+  MotorReply r;
+  r.motor_id = config_.motors[i].id;
   r.position = motors_[i].reported_position();
   r.velocity = s.rotor_velocity;
   r.torque = s.torque;
   r.temperature = 30.0;
-  r.error = error ? static_cast<uint8_t>(code > 0.0 ? code : 1.0) : 0;
-  Pending p;
-  encode_reply(config_.host_id, r, config_.ranges[i], config_.extended_reply[i], p.frame);
-  if (fault_active(RobotFaultKind::kCorrupt, i)) p.frame.len = 3;  // wrong length: the host must reject it
+  r.error = error ? static_cast<uint32_t>(code > 0.0 ? code : 1.0) : 0;
+  r.enabled = drives_[i].enabled;
+  CanFrame frames[MotorProtocol::kMaxFrames];
+  int n = protocols_[i]->report_frames(config_.host_id, r, status || error, frames);
+  if (n > MotorProtocol::kMaxFrames) n = MotorProtocol::kMaxFrames;
+  const bool corrupt = fault_active(RobotFaultKind::kCorrupt, i);
   double extra = 0.0;
   fault_active(RobotFaultKind::kDelay, i, &extra);
   const double delay = effects_.latency + extra;
-  if (delay <= 0.0) {
-    send(p.frame);
-    ++counts_.replies;
-    return;
+  for (int k = 0; k < n; ++k) {
+    Pending p;
+    p.frame = frames[k];
+    if (corrupt) p.frame.len = 3;  // wrong length: the host must reject it
+    if (delay <= 0.0) {
+      send(p.frame);
+      ++counts_.replies;
+      continue;
+    }
+    if (n_pending_ == kMaxPending) {
+      ++counts_.pending_overflow;
+      continue;
+    }
+    p.due_ns = now_ns() + static_cast<int64_t>(std::llround(delay * 1e9));
+    pending_[n_pending_++] = p;
   }
-  if (n_pending_ == kMaxPending) {
-    ++counts_.pending_overflow;
-    return;
-  }
-  p.due_ns = now_ns() + static_cast<int64_t>(std::llround(delay * 1e9));
-  pending_[n_pending_++] = p;
 }
 
 void EmulatedRobot::deliver_due() noexcept {
@@ -204,9 +236,9 @@ void EmulatedRobot::deliver_due() noexcept {
 bool EmulatedRobot::step_physics() noexcept {
   if (diverged_) return false;
   const double dt = model_->opt.timestep;
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < n_; ++i) {
     // The position actuator is the spring; its force is the spring's torque on the pulley.
-    motors_[i].step(commands_[i], enabled_[i], data_->actuator_force[actuator_[i]], dt);
+    motors_[i].step(drives_[i].command, drives_[i].enabled, data_->actuator_force[actuator_[i]], dt);
     data_->ctrl[actuator_[i]] = motors_[i].state().shaft;
   }
   mj_step(model_, data_);
@@ -227,9 +259,13 @@ bool EmulatedRobot::step_physics() noexcept {
 }
 
 void EmulatedRobot::sensor_frames() noexcept {
+  // Cyclic reporters (ODrive) report with the board's clock, a status frame every kStatusDivider-th.
+  const bool status = report_cycles_++ % kStatusDivider == 0;
+  for (int i = 0; i < n_; ++i)
+    if (!protocols_[i]->answers_frames()) reply(i, status);
   if (fault_active(RobotFaultKind::kSilence, -1) || fault_active(RobotFaultKind::kSensorSilence, -1)) return;
   SensorJoints j;
-  for (int i = 0; i < 4; ++i) j.q[i] = data_->qpos[qpos_[i]] + effects_.joint_noise * normal_(rng_);
+  for (int i = 0; i < n_; ++i) j.q[i] = data_->qpos[qpos_[i]] + effects_.joint_noise * normal_(rng_);
   j.counter = joints_counter_;
   joints_counter_ = static_cast<uint8_t>((joints_counter_ + 1) & 0x0F);
   CanFrame f;
@@ -250,11 +286,12 @@ void EmulatedRobot::publish() noexcept {
   s.sim_time = sim_time_;
   s.fault_time = enable_ns_ < 0 ? -1.0 : static_cast<double>(now_ns() - enable_ns_) * 1e-9;
   s.lag_dropped = lag_dropped_;
-  for (int i = 0; i < 4; ++i) {
+  s.motors = n_;
+  for (int i = 0; i < n_; ++i) {
     s.q[i] = data_->qpos[qpos_[i]];
     s.motor_position[i] = motors_[i].state().shaft;
     s.motor_torque[i] = motors_[i].state().torque;
-    s.enabled[i] = enabled_[i];
+    s.enabled[i] = drives_[i].enabled;
   }
   s.phi = data_->qpos[object_qpos_];
   s.force = data_->sensordata[touch_adr_];

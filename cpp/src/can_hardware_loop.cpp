@@ -6,14 +6,10 @@
 
 namespace scape::can {
 
-namespace {
-std::vector<uint32_t> host_ids(const CanBackendConfig& c) { return {c.host_id, c.joints_id, c.object_id}; }
-}  // namespace
-
 HardwareLoop::HardwareLoop(const std::string& interface, const CanBackendConfig& backend,
                            const ControllerConfig& controller, const HardwareLoopOptions& options)
     : config_(backend), options_(options) {
-  transport_ = std::make_unique<SocketCanTransport>(interface, host_ids(config_));
+  transport_ = std::make_unique<SocketCanTransport>(interface, CanBackend::receive_ids(config_));
   build(controller);
 }
 
@@ -21,7 +17,7 @@ HardwareLoop::HardwareLoop(const std::shared_ptr<LoopbackBus>& bus, const CanBac
                            const ControllerConfig& controller, const HardwareLoopOptions& options)
     : config_(backend), options_(options) {
   if (!bus) throw std::invalid_argument("HardwareLoop: no loopback bus");
-  transport_ = bus->endpoint(host_ids(config_));
+  transport_ = bus->endpoint(CanBackend::receive_ids(config_));
   build(controller);
 }
 

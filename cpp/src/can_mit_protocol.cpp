@@ -120,4 +120,84 @@ bool is_special(const CanFrame& frame, MitSpecial& which) noexcept {
   return true;
 }
 
+// ---- MIT mode behind the seam ----
+
+int MitProtocol::receive_ids(uint32_t, uint32_t host_id, uint32_t* out) const noexcept {
+  out[0] = host_id;
+  return 1;
+}
+
+int MitProtocol::startup_frames(uint32_t motor_id, CanFrame* out) const noexcept {
+  encode_special(motor_id, MitSpecial::kEnterMotorMode, out[0]);
+  return 1;
+}
+
+bool MitProtocol::poll_frame(uint32_t motor_id, CanFrame& out) const noexcept {
+  encode_command(motor_id, MitCommand{}, ranges(), out);  // kp = kd = 0: the motor answers, no torque
+  return true;
+}
+
+int MitProtocol::engage_frames(uint32_t, const MotorCommand&, CanFrame*) const noexcept { return 0; }
+
+void MitProtocol::command_frame(uint32_t motor_id, const MotorCommand& command, CanFrame& out) const noexcept {
+  encode_command(motor_id, command, ranges(), out);
+}
+
+int MitProtocol::disable_frames(uint32_t motor_id, CanFrame* out) const noexcept {
+  encode_special(motor_id, MitSpecial::kExitMotorMode, out[0]);
+  return 1;
+}
+
+bool MitProtocol::decode_reply(const CanFrame& frame, uint32_t host_id, MotorReply& reply) const noexcept {
+  MitReply r;
+  if (frame.id != host_id || !scape::can::decode_reply(frame, ranges(), r)) return false;
+  reply.motor_id = r.motor_id;
+  reply.position = r.position;
+  reply.velocity = r.velocity;
+  reply.torque = r.torque;
+  reply.temperature = r.temperature;
+  reply.error = r.error;
+  reply.state = true;
+  reply.status = true;
+  return true;
+}
+
+int MitProtocol::listen_ids(uint32_t motor_id, uint32_t* out) const noexcept {
+  out[0] = motor_id;
+  return 1;
+}
+
+MotorFrameKind MitProtocol::handle_frame(const CanFrame& frame, uint32_t motor_id, MotorDrive& drive) const noexcept {
+  if (frame.error || frame.id != motor_id) return MotorFrameKind::kNone;
+  MitSpecial which;
+  if (is_special(frame, which)) {
+    if (which == MitSpecial::kEnterMotorMode) {
+      drive.enabled = true;
+      return MotorFrameKind::kEnable;
+    }
+    if (which == MitSpecial::kExitMotorMode) {
+      drive.enabled = false;
+      drive.command = MitCommand{};
+      return MotorFrameKind::kDisable;
+    }
+    return MotorFrameKind::kZero;
+  }
+  MitCommand c;
+  if (!decode_command(frame, ranges(), c)) return MotorFrameKind::kNone;
+  drive.command = c;
+  return MotorFrameKind::kCommand;
+}
+
+int MitProtocol::report_frames(uint32_t host_id, const MotorReply& reply, bool, CanFrame* out) const noexcept {
+  MitReply r;
+  r.motor_id = static_cast<uint8_t>(reply.motor_id);
+  r.position = reply.position;
+  r.velocity = reply.velocity;
+  r.torque = reply.torque;
+  r.temperature = reply.temperature;
+  r.error = static_cast<uint8_t>(reply.error > 0xFF ? 0xFF : reply.error);
+  encode_reply(host_id, r, ranges(), extended_, out[0]);
+  return 1;
+}
+
 }  // namespace scape::can

@@ -6,7 +6,7 @@
 
 namespace scape::can {
 
-MotorModel::MotorModel(const MotorDynamics& dynamics, const MitRanges& ranges) : dynamics_(dynamics) {
+MotorModel::MotorModel(const MotorDynamics& dynamics, const MotorRanges& ranges) : dynamics_(dynamics) {
   if (!(dynamics.rotor_inertia > 0.0)) throw std::invalid_argument("motor: rotor_inertia must be > 0");
   if (!(dynamics.coulomb_friction >= 0.0) || !(dynamics.backlash >= 0.0) || !(dynamics.torque_limit >= 0.0) ||
       !(dynamics.encoder_resolution >= 0.0))
@@ -21,7 +21,7 @@ void MotorModel::reset(double position) noexcept {
   zero_ = 0.0;
 }
 
-void MotorModel::step(const MitCommand& c, bool enabled, double spring_torque, double dt) noexcept {
+void MotorModel::step(const MotorCommand& c, bool enabled, double spring_torque, double dt) noexcept {
   const double J = dynamics_.rotor_inertia;
   const double kp = enabled ? c.kp : 0.0, kd = enabled ? c.kd : 0.0;
   const double p = enabled ? c.position + zero_ : 0.0, vc = enabled ? c.velocity : 0.0;

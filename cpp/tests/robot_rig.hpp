@@ -13,6 +13,7 @@
 
 #include "scape/can/can_backend.hpp"
 #include "scape/can/emulated_robot.hpp"
+#include "scape/can/mit_protocol.hpp"
 
 namespace scape::test {
 
@@ -58,8 +59,10 @@ struct Model {
   }
 };
 
+// NuFingers on the bus: four MIT motors with ids 1..4.
 inline CanBackendConfig backend_config() {
   CanBackendConfig c;
+  c.motors.resize(4);
   for (int i = 0; i < 4; ++i) {
     c.motors[i].can_id = static_cast<uint32_t>(i + 1);
     c.motors[i].joint_min = (i % 2 == 0) ? -1.5 : -2.5;
@@ -69,12 +72,17 @@ inline CanBackendConfig backend_config() {
   return c;
 }
 
+// The NuFingers stand-in of a backend config: the model's joint and actuator of each motor.
 inline EmulatedRobotConfig robot_config(const CanBackendConfig& c, double sensor_rate_hz = 500.0) {
+  static const char* const joints[4] = {"left_joint1", "left_joint2", "right_joint1", "right_joint2"};
+  static const char* const actuators[4] = {"T1_L", "T2_L", "T1_R", "T2_R"};
   EmulatedRobotConfig r;
-  for (int i = 0; i < 4; ++i) {
-    r.motor_ids[i] = c.motors[i].can_id;
-    r.ranges[i] = c.motors[i].ranges;
+  for (size_t i = 0; i < c.motors.size(); ++i) {
+    const CanMotorConfig& m = c.motors[i];
+    r.motors.push_back(EmulatedMotorConfig{m.can_id, m.protocol, m.ranges, m.extended_reply, joints[i], actuators[i]});
   }
+  r.object_joint = "object_hinge";
+  r.touch_sensor = "object_touch";
   r.sensor_rate_hz = sensor_rate_hz;
   return r;
 }
@@ -118,7 +126,8 @@ struct Rig {
   Rig() : Rig(backend_config()) {}
   explicit Rig(const CanBackendConfig& c, const RobotEffects& effects = {}) : config(c) {
     model.place(kQ0);
-    robot = std::make_unique<EmulatedRobot>(bus->endpoint({1, 2, 3, 4}), model.m, model.d, robot_config(config), effects);
+    robot = std::make_unique<EmulatedRobot>(bus->endpoint(EmulatedRobot::listen_ids(robot_config(config))), model.m,
+                                            model.d, robot_config(config), effects);
   }
 
   Model model;
@@ -126,7 +135,7 @@ struct Rig {
   CanBackendConfig config;
   std::unique_ptr<EmulatedRobot> robot;
   Tap tap{bus, config};
-  std::unique_ptr<LoopbackBus::Endpoint> host = bus->endpoint({0x000, 0x010, 0x011});
+  std::unique_ptr<LoopbackBus::Endpoint> host = bus->endpoint(CanBackend::receive_ids(config));
   CanBackend backend{*host, config};
   StiffnessController controller{nufingers_config(SCAPE_SOURCE_DIR "/hardware/nufingers/nufingers.urdf", 0.002)};
   CanTaskOptions options{0.002, 0.05, 0.04};

@@ -60,7 +60,7 @@ TEST(EmulatedRobot, AnswersEveryFrameWithItsState) {
   for (uint32_t id = 1; id <= 4; ++id) b.host.send_special(id, MitSpecial::kEnterMotorMode);
   b.robot->advance(0.002);
   EXPECT_EQ(b.host.count(0x000), 4);
-  for (bool e : b.robot->status().enabled) EXPECT_TRUE(e);
+  for (int i = 0; i < b.robot->status().motors; ++i) EXPECT_TRUE(b.robot->status().enabled[i]);
   MitReply r;
   ASSERT_TRUE(decode_reply(b.host.got[0], MitRanges{}, r));
   double a[4];

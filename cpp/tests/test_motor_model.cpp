@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "scape/can/mit_protocol.hpp"
 #include "scape/can/motor_model.hpp"
 
 using namespace scape::can;

@@ -106,7 +106,7 @@ TEST(CanBackend, StartupThenRunsWithConfiguredGains) {
   Rig rig;
   rig.run(3);
   EXPECT_EQ(rig.backend.state(), BackendState::kRunning);
-  for (bool e : rig.robot->status().enabled) EXPECT_TRUE(e);
+  for (int i = 0; i < rig.robot->status().motors; ++i) EXPECT_TRUE(rig.robot->status().enabled[i]);
   rig.tap.clear();
   rig.run(200);
   rig.tap.drain();

@@ -15,9 +15,11 @@ bus:
                             # so loop.rate_hz (and scape-deploy --rate) must not exceed it
 
 # Scaling ranges of the MIT fields per motor model (they must match the motor firmware).
+# protocol: the motor protocol by name (mit, odrive_cansimple; docs/hardware.md).
 # reply: "extended" = 8-byte reply with temperature and error code (AK series); "basic" = 6 bytes.
 models:
   AK80-9:
+    protocol: mit
     position: [-12.5, 12.5]
     velocity: [-50.0, 50.0]
     torque: [-18.0, 18.0]

@@ -1,12 +1,13 @@
 """Bus logs in candump format (``(1700000000.123456) vcan0 001#FFFFFFFFFFFFFFFC``) through python-can,
-and the audit of such a log against the motor map: every command inside the limits."""
+and the audit of such a log against the motor map: every command inside the limits, each frame
+decoded by its motor's protocol (scape.can.motor_protocols)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from scape.can import frames
 from scape.can.motor_config import MotorConfig
+from scape.can.motor_protocols import protocol_of
 
 
 def grow_receive_buffer(bus, size: int = 8 << 20) -> None:
@@ -67,6 +68,7 @@ class AuditReport:
     violations: list = field(default_factory=list)
     first_exit_time: float | None = None
     commands_after_exit: int = 0
+    protocol_state: dict = field(default_factory=dict)  # per motor, what a protocol tracks (ODrive gains)
 
     @property
     def ok(self) -> bool:
@@ -74,59 +76,30 @@ class AuditReport:
 
 
 def audit_log(path: str | Path, config: MotorConfig, *, tolerance_steps: float = 1.0) -> AuditReport:
-    """Decode every frame of a candump log independently of the C++ code and check each MIT command:
-    position inside the motor's calibrated range, kp and kd not above the configured gains, no
-    velocity or feed-forward torque beyond the loop's limits; and that no torque command follows
-    an exit-motor-mode on that motor."""
+    """Decode every frame of a candump log independently of the C++ code and check each command with
+    its motor's protocol: position inside the motor's calibrated range, gains not above the
+    configured ones, no velocity or feed-forward torque beyond the loop's limits; and that no torque
+    command follows a disable (exit motor mode, idle axis) on that motor. Frames on an id no motor
+    and no sensor uses are violations."""
     report = AuditReport()
-    by_id = {m.can_id: m for m in config.motors}
+    commands, reports = {}, set()
+    for m in config.motors:
+        protocol = protocol_of(m)
+        for i in protocol.listen_ids(m):
+            commands[i] = (protocol, m)
+        reports |= protocol.report_ids(m, config.bus)
     exited: set[int] = set()
     for msg in read_log(path):
-        data = bytes(msg.data)
-        if msg.arbitration_id == config.bus.host_id:
+        if msg.arbitration_id in reports:
             report.replies += 1
             continue
         if msg.arbitration_id in (config.bus.joints_id, config.bus.object_id):
             report.sensor_frames += 1
             continue
-        motor = by_id.get(msg.arbitration_id)
-        if motor is None:
+        owner = commands.get(msg.arbitration_id)
+        if owner is None:
             report.violations.append(f"{msg.timestamp:.6f}: unknown id 0x{msg.arbitration_id:03X}")
             continue
-        kind = frames.special_kind(data)
-        if kind is not None:
-            name = frames.SPECIAL_NAMES[kind]
-            report.specials[name] = report.specials.get(name, 0) + 1
-            if kind == frames.EXIT_MOTOR_MODE:
-                exited.add(motor.can_id)
-                if report.first_exit_time is None:
-                    report.first_exit_time = msg.timestamp
-            elif kind == frames.ENTER_MOTOR_MODE:
-                exited.discard(motor.can_id)
-            continue
-        cmd = frames.decode_command(data, motor.model.ranges())
-        if cmd is None:
-            report.violations.append(f"{msg.timestamp:.6f}: {motor.name} malformed command {data.hex()}")
-            continue
-        report.commands += 1
-        r = motor.model.ranges()
-        step = {f: (r[f][1] - r[f][0]) / ((1 << b) - 1) for f, b in
-                (("position", 16), ("velocity", 12), ("kp", 12), ("kd", 12), ("torque", 12))}
-        tol = {f: tolerance_steps * s for f, s in step.items()}
-        where = f"{msg.timestamp:.6f}: {motor.name}"
-        lo, hi = motor.motor_limits
-        if not lo - tol["position"] <= cmd.position <= hi + tol["position"]:
-            report.violations.append(f"{where} position {cmd.position:.4f} outside [{lo}, {hi}]")
-        if cmd.kp > motor.kp + tol["kp"]:
-            report.violations.append(f"{where} kp {cmd.kp:.3f} above {motor.kp}")
-        if cmd.kd > motor.kd + tol["kd"]:
-            report.violations.append(f"{where} kd {cmd.kd:.4f} above {motor.kd}")
-        if abs(cmd.velocity) > tol["velocity"] + 1e-12:
-            report.violations.append(f"{where} velocity {cmd.velocity:.3f} (the position loop sends 0)")
-        if abs(cmd.torque) > config.loop.max_torque_feedforward + tol["torque"]:
-            report.violations.append(f"{where} feed-forward torque {cmd.torque:.3f} above "
-                                     f"{config.loop.max_torque_feedforward}")
-        if motor.can_id in exited and cmd.kp > tol["kp"]:
-            report.commands_after_exit += 1
-            report.violations.append(f"{where} torque command after exit-motor-mode")
+        protocol, motor = owner
+        protocol.audit(msg, motor, config, report, exited, tolerance_steps)
     return report

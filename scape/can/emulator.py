@@ -1,8 +1,8 @@
 """The NuFingers robot in software on a CAN bus, from Python: configuration of the C++ stand-in.
 
 The stand-in itself is C++ (``scape._core.EmulatedRobot``, cpp/include/scape/can/emulated_robot.hpp):
-four MIT-mode motors (rotor PD, torque limit, Coulomb friction, backlash, latency, encoder
-quantisation) drive the MuJoCo NuFingers through the series springs, and the sensor board reports
+the motor map's motors, each in its protocol (rotor PD, torque limit, Coulomb friction, backlash,
+latency, encoder quantisation), drive the MuJoCo NuFingers through the series springs, and the sensor board reports
 the joints and the object; the bus and the physics are served in C++ with the GIL released. This
 module builds it on the NuFingers model, puts the object and the fingers where a run starts, and
 turns fault specs and dynamics into its settings. Python never steps the physics.
@@ -90,7 +90,7 @@ class EmulatedNuFingers:
                  physics_dt: float = 0.002, seed: int = 0, object_angle: float = 0.0, max_lag: float = 0.02,
                  poll_interval: float = 50e-6, domain_randomisation: bool = False):
         from scape import _core
-        from scape.tasks.nufingers.env import NuFingersEnv
+        from scape.tasks.nufingers.env import ACTUATOR_NAMES, JOINT_NAMES, OBJECT_JOINT, TOUCH_SENSOR, NuFingersEnv
 
         for m in config.motors:
             if m.direction != 1 or m.zero_offset != 0.0:
@@ -100,7 +100,9 @@ class EmulatedNuFingers:
                                 physics_timestep=physics_dt)
         self.env.reset(seed=seed)
         self.sensor_rate_hz = float(sensor_rate_hz or config.bus.sensor_rate_hz)
-        self.robot = _core.EmulatedRobot(self.env.model, self.env.data, backend_config(config), bus=bus,
+        self.robot = _core.EmulatedRobot(self.env.model, self.env.data, backend_config(config),
+                                         joints=list(JOINT_NAMES), actuators=list(ACTUATOR_NAMES),
+                                         object_joint=OBJECT_JOINT, touch_sensor=TOUCH_SENSOR, bus=bus,
                                          interface=interface, sensor_rate_hz=self.sensor_rate_hz,
                                          object_divider=config.bus.object_divider, seed=seed, max_lag=max_lag,
                                          poll_interval=poll_interval)

@@ -1,4 +1,6 @@
-"""Load and validate ``hardware/nufingers/motors.yaml`` (the motor map of the CAN bus).
+"""Load and validate a motor map (``hardware/<robot>/motors*.yaml``: the motors on the CAN bus, each
+model's protocol and ranges, the sensor board, the loop's timing). NuFingers ships
+``hardware/nufingers/motors.yaml`` (MIT mode) and ``motors_odrive.yaml`` (ODrive CANSimple).
 
 Every problem is reported as one line naming the file and the field, e.g.
 ``motors.yaml: motors[2].kp = 600.0 is outside the model's kp range [0.0, 500.0]``.
@@ -26,6 +28,7 @@ class MotorConfigError(ValueError):
 @dataclass(frozen=True)
 class MotorModel:
     name: str
+    protocol: str  # a name of scape.can.motor_protocols.PROTOCOLS (and of the C++ make_motor_protocol)
     position: tuple[float, float]
     velocity: tuple[float, float]
     torque: tuple[float, float]
@@ -197,19 +200,25 @@ def parse_motor_config(data: Any, path: Path) -> MotorConfig:
     if loop.safe_k > 1.0:
         raise r.fail("loop.safe_k", f"= {loop.safe_k} must be <= k_max = 1")
 
+    from scape.can.motor_protocols import PROTOCOLS
+
     models_node = r.mapping(r.get(root, "models", ""), "models")
     models: dict[str, MotorModel] = {}
     for name, node in models_node.items():
         where = f"models.{name}"
         node = r.mapping(node, where)
-        reply = r.get(node, "reply", where)
+        protocol = node.get("protocol", "mit")
+        if protocol not in PROTOCOLS:
+            raise r.fail(f"{where}.protocol", f"= {protocol!r} is not one of {sorted(PROTOCOLS)}")
+        reply = r.get(node, "reply", where) if PROTOCOLS[protocol].needs_reply_field else "basic"
         if reply not in ("extended", "basic"):
             raise r.fail(f"{where}.reply", f"= {reply!r} must be 'extended' or 'basic'")
         ranges = {f: r.interval(node, f, where) for f in MIT_FIELDS}
         for gain in ("kp", "kd"):
             if ranges[gain][0] < 0:
                 raise r.fail(f"{where}.{gain}", f"= {list(ranges[gain])} must not go below 0")
-        models[str(name)] = MotorModel(name=str(name), extended_reply=reply == "extended", **ranges)
+        models[str(name)] = MotorModel(name=str(name), protocol=protocol, extended_reply=reply == "extended",
+                                       **ranges)
 
     motors_node = r.get(root, "motors", "")
     if not isinstance(motors_node, list) or len(motors_node) != len(ACTUATOR_NAMES):
@@ -264,13 +273,23 @@ def parse_motor_config(data: Any, path: Path) -> MotorConfig:
                 bus.object_id: "bus.sensor_board.object_id"}
     if len(reserved) != 3:
         raise r.fail("bus", "host_id, joints_id and object_id must be three different CAN ids")
-    for i, can_id in enumerate(ids):
-        if ids.index(can_id) != i:
+    sensor_ids = {bus.joints_id: "bus.sensor_board.joints_id", bus.object_id: "bus.sensor_board.object_id"}
+    commands: dict[int, int] = {}  # id a motor listens on -> motor index
+    for i, (can_id, motor) in enumerate(zip(ids, motors)):
+        protocol = PROTOCOLS[motor.model.protocol]
+        if ids.index(can_id) != i and motors[ids.index(can_id)].model.protocol == motor.model.protocol:
             raise r.fail(f"motors[{i}].can_id", f"= 0x{can_id:03X} is used twice")
-        if can_id in reserved:
-            raise r.fail(f"motors[{i}].can_id", f"= 0x{can_id:03X} collides with {reserved[can_id]}")
-        if can_id > 0xFF:
-            raise r.fail(f"motors[{i}].can_id", f"= 0x{can_id:03X} must fit the reply's one-byte motor id")
+        protocol.check_motor(motor, f"motors[{i}]", r.fail)
+        for frame_id in sorted(protocol.listen_ids(motor) | protocol.report_ids(motor, bus)):
+            if frame_id in sensor_ids or (frame_id == bus.host_id and frame_id in protocol.listen_ids(motor)):
+                name = sensor_ids.get(frame_id, "bus.host_id")
+                raise r.fail(f"motors[{i}].can_id", f"= 0x{can_id:03X} collides with {name} (frame id "
+                             f"0x{frame_id:03X} of {protocol.name})")
+        for frame_id in sorted(protocol.listen_ids(motor)):
+            if commands.get(frame_id, i) != i:
+                raise r.fail(f"motors[{i}].can_id", f"= 0x{can_id:03X}: frame id 0x{frame_id:03X} is also "
+                             f"motors[{commands[frame_id]}]'s")
+            commands[frame_id] = i
     ffwd = loop.max_torque_feedforward
     for i, m in enumerate(motors):
         if ffwd > m.model.torque[1]:
@@ -321,7 +340,8 @@ def backend_config(config: MotorConfig, *, rate_hz: float | None = None) -> dict
         "startup_timeout_cycles": max(1, int(round(config.loop.startup_timeout_s * rate))),
         "motors": [
             {
-                "can_id": m.can_id, "ranges": m.model.ranges(), "extended_reply": m.model.extended_reply,
+                "can_id": m.can_id, "protocol": m.model.protocol, "ranges": m.model.ranges(),
+                "extended_reply": m.model.extended_reply,
                 "direction": m.direction, "zero_offset": m.zero_offset,
                 "tendon_per_motor_rad": m.tendon_per_motor_rad, "motor_limits": m.motor_limits,
                 "joint_limits": m.joint_limits, "kp": m.kp, "kd": m.kd, "velocity_limit": m.velocity_limit,

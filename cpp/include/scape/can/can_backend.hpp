@@ -1,19 +1,26 @@
-// The hardware backend: four MIT-mode motors and the NuFingers sensor board on one CAN bus, behind
-// the ControlBackend interface of the loop, plus CanControlTask, the per-cycle work of the
+// The hardware backend: the robot's motors (one per actuator, up to kMaxMotors, each speaking the
+// protocol its motor map names, motor_protocol.hpp) and the joint sensor board on one CAN bus,
+// behind the ControlBackend interface of the loop, plus CanControlTask, the per-cycle work of the
 // real-time thread (poll the bus, safety checks, set-point watchdog, the shared ControlCycle,
-// telemetry for Python).
+// telemetry for Python). The motor map (a robot's hardware/<robot>/motors.yaml) says how many
+// motors, which protocol, ids, ranges and limits; nothing here is fixed to one robot.
 //
-// Units: the controller works in tendon metres; motor rad = direction * tendon / Rm + zero_offset.
-// Joint angles come from the sensor board; motor angles from the MIT replies. The motors run a stiff
-// position loop (kp, kd from the motor map); the tendon springs are the passive series stiffness.
+// Units: the controller works in actuator units (NuFingers: tendon metres); motor rad = direction *
+// actuator / actuator_per_motor_rad + zero_offset. Joint angles come from the sensor board (the
+// board's joint i is motor i's joint); motor angles from the motors' replies. The motors run a stiff
+// position loop (kp, kd from the motor map); the series springs are the passive stiffness.
 #pragma once
 
 #include <array>
 #include <atomic>
 #include <cstdint>
 
+#include <memory>
+#include <string>
+#include <vector>
+
 #include "scape/can/can_transport.hpp"
-#include "scape/can/mit_protocol.hpp"
+#include "scape/can/motor_protocol.hpp"
 #include "scape/can/sensor_board_protocol.hpp"
 #include "scape/control_backend.hpp"
 #include "scape/control_loop.hpp"
@@ -22,28 +29,32 @@
 
 namespace scape::can {
 
+// At most this many motors on one backend (the controller's kMaxDof).
+constexpr int kMaxMotors = kMaxDof;
+
 struct CanMotorConfig {
   uint32_t can_id = 1;
-  MitRanges ranges{};
-  bool extended_reply = true;
+  std::string protocol = "mit";        // make_motor_protocol() name
+  MotorRanges ranges{};
+  bool extended_reply = true;          // MIT: 8-byte reply (ignored by other protocols)
   int direction = 1;
-  double zero_offset = 0.0;            // motor rad at tendon 0
-  double tendon_per_motor_rad = 0.0285;  // Rm (m/rad)
+  double zero_offset = 0.0;            // motor rad at actuator 0
+  double tendon_per_motor_rad = 0.0285;  // actuator units per motor rad (NuFingers: pulley radius Rm, m/rad)
   double motor_min = -3.0, motor_max = 3.0;  // calibrated motor range (rad)
   double joint_min = -1.5, joint_max = 1.5;  // joint limits of the matching joint (rad)
-  double kp = 100.0, kd = 1.0;         // MIT gains of the position loop
+  double kp = 100.0, kd = 1.0;         // gains of the drive's position loop (N m/rad, N m s/rad)
   double velocity_limit = 30.0;        // rad/s
 };
 
 struct CanBackendConfig {
-  std::array<CanMotorConfig, kJoints> motors{};
+  std::vector<CanMotorConfig> motors{};  // one per actuator, in actuator order; 1..kMaxMotors
   uint32_t host_id = 0x000;
   uint32_t joints_id = 0x010;
   uint32_t object_id = 0x011;
   int reply_timeout_cycles = 5;
   int sensor_timeout_cycles = 5;
   int startup_timeout_cycles = 500;
-  int exit_repeats = 3;                // exit-motor-mode frames per motor on a fault
+  int exit_repeats = 3;                // disable frames per motor on a fault (cycles)
   double joint_limit_margin = 0.1;     // rad beyond the joint limits that trips a fault
 };
 
@@ -68,7 +79,7 @@ const char* to_string(BackendState state) noexcept;
 
 struct MotorState {
   double position = 0, velocity = 0, torque = 0, temperature = 0;
-  uint8_t error = 0;
+  uint32_t error = 0;
   bool seen = false;
   int64_t last_reply_cycle = -1;
   int64_t tx_time_ns = 0;       // last command (CLOCK_REALTIME)
@@ -79,19 +90,26 @@ struct MotorState {
 
 class CanBackend : public ControlBackend {
  public:
+  // Throws std::invalid_argument (one line) for no motors, more than kMaxMotors or than the sensor
+  // board has joints, or an unknown protocol name.
   CanBackend(CanTransport& transport, const CanBackendConfig& config);
 
-  // Start-up: enter motor mode on every motor, then poll them with zero-gain commands until each has
-  // answered and is inside its calibrated range (and the joints inside their limits).
+  // The ids this backend must receive: every motor's reply ids, then the sensor board's.
+  static std::vector<uint32_t> receive_ids(const CanBackendConfig& config);
+
+  // Start-up: each protocol's start-up frames (MIT: enter motor mode), then start-up polls where the
+  // protocol has them (MIT: zero-gain commands, no torque) until every motor has reported and is
+  // inside its calibrated range (and the joints inside their limits); then each protocol's engage
+  // frames (ODrive: gains, closed loop at the present position) and control.
   void begin_startup(int64_t cycle) noexcept;
   // Drains the bus and runs the per-cycle checks; call once per cycle before read()/write().
   void poll(int64_t cycle) noexcept;
   bool read(JointSample& sample) noexcept override;
-  // actuator_cmd: tendon displacements (4,) in m; any other size is refused.
+  // actuator_cmd: one entry per motor (NuFingers: tendon displacements, m); any other size is refused.
   bool write(const DofVec& actuator_cmd) noexcept override;
-  // Orderly stop: exit motor mode on every motor.
+  // Orderly stop: the disable frames to every motor.
   void shutdown() noexcept;
-  // Fault: exit motor mode on every motor now and for exit_repeats - 1 more cycles (see poll()).
+  // Fault: the disable frames to every motor now and for exit_repeats - 1 more cycles (see poll()).
   void trip(CanFault fault, int motor, int detail = 0) noexcept;
 
   BackendState state() const noexcept { return state_; }
@@ -99,11 +117,13 @@ class CanBackend : public ControlBackend {
   int fault_motor() const noexcept { return fault_motor_; }
   int fault_detail() const noexcept { return fault_detail_; }
   const CanBackendConfig& config() const noexcept { return config_; }
-  const std::array<MotorState, kJoints>& motors() const noexcept { return motors_; }
+  int motor_count() const noexcept { return n_; }
+  const MotorProtocol& protocol(int i) const noexcept { return *protocols_[i]; }
+  const std::array<MotorState, kMaxMotors>& motors() const noexcept { return motors_; }
   const SensorJoints& joints() const noexcept { return joints_; }
   const SensorObject& object() const noexcept { return object_; }
-  const Vec4& motor_command() const noexcept { return motor_cmd_; }
-  const Vec4& actuator_position() const noexcept { return actuator_pos_; }
+  const DofVec& motor_command() const noexcept { return motor_cmd_; }
+  const DofVec& actuator_position() const noexcept { return actuator_pos_; }
   double tendon_from_motor(int i, double motor_rad) const noexcept;
   double motor_from_tendon(int i, double tendon_m) const noexcept;
 
@@ -120,16 +140,20 @@ class CanBackend : public ControlBackend {
  private:
   void handle(const CanFrame& frame) noexcept;
   int motor_index(uint32_t id) const noexcept;
-  void send_special_all(MitSpecial which) noexcept;
+  bool handle_reply(const CanFrame& frame) noexcept;
+  void disable_all() noexcept;
+  void send_all(const CanFrame* frames, int n) noexcept;
 
   CanTransport& transport_;
   CanBackendConfig config_;
+  int n_ = 0;
+  std::vector<std::unique_ptr<MotorProtocol>> protocols_;  // one per motor
   BackendState state_ = BackendState::kIdle;
   CanFault fault_ = CanFault::kNone;
   int fault_motor_ = -1, fault_detail_ = 0;
   int exit_left_ = 0;
   int64_t cycle_ = 0, startup_cycle_ = 0;
-  std::array<MotorState, kJoints> motors_{};
+  std::array<MotorState, kMaxMotors> motors_{};
   SensorJoints joints_{};
   SensorObject object_{};
   bool joints_seen_ = false, object_seen_ = false;
@@ -137,35 +161,39 @@ class CanBackend : public ControlBackend {
   uint64_t sensor_lost_ = 0, object_lost_ = 0, invalid_frames_ = 0, error_frames_ = 0;
   uint64_t clamped_ = 0, send_failures_ = 0;
   int consecutive_send_failures_ = 0;
-  Vec4 motor_cmd_ = Vec4::Zero(), actuator_pos_ = Vec4::Zero();
+  DofVec motor_cmd_, actuator_pos_;  // size n_
   std::atomic<uint64_t> latency_hist_[kLatencyBins];
   CanFrame rx_[64];
 };
 
-// The set-point the policy sends: task pose, stiffness, stiffness limit.
+// The set-point the policy sends: task pose x_d (n entries; 0: the controller's task size), stiffness,
+// stiffness limit.
 struct Setpoint {
-  double x_d[4] = {0, 0, 0, 0};
+  int n = 0;
+  double x_d[kMaxDof] = {};
   double k = 1.0;
   double k_lim = 1.0;
 };
 
-// What Python sees of the hardware loop, published once per cycle.
+// What Python sees of the hardware loop, published once per cycle. Per-motor arrays hold `motors`
+// entries, task arrays `task_size`.
 struct CanTelemetry {
   int64_t time_ns = 0;
   uint64_t cycle = 0;
+  int motors = 0, task_size = 0;
   int state = 0, fault = 0, fault_motor = -1, fault_detail = 0;
-  double q[4] = {}, motor_position[4] = {}, motor_velocity[4] = {}, motor_torque[4] = {};
-  double motor_temperature[4] = {};
-  int motor_error[4] = {};
-  double actuator_position[4] = {}, actuator_command[4] = {}, motor_command[4] = {};
-  double x[4] = {}, x_d[4] = {}, force[4] = {};
+  double q[kMaxMotors] = {}, motor_position[kMaxMotors] = {}, motor_velocity[kMaxMotors] = {};
+  double motor_torque[kMaxMotors] = {}, motor_temperature[kMaxMotors] = {};
+  int64_t motor_error[kMaxMotors] = {};
+  double actuator_position[kMaxMotors] = {}, actuator_command[kMaxMotors] = {}, motor_command[kMaxMotors] = {};
+  double x[kMaxDof] = {}, x_d[kMaxDof] = {}, force[kMaxDof] = {};
   double k = 0, k_lim = 0;
   double object_angle = 0, object_force = 0;
   bool watchdog = false;
   double setpoint_age_s = 0;
   uint64_t setpoints = 0, replies_lost = 0, sensor_frames_lost = 0, invalid_frames = 0;
   uint64_t error_frames = 0, commands_clamped = 0, send_failures = 0, rx_dropped = 0;
-  double latency_last_us[4] = {}, latency_max_us[4] = {}, latency_mean_us[4] = {};
+  double latency_last_us[kMaxMotors] = {}, latency_max_us[kMaxMotors] = {}, latency_mean_us[kMaxMotors] = {};
 };
 
 struct CanTaskOptions {

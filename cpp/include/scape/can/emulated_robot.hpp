@@ -1,7 +1,10 @@
-// The robot stand-in: the NuFingers robot in software on a CAN bus. Four MIT-mode motors
-// (MotorModel: rotor PD, torque limit, Coulomb friction, backlash, encoder quantisation) drive the
-// MuJoCo NuFingers through the series springs (the model's position actuators, ctrl = pulley angle),
-// and the sensor board reports the joint encoders and the object (angle, force) on its own clock.
+// The robot stand-in: a robot in software on a CAN bus (NuFingers in this repository; its names and
+// ids come from the caller). One MotorModel per motor (rotor PD, torque limit, Coulomb friction,
+// backlash, encoder quantisation), each speaking the protocol its motor map names (motor_protocol.hpp),
+// drives the MuJoCo model through the series springs (the model's position actuators, ctrl = pulley
+// angle), and the sensor board reports the joint encoders and the object (angle, force) on its own
+// clock. Motors of a protocol that answers frames (MIT) reply to each frame; the others (ODrive)
+// report cyclically with the sensor board's joint frame, a status frame every kStatusDivider-th.
 // Replies leave after a settable latency; faults can be injected (drop, delay, corrupt, error code,
 // silence, sensor silence). It is the one stand-in used by the C++ tests, the benchmark,
 // `scape-emulate`, the HIL suite and the transfer evaluation.
@@ -27,12 +30,14 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <mujoco/mujoco.h>
 
 #include "scape/can/can_backend.hpp"
 #include "scape/can/can_transport.hpp"
 #include "scape/can/motor_model.hpp"
+#include "scape/can/motor_protocol.hpp"
 #include "scape/realtime_loop.hpp"
 
 namespace scape::can {
@@ -40,7 +45,7 @@ namespace scape::can {
 enum class RobotFaultKind : int { kDrop = 0, kDelay, kCorrupt, kError, kSilence, kSensorSilence };
 
 // One injected fault: kind, motor (-1: all), value (delay s / error code), window (s after the first
-// enter-motor-mode since the last reset).
+// enable frame since the last reset; from the reset itself where a motor reports cyclically).
 struct RobotFault {
   RobotFaultKind kind = RobotFaultKind::kDrop;
   int motor = -1;
@@ -51,16 +56,25 @@ struct RobotFault {
 
 // What the training model lacks; every field settable per episode.
 struct RobotEffects {
-  MotorDynamics motor{};         // the same for all four motors
+  MotorDynamics motor{};         // the same for every motor
   double latency = 0.0;          // s from command to reply
   double joint_noise = 0.0;      // rad, standard deviation of the reported joint angles
   double object_noise = 0.0;     // rad, standard deviation of the reported object angle
 };
 
+// One motor of the stand-in: its bus side (id, protocol, ranges) and the model's joint and actuator
+// (the position actuator that is its series spring).
+struct EmulatedMotorConfig {
+  uint32_t id = 1;
+  std::string protocol = "mit";
+  MotorRanges ranges{};
+  bool extended_reply = true;
+  std::string joint;     // the MuJoCo joint whose angle the sensor board reports for this motor
+  std::string actuator;  // the MuJoCo position actuator driven by this motor
+};
+
 struct EmulatedRobotConfig {
-  std::array<uint32_t, 4> motor_ids{1, 2, 3, 4};
-  std::array<MitRanges, 4> ranges{};
-  std::array<bool, 4> extended_reply{true, true, true, true};
+  std::vector<EmulatedMotorConfig> motors{};  // in actuator order, 1..kMaxMotors (<= the board's joints)
   uint32_t host_id = 0x000, joints_id = 0x010, object_id = 0x011;
   double sensor_rate_hz = 500.0;  // joint frames per second of simulated time
   int object_divider = 5;         // one object frame per this many joint frames
@@ -68,10 +82,8 @@ struct EmulatedRobotConfig {
   double max_lag = 0.02;          // s the thread's physics may fall behind before its clock slows
   double poll_interval = 50e-6;   // s between the thread's bus polls while it waits for a physics step
   uint64_t seed = 0;              // sensor noise
-  std::array<std::string, 4> joints{"left_joint1", "left_joint2", "right_joint1", "right_joint2"};
-  std::array<std::string, 4> actuators{"T1_L", "T2_L", "T1_R", "T2_R"};
-  std::string object_joint = "object_hinge";
-  std::string touch_sensor = "object_touch";
+  std::string object_joint;       // the object's hinge (the board's object angle)
+  std::string touch_sensor;       // the touch sensor (the board's object force)
 };
 
 struct RobotCounters {
@@ -84,12 +96,13 @@ struct RobotStatus {
   double sim_time = 0.0;        // s of simulated time since reset()
   double fault_time = -1.0;     // s since the first enter-motor-mode (-1: not yet)
   double lag_dropped = 0.0;     // s of real time the thread's physics gave up catching up on
-  double q[4] = {};             // true joint angles
+  int motors = 0;
+  double q[kMaxMotors] = {};    // true joint angles
   double phi = 0.0;             // true object angle
   double force = 0.0;           // ground-truth touch force, raw
   double force_filtered = 0.0, force_peak = 0.0;
-  double motor_position[4] = {}, motor_torque[4] = {};
-  bool enabled[4] = {};
+  double motor_position[kMaxMotors] = {}, motor_torque[kMaxMotors] = {};
+  bool enabled[kMaxMotors] = {};
   bool diverged = false;        // MuJoCo reported instability; the physics stops
   RobotCounters counts{};
 };
@@ -98,9 +111,10 @@ class EmulatedRobot {
  public:
   static constexpr int kMaxFaults = 16;
   static constexpr int kMaxPending = 256;
+  static constexpr int kStatusDivider = 10;  // cyclic reporters: a status frame every 10th report
 
-  // model/data: the NuFingers model, owned by the caller, outliving the robot. The transport
-  // receives the motor ids (the caller filters it).
+  // model/data: the robot's model, owned by the caller, outliving the robot. The transport receives
+  // the motors' listen ids (listen_ids(config); the caller filters it).
   EmulatedRobot(std::unique_ptr<CanTransport> transport, const mjModel* model, mjData* data,
                 const EmulatedRobotConfig& config, const RobotEffects& effects = {});
   ~EmulatedRobot();
@@ -121,6 +135,9 @@ class EmulatedRobot {
   void stop();   // joins
   bool running() const noexcept { return thread_.joinable(); }
 
+  // The ids the motors listen on (the transport's receive filter).
+  static std::vector<uint32_t> listen_ids(const EmulatedRobotConfig& config);
+
   RobotStatus status() const noexcept { return status_.load(); }
   const RobotEffects& effects() const noexcept { return effects_; }
   const EmulatedRobotConfig& config() const noexcept { return config_; }
@@ -135,7 +152,7 @@ class EmulatedRobot {
   bool fault_active(RobotFaultKind kind, int motor, double* value = nullptr) const noexcept;
   void serve_bus() noexcept;
   void handle(const CanFrame& frame) noexcept;
-  void reply(int motor) noexcept;
+  void reply(int motor, bool status) noexcept;
   void send(const CanFrame& frame) noexcept;
   void deliver_due() noexcept;
   bool step_physics() noexcept;
@@ -148,10 +165,11 @@ class EmulatedRobot {
   mjData* data_;
   EmulatedRobotConfig config_;
   RobotEffects effects_;
-  std::array<MotorModel, 4> motors_{};
-  std::array<MitCommand, 4> commands_{};
-  std::array<bool, 4> enabled_{};
-  std::array<int, 4> qpos_{}, actuator_{};
+  int n_ = 0;
+  std::vector<std::unique_ptr<MotorProtocol>> protocols_;
+  std::array<MotorModel, kMaxMotors> motors_{};
+  std::array<MotorDrive, kMaxMotors> drives_{};
+  std::array<int, kMaxMotors> qpos_{}, actuator_{};
   int object_qpos_ = 0, touch_adr_ = 0;
   RobotFault faults_[kMaxFaults];
   int n_faults_ = 0;
@@ -164,9 +182,9 @@ class EmulatedRobot {
   double force_filtered_ = 0.0, force_peak_ = 0.0, lag_dropped_ = 0.0, force_alpha_ = 0.0;
   int64_t enable_ns_ = -1;  // first enter-motor-mode (robot clock)
   int64_t wall_start_ns_ = 0;
-  bool threaded_ = false, diverged_ = false;
+  bool threaded_ = false, diverged_ = false, cyclic_ = false;
   uint8_t joints_counter_ = 0, object_counter_ = 0;
-  uint64_t sensor_cycles_ = 0;
+  uint64_t sensor_cycles_ = 0, report_cycles_ = 0;
   RobotCounters counts_{};
   Seqlock<RobotStatus> status_;
   std::atomic<bool> stop_{false};

@@ -54,6 +54,7 @@ class HardwareLoop {
   const RealtimeLoop& realtime_loop() const noexcept { return *loop_; }
   const TransportStats& transport_stats() const noexcept { return transport_->stats(); }
   const CanBackend& backend() const noexcept { return *backend_; }
+  int task_size() const noexcept { return controller_->size(); }  // entries of a set-point's x_d
   double period_s() const noexcept { return 1.0 / options_.rate_hz; }
   bool running() const noexcept { return loop_->running(); }
 

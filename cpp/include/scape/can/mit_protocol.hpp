@@ -25,30 +25,13 @@
 #include <cstdint>
 
 #include "scape/can/can_frame.hpp"
+#include "scape/can/motor_protocol.hpp"
 
 namespace scape::can {
 
-struct Range {
-  double min = 0.0;
-  double max = 0.0;
-};
-
-// Scaling ranges of one motor model (e.g. AK80-9: P +-12.5 rad, V +-50 rad/s, T +-18 N m).
-struct MitRanges {
-  Range position{-12.5, 12.5};
-  Range velocity{-50.0, 50.0};
-  Range torque{-18.0, 18.0};
-  Range kp{0.0, 500.0};
-  Range kd{0.0, 5.0};
-};
-
-struct MitCommand {
-  double position = 0.0;  // rad
-  double velocity = 0.0;  // rad/s
-  double kp = 0.0;        // N m / rad
-  double kd = 0.0;        // N m s / rad
-  double torque = 0.0;    // N m, feed-forward
-};
+// MIT mode's ranges and command are the seam's (motor_protocol.hpp).
+using MitRanges = MotorRanges;
+using MitCommand = MotorCommand;
 
 enum class MitError : uint8_t {
   kNone = 0,
@@ -100,5 +83,30 @@ bool decode_reply(const CanFrame& frame, const MitRanges& ranges, MitReply& repl
 void encode_special(uint32_t motor_id, MitSpecial which, CanFrame& frame) noexcept;
 // True (and `which` set) if the frame is one of the three special frames.
 bool is_special(const CanFrame& frame, MitSpecial& which) noexcept;
+
+// MIT mode behind the seam: replies to host_id (motor id in byte 0); start-up = enter motor mode and
+// zero-gain polls; disable = exit motor mode; the motor answers every frame it handles.
+class MitProtocol final : public MotorProtocol {
+ public:
+  MitProtocol(const MotorRanges& ranges, bool extended_reply) : MotorProtocol(ranges), extended_(extended_reply) {}
+  const char* name() const noexcept override { return "mit"; }
+  bool extended_reply() const noexcept { return extended_; }
+
+  int receive_ids(uint32_t motor_id, uint32_t host_id, uint32_t* out) const noexcept override;
+  int startup_frames(uint32_t motor_id, CanFrame* out) const noexcept override;
+  bool poll_frame(uint32_t motor_id, CanFrame& out) const noexcept override;
+  int engage_frames(uint32_t motor_id, const MotorCommand& hold, CanFrame* out) const noexcept override;
+  void command_frame(uint32_t motor_id, const MotorCommand& command, CanFrame& out) const noexcept override;
+  int disable_frames(uint32_t motor_id, CanFrame* out) const noexcept override;
+  bool decode_reply(const CanFrame& frame, uint32_t host_id, MotorReply& reply) const noexcept override;
+
+  int listen_ids(uint32_t motor_id, uint32_t* out) const noexcept override;
+  MotorFrameKind handle_frame(const CanFrame& frame, uint32_t motor_id, MotorDrive& drive) const noexcept override;
+  bool answers_frames() const noexcept override { return true; }
+  int report_frames(uint32_t host_id, const MotorReply& reply, bool status, CanFrame* out) const noexcept override;
+
+ private:
+  bool extended_;
+};
 
 }  // namespace scape::can

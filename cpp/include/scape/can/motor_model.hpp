@@ -1,13 +1,13 @@
-// One MIT-mode motor as the robot stand-in simulates it: the firmware's PD law on a rotor with
+// One motor as the robot stand-in simulates it, whatever its protocol: the drive's PD law on a rotor with
 // inertia, a torque limit, Coulomb friction, backlash between rotor and pulley, and the encoder's
 // quantisation of the position it reports. The pulley (after the backlash) is the position source
 // of the series spring; the spring's torque acts back on the rotor.
 //
 // Contract: step() is pure arithmetic on the motor's own state (no allocation, no I/O); a disabled
-// motor (out of motor mode) applies no torque. Units: rad, rad/s, N m, kg m^2, s.
+// motor (out of motor mode, an idle axis) applies no torque. Units: rad, rad/s, N m, kg m^2, s.
 #pragma once
 
-#include "scape/can/mit_protocol.hpp"
+#include "scape/can/motor_protocol.hpp"
 
 namespace scape::can {
 
@@ -31,14 +31,14 @@ class MotorModel {
  public:
   MotorModel() = default;
   // Throws std::invalid_argument for a non-positive inertia or a negative effect.
-  MotorModel(const MotorDynamics& dynamics, const MitRanges& ranges);
+  MotorModel(const MotorDynamics& dynamics, const MotorRanges& ranges);
 
   // Puts rotor and pulley at `position` at rest.
   void reset(double position) noexcept;
   // One step of dt: the PD law of `command` (when enabled) against `spring_torque` (the spring's
   // torque on the pulley, positive along the rotor's positive direction reversed: it is subtracted),
   // implicit in the PD terms (stable at stiff gains), then the torque limit, friction and backlash.
-  void step(const MitCommand& command, bool enabled, double spring_torque, double dt) noexcept;
+  void step(const MotorCommand& command, bool enabled, double spring_torque, double dt) noexcept;
   // Sets the pulley (and the rotor) to a new zero: the set-zero special frame.
   void set_zero() noexcept;
   // The position the encoder reports (the pulley, quantised).

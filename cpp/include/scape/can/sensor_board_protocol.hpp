@@ -20,6 +20,7 @@
 
 namespace scape::can {
 
+constexpr int kSensorBoardJoints = 4;  // encoders in one SENSOR_JOINTS frame
 constexpr int kJointEncoderBits = 14;
 constexpr double kJointAngleMin = -3.14159265358979323846;
 constexpr double kJointAngleMax = 3.14159265358979323846;
@@ -31,7 +32,7 @@ constexpr double kObjectForceMin = -100.0;
 constexpr double kObjectForceMax = 100.0;
 
 struct SensorJoints {
-  double q[4] = {0, 0, 0, 0};  // [L1, L2, R1, R2], rad
+  double q[kSensorBoardJoints] = {};  // NuFingers: [L1, L2, R1, R2], rad
   uint8_t counter = 0;         // 0..15
   uint8_t status = 0;          // 4 fault bits
 };
