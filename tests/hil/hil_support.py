@@ -57,11 +57,11 @@ def runs_here() -> bool:
 class EmulatorServer:
     """``scape-emulate --control stdin``: started once, reset before every case."""
 
-    def __init__(self):
+    def __init__(self, motors: str | None = MOTORS):
         args = ["--can", IFACE, "--sensor-rate", str(RATE_HZ), "--control", "stdin", "--physics-dt", PHYSICS_DT,
                 "--poll-interval", POLL]
-        if MOTORS:
-            args += ["--motors", MOTORS]
+        if motors:
+            args += ["--motors", motors]
         self.proc = subprocess.Popen(_python("scape.cli.emulate", *args), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
         self.ready = False
@@ -122,20 +122,25 @@ def start_early() -> None:
         _EARLY = EmulatorServer()
 
 
-def emulator_server() -> EmulatorServer:
+def emulator_server(motors: str | None = MOTORS) -> EmulatorServer:
+    """The suite's emulator on `motors` (the early one where it has that motor map; else it is closed,
+    as two robots on one bus would answer each other's frames)."""
     global _EARLY
     server, _EARLY = _EARLY, None
-    return server or EmulatorServer()
+    if server is not None and motors != MOTORS:
+        server.close()
+        server = None
+    return server or EmulatorServer(motors)
 
 
-def deploy_args(tmp: Path, policy: str, duration: float, *extra: str) -> list[str]:
+def deploy_args(tmp: Path, policy: str, duration: float, *extra: str, motors: str | None = MOTORS) -> list[str]:
     # The policy (0.2 s steps) and the duration on the emulator's simulated clock (its joint frames,
     # one per 1/RATE_HZ s of simulated time): in the VM the simulation runs slower than real time.
     return ["--can", IFACE, "--policy", policy, "--duration", str(duration),
             "--rate", str(RATE_HZ), "--no-realtime", "--policy-clock", POLICY_CLOCK, "--sensor-rate", str(RATE_HZ),
             "--log-bus", str(tmp / "bus.log"),
             "--log-csv", str(tmp / "run.csv"), "--status-every", "1",
-            *(["--motors", MOTORS] if MOTORS else []), *extra]
+            *(["--motors", motors] if motors else []), *extra]
 
 
 def summary_of(output: str) -> dict:
@@ -145,13 +150,13 @@ def summary_of(output: str) -> dict:
     raise AssertionError(f"no summary in the deployment output:\n{output[-3000:]}")
 
 
-def deploy(tmp: Path, policy: str, duration: float, *extra: str):
+def deploy(tmp: Path, policy: str, duration: float, *extra: str, motors: str | None = MOTORS):
     """scape-deploy in this process (its imports are paid once for the suite)."""
     from scape.cli.deploy import main
 
     buffer = io.StringIO()
     with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
-        rc = main(deploy_args(tmp, policy, duration, *extra))
+        rc = main(deploy_args(tmp, policy, duration, *extra, motors=motors))
     out = buffer.getvalue()
     sys.stdout.write(out)  # kept in the test report
     return rc, (summary_of(out) if "scape-deploy: summary " in out else {}), out
