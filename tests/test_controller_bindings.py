@@ -162,7 +162,7 @@ def test_action_law_binding():
 
 
 def test_config_field_shape_errors():
-    config = _core.ControllerConfig()
+    config = scape_robot.nufingers_controller_config()
     with pytest.raises(ValueError, match=r"series_stiffness must have shape \(4,\)"):
         config.series_stiffness = np.ones(3)
     with pytest.raises(ValueError, match=r"routing must have shape \(2, 2, 2\)"):
@@ -214,3 +214,11 @@ def test_bad_yaml_names_the_key(tmp_path, old, new, key):
 def test_missing_yaml_file(tmp_path):
     with pytest.raises(FileNotFoundError):
         scape_robot.load_nufingers(tmp_path / "none.yaml")
+
+
+def test_the_default_config_is_joint_space_with_no_robot_in_it():
+    config = _core.ControllerConfig()
+    assert config.task_map == "joint_identity" and config.size == 0 and config.urdf_path == ""
+    with pytest.raises(ValueError, match="series_stiffness"):
+        _core.StiffnessController(config)  # a robot fills it in first
+    assert scape_robot.nufingers_controller_config().task_map == "polar_fingertips"

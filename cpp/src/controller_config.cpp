@@ -8,33 +8,6 @@
 
 namespace scape {
 
-ControllerConfig nufingers_config(const std::string& urdf_path, double dt, double force_filter_tau) {
-  constexpr double c = 0.01575;   // joint pulley radius (m)
-  constexpr double rm = 0.0285;   // motor pulley radius (m)
-  constexpr double motor_limit = 3.0;  // rad
-  ControllerConfig config;
-  config.urdf_path = urdf_path;
-  Mat2 left, right;
-  left << c, 0.0, c, c;
-  right << c, 0.0, -c, c;
-  config.routing = {left, right};
-  config.series_stiffness = Vec4::Constant(1400.0);
-  Vec4 lower, upper;
-  lower << -1.5, -2.5, -1.5, -2.5;
-  upper << 1.5, 0.0, 1.5, 0.0;
-  config.joint_lower = lower;
-  config.joint_upper = upper;
-  config.actuator_lower = Vec4::Constant(-motor_limit * rm);
-  config.actuator_upper = Vec4::Constant(motor_limit * rm);
-  config.object_centre << -0.0327, 0.0;
-  config.grasp_axes[0] << 0.0, -1.0;
-  config.grasp_axes[1] << 0.0, 1.0;
-  config.k_max = 1.0;
-  config.dt = dt;
-  config.force_filter_tau = force_filter_tau;
-  return config;
-}
-
 ControllerConfig joint_space_config(const DofVec& series_stiffness, const DofVec& joint_lower,
                                     const DofVec& joint_upper, const DofVec& actuator_lower,
                                     const DofVec& actuator_upper, double k_max,

@@ -41,7 +41,7 @@ const char* to_string(ControllerFault fault) noexcept {
     case ControllerFault::kNone: return "none";
     case ControllerFault::kNonFiniteSetpoint: return "non-finite set-point";
     case ControllerFault::kNonFiniteInput: return "non-finite joint or actuator measurement";
-    case ControllerFault::kNumerical: return "numerical failure (fingertip at the object centre?)";
+    case ControllerFault::kNumerical: return "numerical failure (the task map could not be evaluated)";
   }
   return "unknown";
 }
@@ -51,6 +51,7 @@ StiffnessController::StiffnessController(const ControllerConfig& config)
 
 StiffnessController::StiffnessController(const ControllerConfig& config, std::unique_ptr<TaskMap> task_map)
     : config_(config), limits_(limits_of(config)) {
+  if (config_.task_damping.size() == 0) config_.task_damping = DofVec::Zero(config_.size());  // empty = off
   validate();
   task_map_ = task_map ? std::move(task_map) : make_task_map(config_);
   require(task_map_->size() == config_.size(), "series_stiffness", "size differs from the task map's");

@@ -20,33 +20,35 @@ enum class TaskMapKind : int {
   kJointIdentity = 1,    // x = q (joint_identity_map.hpp)
 };
 
+// The default is joint space with no joints: a robot fills it in (joint_space_config(), or
+// nufingers_config() for NuFingers' polar fingertip map).
 struct ControllerConfig {
-  TaskMapKind task_map = TaskMapKind::kPolarFingertips;
+  TaskMapKind task_map = TaskMapKind::kJointIdentity;
 
-  // Polar fingertip map only (NuFingers orders: joints [L1, L2, R1, R2]).
-  std::string urdf_path;                                                // URDF read by Pinocchio
-  std::array<std::string, kFingers> tip_frames = default_tip_frames();   // fingertip frame names
-  std::array<std::string, kJoints> joint_names = default_joint_names();  // URDF joint names
-  Vec2 object_centre = Vec2::Zero();                                      // world xy (m)
+  // Polar fingertip map only (NuFingers orders: joints [L1, L2, R1, R2]; nufingers_config.cpp).
+  std::string urdf_path;                          // URDF read by Pinocchio
+  std::array<std::string, kFingers> tip_frames;   // fingertip frame names
+  std::array<std::string, kJoints> joint_names;   // URDF joint names
+  Vec2 object_centre = Vec2::Zero();              // world xy (m)
   std::array<Vec2, kFingers> grasp_axes{Vec2(0.0, -1.0), Vec2(0.0, 1.0)};  // unit u_f, world xy
 
   // Joint identity map only: grasp[i] marks a grasp-direction entry (scaled by k/k_max). Empty = all.
   std::vector<bool> grasp;
 
   // Routing R_b per block: actuator positions a_b = R_b q_b (m/rad or 1). Identity for direct drives.
-  std::vector<DofMat> routing{Mat2::Identity(), Mat2::Identity()};
-  DofVec series_stiffness = Vec4::Constant(1400.0);  // K_a per actuator (N/m or N m/rad)
-  DofVec joint_lower = Vec4::Constant(-1.0);         // joint limits (rad or m)
-  DofVec joint_upper = Vec4::Constant(1.0);
-  DofVec actuator_lower = Vec4::Constant(-0.1);      // actuator limits (m or rad)
-  DofVec actuator_upper = Vec4::Constant(0.1);
+  std::vector<DofMat> routing;
+  DofVec series_stiffness = DofVec::Zero(0);  // K_a per actuator (N/m or N m/rad)
+  DofVec joint_lower = DofVec::Zero(0);       // joint limits (rad or m)
+  DofVec joint_upper = DofVec::Zero(0);
+  DofVec actuator_lower = DofVec::Zero(0);    // actuator limits (m or rad)
+  DofVec actuator_upper = DofVec::Zero(0);
   double k_max = 1.0;                     // stiffness unit; k = k_max is the passive stiffness
   std::optional<double> k_lim_min;        // floor of k_lim; unset = k_max / 25
   double dt = 0.002;                      // control period (s)
   double force_filter_tau = 0.05;         // force-estimate low-pass time constant (s); 0 = off
   // Optional task damping D per task entry (N s/m or N m s/rad), default off. Grasp entries are
   // scaled by k/k_max like the stiffness. xdot is the finite difference of x.
-  DofVec task_damping = Vec4::Zero();
+  DofVec task_damping = DofVec::Zero(0);  // empty = zero
   // Damped inverse of a Jacobian block: J^+ = J^T (J J^T + lambda^2 I)^-1 with lambda^2 = 0 when its
   // smallest singular value sigma_min >= singular_threshold, else (1 - (sigma_min/threshold)^2) *
   // damping_lambda^2 (continuous; exact inverse away from singularities).
@@ -57,7 +59,7 @@ struct ControllerConfig {
 };
 
 // The NuFingers configuration with the values of hardware/nufingers/nufingers.yaml (a Python test
-// checks that the two agree).
+// checks that the two agree); defined with its numbers in cpp/src/nufingers_config.cpp.
 ControllerConfig nufingers_config(const std::string& urdf_path, double dt = 0.002,
                                   double force_filter_tau = 0.05);
 

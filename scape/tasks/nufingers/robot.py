@@ -160,7 +160,7 @@ def controller_config(robot: NuFingersDescription, dt: float = 0.002, force_filt
         raise ValueError(f"dt must be a finite number > 0 (s), got {dt!r}")
     if not (math.isfinite(force_filter_tau) and force_filter_tau >= 0):
         raise ValueError(f"force_filter_tau must be a finite number >= 0 (s), got {force_filter_tau!r}")
-    config = _core.ControllerConfig()
+    config = _core.nufingers_config(str(robot.urdf_path))  # the polar fingertip map; values below
     config.urdf_path = str(robot.urdf_path)
     config.joint_names = list(robot.joint_names)
     config.tip_frames = list(robot.tip_frames)
