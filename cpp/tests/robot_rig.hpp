@@ -59,12 +59,18 @@ struct Model {
   }
 };
 
-// NuFingers on the bus: four MIT motors with ids 1..4.
+// NuFingers on the bus: four MIT motors with ids 1..4, the values of hardware/nufingers/motors.yaml.
 inline CanBackendConfig backend_config() {
   CanBackendConfig c;
   c.motors.resize(4);
   for (int i = 0; i < 4; ++i) {
     c.motors[i].can_id = static_cast<uint32_t>(i + 1);
+    c.motors[i].tendon_per_motor_rad = 0.0285;
+    c.motors[i].motor_min = -3.0;
+    c.motors[i].motor_max = 3.0;
+    c.motors[i].kp = 100.0;
+    c.motors[i].kd = 1.0;
+    c.motors[i].velocity_limit = 30.0;
     c.motors[i].joint_min = (i % 2 == 0) ? -1.5 : -2.5;
     c.motors[i].joint_max = (i % 2 == 0) ? 1.5 : 0.0;
   }

@@ -37,13 +37,15 @@ struct CanMotorConfig {
   std::string protocol = "mit";        // make_motor_protocol() name
   MotorRanges ranges{};
   bool extended_reply = true;          // MIT: 8-byte reply (ignored by other protocols)
+  // The robot's values come from its motor map (scape.can.motor_config.backend_config); the
+  // defaults are a direct drive with no position loop (kp = kd = 0), not any robot's.
   int direction = 1;
   double zero_offset = 0.0;            // motor rad at actuator 0
-  double tendon_per_motor_rad = 0.0285;  // actuator units per motor rad (NuFingers: pulley radius Rm, m/rad)
-  double motor_min = -3.0, motor_max = 3.0;  // calibrated motor range (rad)
-  double joint_min = -1.5, joint_max = 1.5;  // joint limits of the matching joint (rad)
-  double kp = 100.0, kd = 1.0;         // gains of the drive's position loop (N m/rad, N m s/rad)
-  double velocity_limit = 30.0;        // rad/s
+  double tendon_per_motor_rad = 1.0;   // actuator units per motor rad (NuFingers: pulley radius Rm, m/rad)
+  double motor_min = -1.0, motor_max = 1.0;  // calibrated motor range (rad)
+  double joint_min = -1.0, joint_max = 1.0;  // joint limits of the matching joint (rad)
+  double kp = 0.0, kd = 0.0;           // gains of the drive's position loop (N m/rad, N m s/rad)
+  double velocity_limit = 1.0;         // rad/s
 };
 
 struct CanBackendConfig {
