@@ -302,10 +302,13 @@ bool CanBackend::write(const DofVec& actuator_cmd) noexcept {
     motor_cmd_[i] = target;
     protocols_[i]->command_frame(c.can_id, MotorCommand{target, 0.0, c.kp, c.kd, 0.0}, f);
     MotorState& m = motors_[i];
-    if (m.awaiting_reply) ++m.replies_lost;  // the previous command was never answered
+    // Replies lost and latency: only where the motor answers each command (MIT); a cyclic reporter
+    // (ODrive) is watched by the reply timeout alone.
+    const bool answers = protocols_[i]->answers_frames();
+    if (answers && m.awaiting_reply) ++m.replies_lost;  // the previous command was never answered
     if (transport_.send(f)) {
       m.tx_time_ns = now;
-      m.awaiting_reply = true;
+      m.awaiting_reply = answers;
     } else {
       ok = false;
     }

@@ -269,3 +269,15 @@ TEST(OdriveBackend, TheLoopMovesTheFingersToItsSetpointOnOdriveAxes) {
   EXPECT_NEAR(t.x[2], t0.x[2], 0.002);
   EXPECT_EQ(t.sensor_frames_lost, 0u);
 }
+
+TEST(OdriveBackend, AxesReportingSlowerThanTheLoopLoseNoReplies) {
+  Rig rig(odrive_backend_config());
+  // The axes (and the board) report at 250 Hz, the loop runs at 500 Hz: a cycle without a fresh
+  // estimate is no lost reply for a cyclic reporter (the reply timeout watches it).
+  rig.robot = std::make_unique<EmulatedRobot>(rig.bus->endpoint(EmulatedRobot::listen_ids(robot_config(rig.config))),
+                                              rig.model.m, rig.model.d, robot_config(rig.config, 250.0));
+  rig.run(300);
+  const CanTelemetry t = rig.task.telemetry();
+  ASSERT_EQ(rig.backend.state(), BackendState::kRunning) << to_string(rig.backend.fault());
+  EXPECT_EQ(t.replies_lost, 0u);
+}

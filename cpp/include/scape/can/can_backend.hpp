@@ -85,7 +85,7 @@ struct MotorState {
   bool seen = false;
   int64_t last_reply_cycle = -1;
   int64_t tx_time_ns = 0;       // last command (CLOCK_REALTIME)
-  bool awaiting_reply = false;
+  bool awaiting_reply = false;  // a command is unanswered (motors that answer each frame only)
   double latency_last_us = 0, latency_max_us = 0, latency_sum_us = 0;
   uint64_t replies = 0, replies_lost = 0;
 };
