@@ -77,7 +77,7 @@ void bind_config(py::module_& m) {
 Configuration of the stiffness controller: the task map, its sizes and the robot's limits. The default
 is NuFingers-shaped: joints [L1, L2, R1, R2] (rad), actuators [T1_L, T2_L, T1_R, T2_R] (tendon
 displacement, m), task [l_L, theta_L, l_R, theta_R] (m, rad); build it with
-scape.robot.nufingers_controller_config() (from the YAML) or _core.nufingers_config(urdf_path).
+scape.tasks.nufingers.robot.nufingers_controller_config() (from the YAML) or _core.nufingers_config(urdf_path).
 ControllerConfig.joint_space(...) builds a joint-space one (x = q). Validated when a
 StiffnessController is built.)doc");
   cls.def(py::init<>());

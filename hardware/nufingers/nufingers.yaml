@@ -1,4 +1,4 @@
-# NuFingers robot configuration for the stiffness controller (scape.robot.load_nufingers).
+# NuFingers robot configuration for the stiffness controller (scape.tasks.nufingers.robot.load_nufingers).
 # Orders: fingers [left, right]; joints [L1, L2, R1, R2]; actuators (tendons) [T1_L, T2_L, T1_R, T2_R];
 # task [l_L, theta_L, l_R, theta_R]. Units: m, rad, N/m.
 robot: nufingers
