@@ -198,3 +198,18 @@ def test_nufingers_on_odrive_axes_in_lock_step_through_the_bindings():
     loop.finish_steps()
     _core.step_lockstep(loop, robot.robot, 1)
     assert not any(robot.status()["enabled"])
+
+
+def test_a_map_of_another_robot_may_have_another_motor_count():
+    def two_motors(d):
+        d["robot"] = "two_link_arm"
+        d["motors"] = d["motors"][:2]
+        d["motors"][0]["name"], d["motors"][1]["name"] = "shoulder", "elbow"
+
+    config = parse_motor_config(_edited(two_motors), MAP)
+    assert [m.name for m in config.motors] == ["shoulder", "elbow"]
+    assert len(backend_config(config)["motors"]) == 2
+    with pytest.raises(MotorConfigError, match="must list 1..4 motors"):
+        parse_motor_config(_edited(lambda d: (two_motors(d), d.__setitem__("motors", []))), MAP)
+    with pytest.raises(MotorConfigError, match="must list 4 motors"):  # NuFingers keeps its order
+        parse_motor_config(_edited(lambda d: d["motors"].pop()), MAP)

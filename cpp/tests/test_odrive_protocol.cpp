@@ -281,3 +281,22 @@ TEST(OdriveBackend, AxesReportingSlowerThanTheLoopLoseNoReplies) {
   ASSERT_EQ(rig.backend.state(), BackendState::kRunning) << to_string(rig.backend.fault());
   EXPECT_EQ(t.replies_lost, 0u);
 }
+
+TEST(RobotSizedBackend, TheMotorCountComesFromTheConfigWithinTheBoardsJoints) {
+  auto bus = LoopbackBus::create();
+  auto port = bus->endpoint();
+  CanBackendConfig c = backend_config();
+  c.motors.resize(2);
+  CanBackend two(*port, c);
+  EXPECT_EQ(two.motor_count(), 2);
+  EXPECT_EQ(two.motor_command().size(), 2);
+  EXPECT_EQ(CanBackend::receive_ids(c), (std::vector<uint32_t>{0x000, 0x010, 0x011}));
+  c.motors.resize(kSensorBoardJoints + 1);
+  EXPECT_THROW(CanBackend(*port, c), std::invalid_argument);
+  c.motors.clear();
+  EXPECT_THROW(CanBackend(*port, c), std::invalid_argument);
+  c = odrive_backend_config();
+  EXPECT_EQ(CanBackend::receive_ids(c).size(), 4u * 2u + 2u);  // heartbeat + estimates per node, the board
+  c.motors[3].protocol = "canopen";
+  EXPECT_THROW(CanBackend(*port, c), std::invalid_argument);
+}

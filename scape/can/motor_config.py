@@ -18,6 +18,10 @@ from scape.paths import hardware_dir
 
 ACTUATOR_NAMES = ("T1_L", "T2_L", "T1_R", "T2_R")
 JOINT_NAMES = ("L1", "L2", "R1", "R2")
+# Robots whose motor map must list its actuators and joints in a fixed order (the top-level `robot`):
+# NuFingers' sensor board reports [L1, L2, R1, R2]. Any other robot: 1..MAX_MOTORS motors, unique names.
+ROBOT_ORDERS = {"nufingers": (ACTUATOR_NAMES, JOINT_NAMES)}
+MAX_MOTORS = 4  # the sensor board's joints (C++: kSensorBoardJoints; the backend takes up to kMaxMotors = 8)
 MIT_FIELDS = ("position", "velocity", "torque", "kp", "kd")
 
 
@@ -221,24 +225,29 @@ def parse_motor_config(data: Any, path: Path) -> MotorConfig:
                                        **ranges)
 
     motors_node = r.get(root, "motors", "")
-    if not isinstance(motors_node, list) or len(motors_node) != len(ACTUATOR_NAMES):
-        count = len(motors_node) if isinstance(motors_node, list) else type(motors_node).__name__
-        raise r.fail("motors", f"must list {len(ACTUATOR_NAMES)} motors {list(ACTUATOR_NAMES)}, got {count}")
+    order = ROBOT_ORDERS.get(root.get("robot"))
+    count = len(motors_node) if isinstance(motors_node, list) else type(motors_node).__name__
+    if order is not None and (not isinstance(motors_node, list) or len(motors_node) != len(order[0])):
+        raise r.fail("motors", f"must list {len(order[0])} motors {list(order[0])}, got {count}")
+    if order is None and (not isinstance(motors_node, list) or not 1 <= len(motors_node) <= MAX_MOTORS):
+        raise r.fail("motors", f"must list 1..{MAX_MOTORS} motors (the sensor board's joints), got {count}")
     motors = []
     for i, node in enumerate(motors_node):
         where = f"motors[{i}]"
         node = r.mapping(node, where)
         name = r.get(node, "name", where)
-        if name != ACTUATOR_NAMES[i]:
-            raise r.fail(f"{where}.name", f"= {name!r} must be {ACTUATOR_NAMES[i]!r} (actuator order "
-                         f"{', '.join(ACTUATOR_NAMES)})")
+        if order is not None and name != order[0][i]:
+            raise r.fail(f"{where}.name", f"= {name!r} must be {order[0][i]!r} (actuator order "
+                         f"{', '.join(order[0])})")
+        if any(m.name == name for m in motors):
+            raise r.fail(f"{where}.name", f"= {name!r} is used twice")
         model_name = r.get(node, "model", where)
         if model_name not in models:
             raise r.fail(f"{where}.model", f"= {model_name!r} is not one of models: {sorted(models)}")
         model = models[model_name]
         joint = r.get(node, "joint", where)
-        if joint != JOINT_NAMES[i]:
-            raise r.fail(f"{where}.joint", f"= {joint!r} must be {JOINT_NAMES[i]!r} (joint order)")
+        if order is not None and joint != order[1][i]:
+            raise r.fail(f"{where}.joint", f"= {joint!r} must be {order[1][i]!r} (joint order)")
         direction = r.get(node, "direction", where)
         if direction not in (1, -1) or isinstance(direction, bool):
             raise r.fail(f"{where}.direction", f"= {direction!r} must be 1 or -1")
