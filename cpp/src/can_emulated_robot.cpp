@@ -100,6 +100,7 @@ void EmulatedRobot::reset() {
   n_pending_ = 0;
   sim_time_ = 0.0;
   next_sensor_ = sensor_period_;  // the first joint frame one period after the reset
+  next_report_ns_ = static_cast<int64_t>(std::llround(sensor_period_ * 1e9));
   force_filtered_ = force_peak_ = lag_dropped_ = 0.0;
   // The fault clock: from the first frame that enables a motor, or from now where a motor reports
   // cyclically (it is enabled only once every motor has reported).
@@ -250,6 +251,7 @@ bool EmulatedRobot::step_physics() noexcept {
   sim_time_ += dt;
   force_filtered_ += force_alpha_ * (data_->sensordata[touch_adr_] - force_filtered_);
   if (force_filtered_ > force_peak_) force_peak_ = force_filtered_;
+  cyclic_reports();
   if (sim_time_ >= next_sensor_ - 1e-9) {
     next_sensor_ += sensor_period_;
     sensor_frames();
@@ -258,11 +260,22 @@ bool EmulatedRobot::step_physics() noexcept {
   return true;
 }
 
-void EmulatedRobot::sensor_frames() noexcept {
-  // Cyclic reporters (ODrive) report with the board's clock, a status frame every kStatusDivider-th.
+// Cyclic reporters (ODrive) report at the sensor rate on the robot's clock (simulated time in
+// lock-step, wall-clock time on the thread: a drive's own timer, whatever the physics' lag), a
+// status frame every kStatusDivider-th.
+void EmulatedRobot::cyclic_reports() noexcept {
+  if (!cyclic_) return;
+  const int64_t now = now_ns();
+  if (now < next_report_ns_ - 1000) return;  // 1 us: the simulated clock's rounding
+  const int64_t period = static_cast<int64_t>(std::llround(sensor_period_ * 1e9));
+  next_report_ns_ += period;
+  if (next_report_ns_ < now) next_report_ns_ = now + period;  // behind (a stall): no burst
   const bool status = report_cycles_++ % kStatusDivider == 0;
   for (int i = 0; i < n_; ++i)
     if (!protocols_[i]->answers_frames()) reply(i, status);
+}
+
+void EmulatedRobot::sensor_frames() noexcept {
   if (fault_active(RobotFaultKind::kSilence, -1) || fault_active(RobotFaultKind::kSensorSilence, -1)) return;
   SensorJoints j;
   for (int i = 0; i < n_; ++i) j.q[i] = data_->qpos[qpos_[i]] + effects_.joint_noise * normal_(rng_);
@@ -331,7 +344,9 @@ void EmulatedRobot::run_thread() noexcept {
       }
       continue;  // read the bus again before the next step
     }
+    cyclic_reports();
     int64_t wake = next_step < now + poll_ns ? next_step : now + poll_ns;
+    if (cyclic_ && next_report_ns_ < wake) wake = next_report_ns_;
     if (n_pending_ > 0 && pending_[0].due_ns < wake) wake = pending_[0].due_ns;
     sleep_until(wake + wall_start_ns_);
   }

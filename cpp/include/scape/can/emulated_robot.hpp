@@ -157,6 +157,7 @@ class EmulatedRobot {
   void deliver_due() noexcept;
   bool step_physics() noexcept;
   void sensor_frames() noexcept;
+  void cyclic_reports() noexcept;
   void publish() noexcept;
   void run_thread() noexcept;
 
@@ -181,6 +182,7 @@ class EmulatedRobot {
   double sim_time_ = 0.0, next_sensor_ = 0.0, sensor_period_ = 0.002;
   double force_filtered_ = 0.0, force_peak_ = 0.0, lag_dropped_ = 0.0, force_alpha_ = 0.0;
   int64_t enable_ns_ = -1;  // first enter-motor-mode (robot clock)
+  int64_t next_report_ns_ = 0;  // next cyclic report (robot clock)
   int64_t wall_start_ns_ = 0;
   bool threaded_ = false, diverged_ = false, cyclic_ = false;
   uint8_t joints_counter_ = 0, object_counter_ = 0;
