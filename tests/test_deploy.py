@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from scape.cli.deploy import ScriptedPolicy, main
+from scape.cli.deploy import main
+from scape.deploy.policies import ScriptedPolicy
 
 
 def summary(out: str) -> dict:

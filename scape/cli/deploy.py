@@ -21,154 +21,19 @@ import csv
 import json
 import math
 import signal
-import socket
-import struct
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from scape.cli import arguments
 from scape.cli.signals import command, exit_status
-from scape.tasks.nufingers import ROBOT_ENV_IDS
-from scape.tasks.nufingers.env import ENV_ID, GOAL_MAX, GOAL_MIN, check_goal
+from scape.deploy.bus import bus_problem
+from scape.deploy.driver import POLICY_DT, PolicyDriver
+from scape.deploy.policies import load_policy
+from scape.deploy.sensor_clock import CLOCK_EPS, SENSOR_CLOCK_WALL_FACTOR, SensorClock
+from scape.tasks.nufingers.env import GOAL_MAX, GOAL_MIN, check_goal
 from scape.tasks.nufingers.observation import observation_size
-
-POLICY_DT = 0.2  # s, the NuFingers environment's step (policy_dt)
-OBS_DIM = observation_size(stiffness=True)
-
-
-class ScriptedPolicy:
-    """Small hand-written test policies (for tests and bring-up, not learned). Same call as an
-    exported policy: ``policy(observation, desired_goal) -> action`` on the observation vector of
-    ``scape.tasks.nufingers.observation``.
-
-    ``rotate``: close in until both radial force estimates show a light squeeze (GRIP_LOW..GRIP_HIGH N),
-    then turn the grasp towards the goal in proportion to the error, holding the squeeze; full
-    stiffness. Its constants are tuned to the NuFingers model (goal within pi/16 with a peak contact
-    force of about 2.5 N, below the 4.5 N fragility threshold). ``hold``: no change.
-    ``stiff``: asks for ever more stiffness (the limits must hold it).
-    """
-
-    GRIP_LOW, GRIP_HIGH, GRIP_TURN = 0.8, 1.6, 0.5  # N of squeeze (radial force estimate)
-    SQUEEZE, RELEASE, TURN_GAIN = -0.3, 0.2, 3.0
-
-    def __init__(self, name: str):
-        if name not in ("rotate", "hold", "stiff"):
-            raise ValueError(f"unknown scripted policy {name!r} (rotate, hold, stiff)")
-        self.name = name
-        self.metadata = {"env_id": ENV_ID, "method": f"scripted:{name}", "obs_dim": OBS_DIM, "action_dim": 4,
-                         "k_max": 1.0}
-
-    def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        if self.name == "hold":
-            return np.zeros(4)
-        if self.name == "stiff":
-            return np.array([-1.0, 0.0, 1.0, 1.0])
-        k, k_lim = observation[13], observation[14]
-        error = float(observation[6])  # phi_goal - phi
-        squeeze = min(-10.0 * observation[7], -10.0 * observation[8])  # the weaker finger's squeeze, N
-        a_l = self.SQUEEZE if squeeze < self.GRIP_LOW else (self.RELEASE if squeeze > self.GRIP_HIGH else 0.0)
-        a_theta = float(np.clip(self.TURN_GAIN * error, -1.0, 1.0)) if squeeze >= self.GRIP_TURN else 0.0
-        return np.array([a_l, a_theta, np.clip((1.0 - k) / 0.2, -1, 1), np.clip((1.0 - k_lim) / 0.2, -1, 1)])
-
-
-class TorchPolicy:
-    """An exported policy (``policy.pt``), loaded by ``scape.learner.export.load_policy`` (the loader
-    scape-eval uses too: every bad file is a PolicyLoadError, a ValueError with a one-line message)."""
-
-    def __init__(self, path: Path):
-        import torch
-
-        from scape.learner.export import load_policy as load_exported
-
-        self.torch = torch
-        self.module, self.metadata = load_exported(path)
-
-    def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        t = self.torch
-        with t.no_grad():
-            out = self.module(t.as_tensor(observation, dtype=t.float32).unsqueeze(0),
-                              t.as_tensor(goal, dtype=t.float32).unsqueeze(0))
-        return out.squeeze(0).double().numpy()
-
-
-def load_policy(spec: str):
-    if spec.startswith("scripted:"):
-        return ScriptedPolicy(spec.split(":", 1)[1])
-    policy = TorchPolicy(Path(spec))
-    meta = policy.metadata
-    env_id = meta.get("env_id") or meta.get("env")
-    if env_id not in ROBOT_ENV_IDS + ("nufingers", "NuFingers-v0"):
-        raise ValueError(f"policy {spec}: trained for {env_id!r}, not for the robot "
-                         f"({', '.join(ROBOT_ENV_IDS)})")
-    return policy
-
-
-class PolicyDriver:
-    """The policy side of a deployment, one call per policy step: the observation from the loop's
-    telemetry (scape.tasks.nufingers.observation), the policy, the action law, the new set-point
-    sent to the loop. scape-deploy and scape-transfer both drive the C++ loop through it."""
-
-    def __init__(self, policy, goal: float):
-        from scape import _core
-
-        self.policy = policy
-        self.goal = float(goal)
-        # a position-control policy sees no [k, k_lim] and acts on [a_l, a_theta] (k stays k_max)
-        self.stiffness = policy.metadata.get("control", "stiffness") == "stiffness"
-        self.law = _core.ActionLaw(1.0)
-        self.law.reset()
-        self.q_prev: np.ndarray | None = None
-        self.steps = 0
-
-    def step(self, loop, t: dict) -> None:
-        from scape.tasks.nufingers.observation import build_observation
-
-        q = np.array(t["q"])
-        if self.q_prev is None:
-            self.q_prev = q
-        obs = build_observation(np.array(t["x"]), q - self.q_prev, t["object_angle"], self.goal,
-                                np.array(t["force"]), t["k"], t["k_lim"], 1.0, self.stiffness)
-        self.q_prev = q
-        action = np.clip(np.asarray(self.policy(obs, np.array([self.goal])), dtype=np.float64), -1.0, 1.0)
-        x_d, k, k_lim = self.law.apply(action)
-        loop.set_setpoint(list(np.asarray(x_d)), float(k), float(k_lim))
-        self.steps += 1
-
-
-class SensorClock:
-    """The robot's time from the sensor board's joint frames: a raw CAN socket of its own that
-    receives only the joint frame id; ``time()`` = frames counted / sensor rate. The board sends one
-    joint frame per sensor period of its clock (an emulator: of its simulated clock)."""
-
-    def __init__(self, interface: str, joints_id: int, rate_hz: float):
-        self.sock = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
-        self.sock.setsockopt(socket.SOL_CAN_RAW, socket.CAN_RAW_FILTER, struct.pack("=II", joints_id, 0x7FF))
-        self.sock.bind((interface,))
-        self.sock.setblocking(False)
-        self.period = 1.0 / rate_hz
-        self.frames = 0
-
-    def time(self) -> float:
-        """Drain the socket; the robot's time (s) since this clock was opened."""
-        while True:
-            try:
-                self.sock.recv(16)
-            except (BlockingIOError, InterruptedError):
-                break
-            self.frames += 1
-        return self.frames * self.period
-
-    def close(self) -> None:
-        self.sock.close()
-
-
-# With --policy-clock sensor a run also ends after this many times --duration of real time (an
-# emulated robot far slower than real time would otherwise keep the run going for ever).
-SENSOR_CLOCK_WALL_FACTOR = 10.0
-CLOCK_EPS = 1e-6  # s: frame counts x period against sums of POLICY_DT (rounding)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -249,19 +114,6 @@ def status_line(t: dict, s: dict) -> str:
             f"phi {t['object_angle']:+.3f} F_L {t['force'][0]:+.2f} F_R {t['force'][2]:+.2f} N "
             f"k {t['k']:.2f}/{t['k_lim']:.2f}{' WATCHDOG' if t['watchdog'] else ''} "
             f"lost {t['replies_lost']}")
-
-
-def bus_problem(interface: str) -> str | None:
-    """Why the SocketCAN interface cannot be used, or None."""
-    from scape import _core
-
-    if not _core.socketcan_available():
-        return ("this kernel has no SocketCAN (socket(AF_CAN) fails); run on a machine with CAN "
-                "support, or use --sim")
-    if not Path("/sys/class/net", interface).exists():
-        return (f"no CAN interface {interface!r} (ip link show {interface}); for a virtual bus: "
-                f"ip link add dev {interface} type vcan && ip link set up {interface}")
-    return None
 
 
 def loop_rate(args, config) -> float:

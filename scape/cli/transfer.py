@@ -124,7 +124,7 @@ def start_loop(loop, robot, rate: float, startup_s: float, lockstep: bool) -> di
 
 def drive_lockstep(loop, robot, driver, t: dict, rate: float) -> str | None:
     from scape import _core
-    from scape.cli.deploy import POLICY_DT
+    from scape.deploy.driver import POLICY_DT
 
     cycles = int(round(POLICY_DT * rate))
     for _ in range(EPISODE_STEPS):
@@ -138,7 +138,8 @@ def drive_lockstep(loop, robot, driver, t: dict, rate: float) -> str | None:
 
 def drive_realtime(loop, robot, driver, duration: float) -> str | None:
     """The policy every 0.2 s of the robot's simulated clock (as scape-deploy --policy-clock sensor)."""
-    from scape.cli.deploy import CLOCK_EPS, POLICY_DT, SENSOR_CLOCK_WALL_FACTOR
+    from scape.deploy.driver import POLICY_DT
+    from scape.deploy.sensor_clock import CLOCK_EPS, SENSOR_CLOCK_WALL_FACTOR
 
     sim0 = robot.status()["sim_time"]
     wall0 = time.monotonic()
@@ -164,7 +165,7 @@ def robot_episode(robot, args, config, policy, rate: float, seed: int, dynamics,
                   fragility: float) -> dict:
     from scape import _core
     from scape.can.motor_config import backend_config
-    from scape.cli.deploy import POLICY_DT, PolicyDriver
+    from scape.deploy.driver import POLICY_DT, PolicyDriver
     from scape.tasks.nufingers.robot import nufingers_controller_config
 
     lockstep = args.bus == "loopback"
@@ -267,7 +268,7 @@ def open_robot(args, config):
         robot = EmulatedNuFingers(config, bus=bus, domain_randomisation=True)
         robot.bus = bus
         return robot
-    from scape.cli.deploy import bus_problem
+    from scape.deploy.bus import bus_problem
 
     problem = bus_problem(args.bus)
     if problem:
@@ -281,7 +282,7 @@ def open_robot(args, config):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from scape.can.motor_config import MotorConfigError, load_motor_config
-    from scape.cli.deploy import load_policy
+    from scape.deploy.policies import load_policy
     from scape.tasks.nufingers.env import NuFingersEnv
 
     try:

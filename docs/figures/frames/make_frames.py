@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 import scape  # noqa: F401 - registers the env, picks MUJOCO_GL
-from scape.cli.deploy import ScriptedPolicy
+from scape.deploy.policies import ScriptedPolicy
 from scape.video import FrameRecorder, save_frames
 
 STEPS = (0, 8, 30, 75)
