@@ -155,6 +155,14 @@ class TaskEnv(gym.Env):
         raise NotImplementedError
 
     # ---------------------------------------------------------------------------- helpers
+    def _init_stiffness_command(self) -> None:
+        """The task's k, k_lim integrator (the C++ ``StiffnessCommand``), with the limits of its
+        controller: k_max and k_lim_min are read from one place, the controller's config."""
+        from scape import _core
+
+        self.stiffness_command = _core.StiffnessCommand(k_max=self.controller.k_max,
+                                                        k_lim_min=self.controller.k_lim_min)
+
     def _stiffness_action(self, action: np.ndarray | list[float]) -> tuple[float, float]:
         """(k, k_lim) after this action: its last two entries through the task's C++
         ``StiffnessCommand`` in stiffness control, k = k_lim = k_max in position control."""

@@ -128,7 +128,7 @@ class BlockEnv(TaskEnv):
         self._ids()
         self.controller = _core.StiffnessController(self._controller_config())
         self.k_max = float(self.controller.k_max)
-        self.stiffness_command = _core.StiffnessCommand(k_max=K_MAX, k_lim_min=K_LIM_MIN)
+        self._init_stiffness_command()
         self.simulation = _core.MujocoSimulation(
             self.model, self.data, self.controller, joint_names=list(block_model.FINGER_JOINTS),
             actuator_names=list(block_model.FINGER_ACTUATORS), actuator_scale=1.0,

@@ -128,7 +128,7 @@ class ChipEnv(TaskEnv):
         self._ids()
         self.controller = _core.StiffnessController(self._controller_config(float(k_lim_min)))
         self.k_max = float(self.controller.k_max)
-        self.stiffness_command = _core.StiffnessCommand(k_max=K_MAX, k_lim_min=float(k_lim_min))
+        self._init_stiffness_command()
         self.simulation = _core.MujocoSimulation(
             self.model, self.data, self.controller, joint_names=[chip_model.WRIST_HINGE],
             actuator_names=[chip_model.HINGE_ACTUATOR], actuator_scale=1.0,
