@@ -14,10 +14,18 @@ import pytest
 from scape.demos import load_demos
 
 
+def _default_signals() -> None:
+    """In the child: SIGINT and SIGTERM at their defaults, as in a terminal. A test run started in
+    the background of a shell inherits SIGINT ignored, and Python then leaves it ignored."""
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_DFL)
+
+
 def _start(prog: str, *args: str, cwd) -> subprocess.Popen:
-    """The command as a user starts it: its script beside this Python."""
+    """The command as a user starts it from a terminal: its script beside this Python."""
     return subprocess.Popen([str(Path(sys.executable).parent / prog), *args], cwd=cwd,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_signals)
 
 
 def _stop(proc: subprocess.Popen, signum: int, prog: str) -> str:

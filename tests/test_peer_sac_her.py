@@ -41,4 +41,4 @@ def test_peer_run_is_a_run_directory_that_resumes(tmp_path):
     assert [int(r["epoch"]) for r in read_metrics(run)] == [1, 2]
 
     text = table([summarize(run)])
-    assert "| sb3-sac-her | 0 | 150 |" in text
+    assert "| sb3-sac-her | - | 0 | 150 |" in text
