@@ -15,6 +15,6 @@ register_task(
          make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.chip.demos", 20),
          description="compliant wrist, fragile chip slid up an incline",
          # the Block screen's configuration (docs/block_env.md, "What the toolkit trains"):
-         # demonstrations at a held k = 0.4 k_max, the regulator never switching; --paper: off
-         train_defaults={"demo_stiffness": 0.4, "regulator": "never"}),
+         # demonstrations recorded at a held k = 0.4 k_max; --paper: the paper's augmentation
+         train_defaults={"demo_stiffness": 0.4}),
     entry_point="scape.tasks.chip.env:ChipEnv", max_episode_steps=50)
