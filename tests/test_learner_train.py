@@ -213,3 +213,24 @@ def test_nufingers_cli_short_training(tmp_path):
     assert "overall  success" in ev.stdout
 
 
+
+
+def test_self_imitation_of_successful_episodes_clones_only_them(tmp_path, monkeypatch):
+    """--self-imitation successful: once the regulator switches, the cloning rows come from the
+    exploration episodes that ended in overall success (the demonstrations while there is none),
+    and that buffer survives a resume."""
+    from scape.learner.regulator import ImitationRegulator
+
+    monkeypatch.setattr(ImitationRegulator, "reached", lambda self: True)   # switch at once
+    cfg = TrainConfig(env="toy", method="scape", epochs=3, cycles=3, batches=2, test_episodes=2,
+                      hidden=16, self_imitation="successful", demos=str(tmp_path / "d.npz"))
+    trainer = Trainer(tmp_path / "run", cfg, progress=False)
+    trainer.train()
+    rows = list(csv.DictReader(open(tmp_path / "run" / "metrics.csv")))
+    successes = round(sum(float(r["explore_overall_success"]) for r in rows) * cfg.cycles)
+    assert trainer.regulator_source == "replay"
+    assert trainer.success_buffer.size == successes
+    source = trainer._cloning_source()
+    assert source is (trainer.success_buffer if successes else trainer.demo_buffer)
+    state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)
+    assert state["success_buffer"] is not None

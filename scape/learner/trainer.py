@@ -82,7 +82,7 @@ class TrainConfig:
     compile: bool = False           # torch.compile the gradient step (scape-train turns it on)
     hidden: int = 256               # width of the 3 hidden layers (the paper's 256; tests use less)
     workers: int = 1                # exploration workers (the authors' 8 MPI workers: 8)
-    regulator: str = "wilson"       # imitation regulator rule: wilson | latest (the authors')
+    regulator: str = "wilson"       # imitation regulator rule: wilson | latest (the authors') | never
     regulator_episodes: int = 30    # wilson: test episodes the decision pools at least
     algorithm: str = "ddpg"         # actor-critic: ddpg (the paper's) | td3 (ddpg_bc)
     env_kwargs: dict = field(default_factory=dict)  # the env's options (scape.tasks.env_options)
@@ -358,10 +358,9 @@ class Trainer:
         return Path("demos") / f"{self.spec.name}_position{held}{options}.npz"
 
     def _load_demos(self, obs_dim: int, action_dim: int) -> None:
-        path = self._demo_path()
         from scape.tasks.env_options import effective_env_kwargs
 
-        cfg = self.cfg
+        path, cfg = self._demo_path(), self.cfg
         held = cfg.demo_stiffness if cfg.demo_stiffness > 0 else None
         if not path.exists():
             what = "" if held is None else f" at k = {held:g} k_max"
