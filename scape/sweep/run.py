@@ -9,8 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from scape.sweep.progress import ProgressBoard
-from scape.sweep.trials import (TRAIN_LOG, SweepError, Trial, Variant, demo_file, trial_command,
-                                 trial_state)
+from scape.sweep.trials import TRAIN_LOG, SweepError, Trial, demo_file, trial_command, trial_state
 
 
 @dataclass(frozen=True)
