@@ -50,12 +50,11 @@ def main(argv: list[str] | None = None) -> int:
         return arguments.fail("scape-demos", error)
 
     from scape.demos import augment_to_stiffness, save_demos
-    from scape.tasks.env_options import EnvOptionError, check_env_kwargs, parse_env_kwargs
+    from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
 
     task = get_task(args.env)
-    try:
+    try:   # an option out of the env's range is refused when the recorder builds the env
         env_kwargs = parse_env_kwargs(task, args.env_kwargs)
-        check_env_kwargs(task, env_kwargs)
     except EnvOptionError as error:
         return arguments.fail("scape-demos", error)
     try:

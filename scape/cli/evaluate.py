@@ -52,13 +52,11 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
         raise EvalError(str(error)) from None
     if meta.get("env") != spec.name or meta.get("env_id") != spec.gym_id:
         raise EvalError(f"{path} is a policy for env '{meta.get('env')}', not '{env_name}'")
-    from scape.tasks.env_options import EnvOptionError, check_env_kwargs, parse_env_kwargs
+    from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
 
     control = meta.get("control", "stiffness")
     try:
         options = {**dict(meta.get("env_kwargs") or {}), **parse_env_kwargs(spec, env_options or [])}
-        if env_options:
-            check_env_kwargs(spec, options, control)
     except EnvOptionError as error:
         raise EvalError(str(error)) from None
     env_kwargs = dict(options) if video is None else {**options, "render_mode": "rgb_array"}
@@ -66,6 +64,8 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
         env = spec.make(control, True, **env_kwargs)
     except (ImportError, ModuleNotFoundError) as error:
         raise EvalError(f"env '{env_name}' is not available ({error})") from None
+    except (ValueError, TypeError) as error:   # an env option out of its range
+        raise EvalError(f"--env-kwargs: {error}") from None
     recorder = None
     if video is not None:
         try:
