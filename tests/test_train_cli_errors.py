@@ -105,3 +105,20 @@ def test_a_tasks_own_defaults_apply_where_the_method_admits_them(monkeypatch):
     assert _task_defaults({"env": "block", "regulator": "latest"}, paper=False) == {"demo_stiffness": 0.4}
     assert _task_defaults({"env": "block"}, paper=True) == {}
     assert _task_defaults({"env": "nufingers"}, paper=False) == {}
+
+
+@pytest.mark.parametrize("env", ["block", "chip"])
+def test_block_and_chip_train_with_the_screens_configuration(env):
+    """docs/tasks.md: demonstrations at a held 0.4 k_max, TD3, no regulator switch; position
+    control beside it gets the same learner (no stiffness to hold); --paper is the paper's method."""
+    from scape.cli.train import _task_defaults
+
+    learner = {"algorithm": "td3", "regulator": "never"}
+    assert _task_defaults({"env": env}, paper=False) == {"demo_stiffness": 0.4, **learner}
+    assert _task_defaults({"env": env, "method": "position"}, paper=False) == learner
+    assert _task_defaults({"env": env, "algorithm": "ddpg", "regulator": "wilson"},
+                          paper=False) == {"demo_stiffness": 0.4}
+    assert _task_defaults({"env": env}, paper=True) == {}
+    # a default yields to a given option it cannot stand beside: self-imitation needs a switch
+    assert _task_defaults({"env": env, "self_imitation": "successful"}, paper=False) == {
+        "demo_stiffness": 0.4, "algorithm": "td3"}

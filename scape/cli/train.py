@@ -81,7 +81,8 @@ def _parser() -> argparse.ArgumentParser:
                         "goal_includes_force=true force_estimate=commanded for block; "
                         "docs/tasks.md); stored in config.json and the policy")
     p.add_argument("--regulator", default=None, choices=list(RULES),
-                   help=f"imitation regulator rule (default {d.regulator}: the lower Wilson 95 %% "
+                   help=f"imitation regulator rule (default {d.regulator}, Block and Chip never: "
+                        "docs/tasks.md; wilson: the lower Wilson 95 %% "
                         "bound of the latest evaluations' overall success, pooled over at least "
                         "--regulator-episodes, reaches SR_ref; latest: the authors' latest-"
                         "evaluation rule; never: clone the demonstrations throughout)")
@@ -102,11 +103,13 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),
                    help=f"actor-critic under the cloning term, Q-filter and regulator (default "
-                        f"{d.algorithm}: the paper's DDPG; td3: twin critics, target-policy "
-                        "noise, delayed actor steps; docs/learner.md)")
+                        f"{d.algorithm}: the paper's DDPG; Block and Chip: td3, docs/tasks.md; "
+                        "td3: twin critics, target-policy noise, delayed actor steps; "
+                        "docs/learner.md)")
     p.add_argument("--paper", action="store_true",
                    help="the paper's method as written: none of the task's own defaults "
-                        "(docs/tasks.md; Block: demonstrations at a held stiffness, ...)")
+                        "(docs/tasks.md; Block and Chip: demonstrations at a held stiffness, TD3, "
+                        "no regulator switch)")
     p.add_argument("--out", type=arguments.output_dir, default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
     p.add_argument("--demos", type=demo_file, default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
@@ -165,7 +168,7 @@ def _task_defaults(given: dict, paper: bool) -> dict:
         return {}   # the Trainer names the unknown env or method
     if paper:
         return {}
-    return {k: v for k, v in task_train_defaults(task, method).items() if k not in given}
+    return task_train_defaults(task, method, given)
 
 
 def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:

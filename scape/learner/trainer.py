@@ -142,14 +142,19 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
                          f"(method '{method.name}', --regulator {cfg.regulator})")
 
 
-def task_train_defaults(task: Task, method: Method) -> dict:
-    """The task's own scape-train defaults (``Task.train_defaults``) that apply to ``method``:
-    each is kept where :func:`check_method_options` accepts it (a demo stiffness only for
-    methods that clone stiffness-control demonstrations, ...)."""
+def task_train_defaults(task: Task, method: Method, given: dict | None = None) -> dict:
+    """The task's own scape-train defaults (``Task.train_defaults``) that apply to ``method`` and
+    to the options the user ``given`` (TrainConfig fields): each is kept where
+    :func:`check_method_options` accepts it beside them (a demo stiffness only for methods that
+    clone stiffness-control demonstrations, no "regulator never" beside a self-imitation option,
+    ...)."""
+    given = {k: v for k, v in (given or {}).items() if k not in ("env", "method")}
     kept = {}
     for name, value in task.train_defaults.items():
+        if name in given:
+            continue
         try:
-            check_method_options(TrainConfig(**{name: value}), method)
+            check_method_options(TrainConfig(**{**given, name: value}), method)
         except TrainError:
             continue
         kept[name] = value

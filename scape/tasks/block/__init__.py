@@ -10,11 +10,15 @@ from scape.tasks import Task, demo_recorder, gym_maker, register_task
 
 ENV_ID = "scape/Block-v0"
 
+# The Block screen's configuration (docs/block_env.md, "What the toolkit trains"): demonstrations
+# recorded at a held k = 0.4 k_max, TD3 under the paper's cloning, the cloning kept on the
+# demonstrations (the regulator's switch lowered every run where it came); --paper: the paper's
+# augmentation, DDPG and regulator. Chip trains with it too.
+SCREEN_DEFAULTS = {"demo_stiffness": 0.4, "algorithm": "td3", "regulator": "never"}
+
 register_task(
     Task(name="block", gym_id=ENV_ID, version="v0", sr_ref=0.65, k_max=250.0, steps=50_000,
          make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.block.demos", 10),
          description="Fetch gripper, fragile pick-and-place",
-         # the Block screen's configuration (docs/block_env.md, "What the toolkit trains"):
-         # demonstrations recorded at a held k = 0.4 k_max; --paper: the paper's augmentation
-         train_defaults={"demo_stiffness": 0.4}),
+         train_defaults=SCREEN_DEFAULTS),
     entry_point="scape.tasks.block.env:BlockEnv", max_episode_steps=50)

@@ -7,6 +7,7 @@ uncertainties and demonstrations.
 from __future__ import annotations
 
 from scape.tasks import Task, demo_recorder, gym_maker, register_task
+from scape.tasks.block import SCREEN_DEFAULTS
 
 ENV_ID = "scape/Chip-v0"
 
@@ -14,7 +15,5 @@ register_task(
     Task(name="chip", gym_id=ENV_ID, version="v1", sr_ref=0.85, k_max=50.0, steps=100_000,
          make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.chip.demos", 20),
          description="compliant wrist, fragile chip slid up an incline",
-         # the Block screen's configuration (docs/block_env.md, "What the toolkit trains"):
-         # demonstrations recorded at a held k = 0.4 k_max; --paper: the paper's augmentation
-         train_defaults={"demo_stiffness": 0.4}),
+         train_defaults=dict(SCREEN_DEFAULTS)),   # Block's screen chose it (docs/tasks.md)
     entry_point="scape.tasks.chip.env:ChipEnv", max_episode_steps=50)
