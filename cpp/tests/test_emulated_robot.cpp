@@ -9,7 +9,7 @@
 #include "robot_rig.hpp"
 #include "scape/can/hardware_loop.hpp"
 
-#include "allocation_counter.hpp"
+#include "lock_step_allocations.hpp"
 
 using namespace scape;
 using namespace scape::test;
@@ -152,20 +152,5 @@ TEST(EmulatedRobot, TheLoopMovesTheFingersToItsSetpointInLockStep) {
 }
 
 TEST(EmulatedRobot, ALockStepRunAllocatesNothing) {
-  can::HardwareLoopOptions o;
-  o.realtime = false;
-  Model model;
-  model.place(kQ0);
-  auto bus = LoopbackBus::create();
-  const CanBackendConfig c = backend_config();
-  EmulatedRobot robot(bus->endpoint({1, 2, 3, 4}), model.m, model.d, robot_config(c));
-  can::HardwareLoop loop(bus, c, nufingers_config(SCAPE_SOURCE_DIR "/hardware/nufingers/nufingers.urdf", 0.002), o);
-  ASSERT_EQ(loop.step_with(robot, 10), 10);
-  ASSERT_EQ(loop.telemetry().state, static_cast<int>(BackendState::kRunning));
-  g_allocations = 0;
-  g_counting = true;
-  const int n = loop.step_with(robot, 200);
-  g_counting = false;
-  EXPECT_EQ(n, 200);
-  EXPECT_EQ(g_allocations.load(), 0);
+  expect_lock_step_run_allocates_nothing(backend_config());
 }

@@ -12,7 +12,7 @@
 #include "scape/can/hardware_loop.hpp"
 #include "scape/can/odrive_protocol.hpp"
 
-#include "allocation_counter.hpp"
+#include "lock_step_allocations.hpp"
 
 using namespace scape;
 using namespace scape::can;
@@ -232,22 +232,7 @@ TEST(OdriveBackend, AnAxisErrorInTheHeartbeatTripsAndIdlesEveryAxis) {
 }
 
 TEST(OdriveBackend, LockStepRunAllocatesNothing) {
-  can::HardwareLoopOptions o;
-  o.realtime = false;
-  Model model;
-  model.place(kQ0);
-  auto bus = LoopbackBus::create();
-  const CanBackendConfig c = odrive_backend_config();
-  EmulatedRobot robot(bus->endpoint(EmulatedRobot::listen_ids(robot_config(c))), model.m, model.d, robot_config(c));
-  can::HardwareLoop loop(bus, c, nufingers_config(SCAPE_SOURCE_DIR "/hardware/nufingers/nufingers.urdf", 0.002), o);
-  ASSERT_EQ(loop.step_with(robot, 10), 10);
-  ASSERT_EQ(loop.telemetry().state, static_cast<int>(BackendState::kRunning));
-  g_allocations = 0;
-  g_counting = true;
-  const int n = loop.step_with(robot, 200);
-  g_counting = false;
-  EXPECT_EQ(n, 200);
-  EXPECT_EQ(g_allocations.load(), 0);
+  expect_lock_step_run_allocates_nothing(odrive_backend_config());
 }
 
 TEST(OdriveBackend, TheLoopMovesTheFingersToItsSetpointOnOdriveAxes) {
