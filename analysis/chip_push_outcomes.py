@@ -21,7 +21,8 @@ whose episode seeds start at 10000:
 
 Prints the count of each, how many of those never broke the chip (peak filtered touch force below
 the env's 200 N), the median peak force, the median distance the chip ended nearer the goal than
-it started, and, for "not engaged", how close the fingertip came.
+it started, the share of steps that turned the wrist away from the incline (a2 < 0; the script
+never does), and, for "not engaged", how close the fingertip came.
 """
 from __future__ import annotations
 
@@ -47,8 +48,8 @@ Actor = Callable[[dict, dict], np.ndarray]
 
 
 def scripted_actor(stiffness: float | None) -> Callable[[], Actor]:
-    """A fresh scripted push per episode; with ``stiffness``, k and k_lim are driven to that level
-    in the first steps and then held."""
+    """A fresh scripted push per episode; with ``stiffness``, k is driven to that level in the
+    first steps and then held (k_lim stays at k_max)."""
     def start() -> Actor:
         act = ChipDemoScript().start()
 
@@ -70,20 +71,22 @@ def policy_actor(policy: torch.jit.ScriptModule) -> Callable[[], Actor]:
     return lambda: actor
 
 
-Episode = tuple[float, float, float]   # (peak touch force N, closest approach m, progress m)
+# (peak touch force N, closest approach m, progress m, share of steps with a2 < 0)
+Episode = tuple[float, float, float, float]
 
 
 def episode_outcome(env: gym.Env, seed: int, act: Actor) -> tuple[str, Episode]:
-    """The outcome of one episode, its peak touch force, the closest fingertip-chip distance and how
-    much nearer the goal the chip ended than it started."""
+    """The outcome of one episode and its :data:`Episode` figures."""
     u = env.unwrapped
     obs, info = env.reset(seed=seed)
     start = np.array(info["object_position"])
     rest = chip_model.incline_height(u.model, u.data, start)
-    lifted, peak, closest, moved = False, 0.0, np.inf, 0.0
+    lifted, peak, closest, moved, away = False, 0.0, np.inf, 0.0, 0
     for t in range(HORIZON):
         closest = min(closest, float(np.linalg.norm(obs["observation"][3:6])))
-        obs, _, _, _, info = env.step(act(obs, info))
+        action = act(obs, info)
+        away += action[2] < 0
+        obs, _, _, _, info = env.step(action)
         height = chip_model.incline_height(u.model, u.data, info["object_position"])
         lifted |= height - rest > LIFT
         peak = max(peak, info["force_true_peak"])
@@ -100,7 +103,7 @@ def episode_outcome(env: gym.Env, seed: int, act: Actor) -> tuple[str, Episode]:
         outcome = "not engaged"
     else:
         outcome = "missed"
-    return outcome, (peak, closest, progress)
+    return outcome, (peak, closest, progress, away / HORIZON)
 
 
 def push_outcomes(episodes: int, seed: int = 0, uncertainties: bool | dict[str, bool] = False,
@@ -174,15 +177,16 @@ def _policy_outcomes(parser: argparse.ArgumentParser, path: str, episodes: int,
 
 def _print_table(results: dict[str, list[Episode]]) -> None:
     print(f"{'outcome':<13}{'episodes':>9}{'safe':>6}{'median peak force N':>21}"
-          f"{'median progress cm':>20}{'closest approach cm':>21}")
+          f"{'median progress cm':>20}{'wrist away %':>14}{'closest approach cm':>21}")
     for outcome in ("success", "not engaged", "fell off", "lifted", "missed"):
-        rows = np.array(results.get(outcome, []), dtype=float).reshape(-1, 3)
+        rows = np.array(results.get(outcome, []), dtype=float).reshape(-1, 4)
         force = f"{np.median(rows[:, 0]):.0f}" if len(rows) else "-"
         progress = f"{100 * np.median(rows[:, 2]):.1f}" if len(rows) else "-"
+        away = f"{100 * rows[:, 3].mean():.0f}" if len(rows) else "-"
         closest = (f"{100 * rows[:, 1].min():.1f}-{100 * rows[:, 1].max():.1f}"
                    if len(rows) and outcome == "not engaged" else "")
         safe = int((rows[:, 0] < FRAGILITY_THRESHOLD).sum())
-        print(f"{outcome:<13}{len(rows):>9}{safe:>6}{force:>21}{progress:>20}{closest:>21}")
+        print(f"{outcome:<13}{len(rows):>9}{safe:>6}{force:>21}{progress:>20}{away:>14}{closest:>21}")
 
 
 if __name__ == "__main__":
