@@ -10,21 +10,19 @@ import argparse
 from collections import Counter
 
 import numpy as np
-import torch
+
+from trained_policy import EVAL_SEED, PolicyEnvError, policy_env
 
 LIFTED = 0.02    # m above the resting height: the block is off the table
 ON_TABLE = 0.01  # m: back on the table at the end
 
 
-def episode_outcome(env, policy, seed: int) -> tuple[str, float, float]:
+def episode_outcome(env, act, seed: int) -> tuple[str, float, float]:
     """(outcome, final distance to the goal in m, mean k in N/m) of one greedy episode."""
     obs, info = env.reset(seed=seed)
     rest_z, lifted, broken, ks = float(info["object_position"][2]), False, False, []
     for _ in range(env.spec.max_episode_steps):
-        with torch.no_grad():
-            action = policy(torch.from_numpy(obs["observation"]),
-                            torch.from_numpy(obs["desired_goal"])).numpy()
-        obs, _, _, _, info = env.step(action)
+        obs, _, _, _, info = env.step(act(obs))
         lifted |= float(info["object_position"][2]) > rest_z + LIFTED
         broken |= not info["is_safe"]
         ks.append(float(info["k"]))
@@ -41,19 +39,17 @@ def episode_outcome(env, policy, seed: int) -> tuple[str, float, float]:
 
 
 def main() -> None:
-    import scape  # noqa: F401  (registers the envs)
-    from scape.learner.export import load_policy
-    from scape.tasks import get_task
-
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("policy")
     p.add_argument("--episodes", type=int, default=20)
     args = p.parse_args()
-    policy, meta = load_policy(args.policy)
-    env = get_task("block").make(meta["control"], True, **(meta.get("env_kwargs") or {}))
+    try:
+        env, act, _ = policy_env(args.policy, "block")
+    except PolicyEnvError as e:
+        p.error(str(e))
     counts: Counter[str] = Counter()
     for i in range(args.episodes):
-        outcome, distance, mean_k = episode_outcome(env, policy, 10_000 + i)
+        outcome, distance, mean_k = episode_outcome(env, act, EVAL_SEED + i)
         counts[outcome] += 1
         print(f"episode {i:2d}: {outcome:26s} goal distance {distance:.3f} m, mean k {mean_k:5.1f} N/m")
     print(", ".join(f"{n} {name}" for name, n in counts.most_common()))

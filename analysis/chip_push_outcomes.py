@@ -32,12 +32,12 @@ from typing import Callable
 
 import gymnasium as gym
 import numpy as np
-import torch
 
 import scape  # noqa: F401
 from scape.tasks.chip import model as chip_model
 from scape.tasks.chip.demos import ChipDemoScript
 from scape.tasks.chip.env import FRAGILITY_THRESHOLD
+from trained_policy import EVAL_SEED, PolicyEnvError, policy_env
 
 LIFT = 0.02   # m above the resting height
 MOVED = 0.01  # m from the chip's start: engaged
@@ -61,14 +61,6 @@ def scripted_actor(stiffness: float | None) -> Callable[[], Actor]:
             return np.append(action, [np.clip(a_k, -1, 1), 0.0])
         return actor
     return start
-
-
-def policy_actor(policy: torch.jit.ScriptModule) -> Callable[[], Actor]:
-    def actor(obs: dict, info: dict) -> np.ndarray:
-        with torch.no_grad():
-            return policy(torch.from_numpy(obs["observation"]),
-                          torch.from_numpy(obs["desired_goal"])).numpy()
-    return lambda: actor
 
 
 # (peak touch force N, closest approach m, progress m, share of steps with a2 < 0)
@@ -145,7 +137,7 @@ def main() -> None:
         parser.error("--policy runs in the env the policy was trained in: no --stiffness or --uncertainties")
     if args.policy is not None:
         results, title = _policy_outcomes(parser, args.policy, args.episodes,
-                                          10_000 if args.seed is None else args.seed)
+                                          EVAL_SEED if args.seed is None else args.seed)
     else:
         uncertainties: bool | dict[str, bool] = args.uncertainties
         if args.no_kick:
@@ -162,17 +154,12 @@ def main() -> None:
 
 def _policy_outcomes(parser: argparse.ArgumentParser, path: str, episodes: int,
                      seed: int) -> tuple[dict[str, list[Episode]], str]:
-    from scape.learner.export import PolicyLoadError, load_policy
-    from scape.tasks import get_task
     try:
-        policy, meta = load_policy(path)
-    except PolicyLoadError as e:
+        env, act, meta = policy_env(path, "chip")
+    except PolicyEnvError as e:
         parser.error(str(e))
-    if meta.get("env") != "chip":
-        parser.error(f"{path} is a policy of {meta.get('env')!r}, not of chip")
-    env = get_task("chip").make(meta["control"], True, **(meta.get("env_kwargs") or {}))
     title = f"{episodes} greedy episodes of {path} ({meta['control']} control, uncertainties on)"
-    return outcomes(env, policy_actor(policy), episodes, seed), title
+    return outcomes(env, lambda: lambda obs, info: act(obs), episodes, seed), title
 
 
 def _print_table(results: dict[str, list[Episode]]) -> None:
