@@ -85,6 +85,8 @@ def method_label(train: dict) -> str:
         notes.append("no stiffness cloning")
     if train.get("regulator") == "never":
         notes.append("regulator never switches")
+    if int(train.get("pretrain_steps") or 0) > 0:
+        notes.append(f"pre-trained {int(train['pretrain_steps'])} steps")
     if train.get("self_imitation", "replay") != "replay":
         notes.append(f"self-imitation from {train['self_imitation']} episodes")
     return f"{method} ({', '.join(notes)})" if notes else method

@@ -234,3 +234,50 @@ def test_self_imitation_of_successful_episodes_clones_only_them(tmp_path, monkey
     assert source is (trainer.success_buffer if successes else trainer.demo_buffer)
     state = torch.load(tmp_path / "run" / "checkpoint.pt", weights_only=True)
     assert state["success_buffer"] is not None
+
+
+def test_pretraining_clones_the_demonstrations_before_exploring(tmp_path):
+    """--pretrain-steps: before the first exploration episode the actor has cloned the
+    demonstrations (every row, no Q-filter) and the critic has learnt their returns; the run
+    says so in events.log, and a resumed run does not pre-train again."""
+    cfg = TrainConfig(env="toy", method="scape", epochs=1, cycles=2, batches=5, test_episodes=2,
+                      hidden=32, pretrain_steps=300, demos=str(tmp_path / "d.npz"))
+    trainer = Trainer(tmp_path / "run", cfg, progress=False)
+    trainer._setup_stage()
+    demo = trainer.demo_buffer.sample(512, trainer.rng, trainer.reward_fn, trainer.future_p)
+    o, g, u, r = (torch.from_numpy(demo[k]) for k in ("o", "g", "u", "r"))
+
+    def errors() -> tuple[float, float]:
+        agent = trainer.agent
+        with torch.no_grad():
+            clone = float((agent.policy(o, g) - u).square().sum(-1).mean())
+            q = agent.critic(agent.inputs(o, g), u).squeeze(-1)
+        return clone, float((q - r / (1.0 - agent.cfg.gamma)).abs().mean())
+
+    clone_before, _ = errors()
+    updates_before = trainer.agent.updates
+    trainer._pretrain()
+    clone_after, _ = errors()
+    assert trainer.agent.updates - updates_before == 300
+    assert clone_after < 0.3 * clone_before
+    with torch.no_grad():   # the demos' Q values are negative returns, not the initial ~0
+        assert float(trainer.agent.critic(trainer.agent.inputs(o, g), u).mean()) < -0.5
+    assert "pre-trained on the demonstrations, 300 gradient steps" in \
+        (tmp_path / "run" / "events.log").read_text()
+
+    Trainer(tmp_path / "run2", cfg, progress=False).train()            # epoch 1
+    log = tmp_path / "run2" / "events.log"
+    assert log.read_text().count("pre-trained") == 1
+    more = TrainConfig(**{**cfg.__dict__, "epochs": 2})
+    Trainer(tmp_path / "run2", more, progress=False, resume=True).train()   # epoch 2
+    assert len(_rows(tmp_path / "run2")) == 2
+    assert log.read_text().count("pre-trained") == 1
+
+
+def test_pretraining_needs_demonstrations(tmp_path):
+    from scape.learner.trainer import TrainError
+
+    with pytest.raises(TrainError, match="--pretrain-steps trains on the demonstrations; method 'rl'"):
+        Trainer(tmp_path / "run", TrainConfig(env="toy", method="rl", pretrain_steps=10),
+                progress=False)
+    assert not (tmp_path / "run").exists()

@@ -173,7 +173,8 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
     runs = {"opts_s0": {"method": "scape", "clone_stiffness": False, "regulator": "never",
                         "demo_stiffness": 0.4, "env_kwargs": {"goal_includes_force": True,
                                                                "force_estimate": "commanded"}},
-            "sil_s0": {"method": "scape", "self_imitation": "successful"}}
+            "sil_s0": {"method": "scape", "self_imitation": "successful"},
+            "pre_s0": {"method": "il", "pretrain_steps": 5000}}
     for name, train in runs.items():
         run = tmp_path / name
         run.mkdir()
@@ -187,3 +188,4 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
     assert opts[1] == "force_estimate=commanded goal_includes_force=true"
     assert opts[-1] == "replay (from epoch 2)"
     assert "scape (self-imitation from successful episodes)" in rows
+    assert "il (pre-trained 5000 steps)" in rows

@@ -18,7 +18,8 @@ def _error(capsys, argv) -> str:
 
 @pytest.mark.parametrize("option,value", [("--epochs", "-3"), ("--batches", "-1"),
                                           ("--steps", "-5"), ("--cycles", "0"),
-                                          ("--test-episodes", "0"), ("--threads", "0")])
+                                          ("--test-episodes", "0"), ("--threads", "0"),
+                                          ("--pretrain-steps", "-1")])
 def test_negative_numbers_are_refused_naming_the_option(tmp_path, capsys, option, value):
     err = _error(capsys, ["--out", str(tmp_path / "run"), option, value])
     assert option in err
@@ -122,3 +123,9 @@ def test_block_and_chip_train_with_the_screens_configuration(env):
     # a default yields to a given option it cannot stand beside: self-imitation needs a switch
     assert _task_defaults({"env": env, "self_imitation": "successful"}, paper=False) == {
         "demo_stiffness": 0.4, "algorithm": "td3"}
+
+
+def test_pretraining_without_demonstrations_is_refused(tmp_path, capsys):
+    err = _error(capsys, ["--method", "rl", "--pretrain-steps", "100", "--out", str(tmp_path / "run")])
+    assert "--pretrain-steps trains on the demonstrations; method 'rl' has none" in err
+    assert not (tmp_path / "run").exists()

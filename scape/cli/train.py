@@ -32,7 +32,7 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "regulator": "regulator", "regulator_episodes": "regulator_episodes",
                 "algorithm": "algorithm", "env_kwargs": "env_kwargs",
                 "demo_stiffness": "demo_stiffness", "clone_stiffness": "clone_stiffness",
-                "self_imitation": "self_imitation"}
+                "self_imitation": "self_imitation", "pretrain_steps": "pretrain_steps"}
 
 
 def demo_file(text: str) -> str:
@@ -99,6 +99,10 @@ def _parser() -> argparse.ArgumentParser:
                    const=False, default=None,
                    help="the cloning term leaves out the stiffness entries (a_k, a_klim) of the "
                         "demonstrations' actions (default: clone all entries, the paper's)")
+    p.add_argument("--pretrain-steps", type=arguments.count(0), default=None, metavar="N",
+                   help="N gradient steps on the demonstrations alone before the first "
+                        "exploration episode: the critic learns their returns, the actor clones "
+                        "them without the Q-filter (default 0: none, the paper's)")
     p.add_argument("--regulator-episodes", type=arguments.count(1), default=None,
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),

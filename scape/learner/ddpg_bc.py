@@ -10,7 +10,8 @@ decides which, this module only sees rows):
                   + w_bc * SUM_{j in cloning half} 1[Q(s_j, a_j) > Q(s_j, pi(s_j))] ||pi(s_j) - a_j||^2
 
 with w_q = 0.001, l2 = 1, w_bc = 0.01 when cloning, and w_q = 1 without demonstrations. The indicator
-is the Q-filter; with ``q_filter=False`` every cloning row is cloned. With ``cloned_dims`` = m > 0 the
+is the Q-filter; with ``q_filter=False`` (in the config, or for one ``update``: the trainer's
+pre-training on the demonstrations) every cloning row is cloned. With ``cloned_dims`` = m > 0 the
 cloning error covers only the first m action entries (e.g. the pose part, without the stiffness
 entries of augmented demonstrations). Both gradients are taken with
 the critic as it was before this step (as the reference implementation computes them in one graph),
@@ -238,14 +239,15 @@ class DDPGBC:
         return out
 
     def update(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
-               r: torch.Tensor, n_bc: int = 0) -> None:
+               r: torch.Tensor, n_bc: int = 0, q_filter: bool = True) -> None:
         """One gradient step on both networks (the losses of the module docstring): the gradients
         (``gradients``, compiled with ``compile=True``), then the Adam steps (td3: the actor's
-        only every ``policy_delay``-th update)."""
+        only every ``policy_delay``-th update). ``q_filter=False``: this step clones every cloning
+        row, whatever the config says."""
         noise, actor_step = self._td3_step_inputs(u.shape[0])
         with torch.no_grad():
             critic_grads, actor_grads, stats = self._gradient_fn(o, g, o2, u, r, n_bc, noise,
-                                                                 actor_step)
+                                                                 actor_step, q_filter)
         for p, grad in zip(self.critic_params, critic_grads):
             p.grad = grad
         self.critic_opt.step()
@@ -275,7 +277,7 @@ class DDPGBC:
 
     def gradients(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
                   r: torch.Tensor, n_bc: int = 0, target_noise: torch.Tensor | None = None,
-                  actor_step: bool = True):
+                  actor_step: bool = True, q_filter: bool = True):
         """(critic gradients (td3: both critics', in ``critic_params`` order), actor gradients
         (None unless ``actor_step``), [mean Q(s, pi), critic loss, actor loss, rows cloned]) of one
         batch whose last ``n_bc`` rows are the cloning half; ``target_noise`` (td3) is added to
@@ -330,9 +332,9 @@ class DDPGBC:
         actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = torch.zeros((), dtype=q.dtype)
         if n_bc > 0:
-            keep = self.clone_mask(q[-n_bc:], q_pi[-n_bc:])        # the Q-filter
+            keep = self.clone_mask(q[-n_bc:], q_pi[-n_bc:], q_filter)        # the Q-filter
             actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
-                pi[-n_bc:], u[-n_bc:], q[-n_bc:], q_pi[-n_bc:])
+                pi[-n_bc:], u[-n_bc:], q[-n_bc:], q_pi[-n_bc:], q_filter)
             n_pass = keep.sum()
         stats = torch.stack([q_pi.mean(), critic_loss, actor_loss, n_pass])
         if not actor_step:
@@ -347,7 +349,7 @@ class DDPGBC:
         return critic_grads, actor_grads, stats
 
     def update_autograd(self, o: torch.Tensor, g: torch.Tensor, o2: torch.Tensor, u: torch.Tensor,
-               r: torch.Tensor, n_bc: int = 0) -> None:
+               r: torch.Tensor, n_bc: int = 0, q_filter: bool = True) -> None:
         """The same step as ``update`` through torch autograd (reference for the tests)."""
         c = self.cfg
         x = self.inputs(o, g)
@@ -383,8 +385,9 @@ class DDPGBC:
         n_pass = 0.0
         if n_bc > 0:
             actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
-                pi[-n_bc:], u[-n_bc:], q[-n_bc:].detach(), q_pi[-n_bc:].detach())
-            n_pass = float(self.clone_mask(q[-n_bc:].detach(), q_pi[-n_bc:].detach()).sum())
+                pi[-n_bc:], u[-n_bc:], q[-n_bc:].detach(), q_pi[-n_bc:].detach(), q_filter)
+            n_pass = float(self.clone_mask(q[-n_bc:].detach(), q_pi[-n_bc:].detach(),
+                                           q_filter).sum())
             self._n_bc_rows += n_bc
         grads = torch.autograd.grad(actor_loss, self.actor_params)
         for p, grad in zip(self.actor_params, grads):
@@ -402,10 +405,10 @@ class DDPGBC:
                                          float(actor_loss), n_pass, 1.0], dtype=torch.float64)
 
     def cloning_loss(self, pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor,
-                     q_pi: torch.Tensor) -> torch.Tensor:
+                     q_pi: torch.Tensor, q_filter: bool = True) -> torch.Tensor:
         """Summed squared cloning error; with the Q-filter only where Q(s, a_demo) > Q(s, pi(s))."""
         error = ((pi - a_demo) * self._cloned_columns(pi.shape[-1], pi.dtype)).square().sum(dim=-1)
-        keep = self.clone_mask(q_demo.detach(), q_pi.detach())
+        keep = self.clone_mask(q_demo.detach(), q_pi.detach(), q_filter)
         return (error * keep).sum()
 
     def _cloned_columns(self, action_dim: int, dtype: torch.dtype) -> torch.Tensor:
@@ -415,9 +418,11 @@ class DDPGBC:
             columns[self.cfg.cloned_dims:] = 0.0
         return columns
 
-    def clone_mask(self, q_demo: torch.Tensor, q_pi: torch.Tensor) -> torch.Tensor:
-        """The Q-filter: 1 where Q(s, a_demo) > Q(s, pi(s)); all ones without the filter."""
-        if self.cfg.q_filter:
+    def clone_mask(self, q_demo: torch.Tensor, q_pi: torch.Tensor,
+                   q_filter: bool = True) -> torch.Tensor:
+        """The Q-filter: 1 where Q(s, a_demo) > Q(s, pi(s)); all ones without the filter (in the
+        config, or ``q_filter=False`` for this call)."""
+        if self.cfg.q_filter and q_filter:
             return (q_demo > q_pi).to(q_demo.dtype)
         return torch.ones_like(q_demo)
 

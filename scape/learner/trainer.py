@@ -90,6 +90,7 @@ class TrainConfig:
     demo_stiffness: float = 0.0     # > 0: demos made by the run are the script at k = K k_max
     clone_stiffness: bool = True    # False: the cloning term leaves out the stiffness entries
     self_imitation: str = "replay"  # after the regulator's switch: replay | successful episodes
+    pretrain_steps: int = 0         # > 0: gradient steps on the demos alone before exploring
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -108,7 +109,8 @@ class TrainConfig:
                  ("--test-episodes", self.test_episodes, 1, "at least 1"),
                  ("--threads", self.threads, 1, "at least 1"),
                  ("--workers", self.workers, 1, "at least 1"),
-                 ("--regulator-episodes", self.regulator_episodes, 1, "at least 1"))
+                 ("--regulator-episodes", self.regulator_episodes, 1, "at least 1"),
+                 ("--pretrain-steps", self.pretrain_steps, 0, "0 (none) or more"))
         for option, value, lowest, what in rules:
             if value < lowest:
                 raise TrainError(f"{option} must be {what}, got {value}")
@@ -136,6 +138,9 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
                                    or any(s.uses_demos and s.control != "stiffness" for s in stages)):
         raise TrainError(f"--demo-stiffness records stiffness-control demonstrations; method "
                          f"'{method.name}' does not clone them")
+    if cfg.pretrain_steps > 0 and not stages[0].uses_demos:
+        raise TrainError(f"--pretrain-steps trains on the demonstrations; method '{method.name}' "
+                         "has none")
     if cfg.self_imitation != "replay" and (cfg.regulator == "never"
                                             or not any(s.regulator for s in stages)):
         raise TrainError(f"--self-imitation {cfg.self_imitation} needs the imitation regulator "
@@ -463,6 +468,31 @@ class Trainer:
             n_bc = 0
         self.agent.update(batch["o"], batch["g"], batch["o2"], batch["u"], batch["r"], n_bc)
 
+    def _pretrain(self) -> None:
+        """--pretrain-steps: gradient steps on the demonstrations alone before the stage's first
+        exploration episode, so that exploration starts from the cloned policy and a critic that
+        has seen the demonstrations' returns (DQfD's pre-training phase, Hester et al. 2018). The
+        whole batch is drawn from the demo buffer (HER-relabelled), every cloning row is cloned
+        (a Q-filter judged by an untrained critic would only be noise), and the targets follow
+        every --batches steps, as in a cycle."""
+        cfg, n = self.cfg, self.cfg.workers
+        self._say(f"pre-training on the demonstrations: {cfg.pretrain_steps} gradient steps")
+        for step in range(1, cfg.pretrain_steps + 1):
+            rows = self.demo_buffer.sample(n * cfg.batch_size, self.rng, self.reward_fn,
+                                           self.future_p)
+            batch = {k: torch.from_numpy(v) for k, v in rows.items()}
+            self.agent.update(batch["o"], batch["g"], batch["o2"], batch["u"], batch["r"],
+                              n * cfg.demo_batch, q_filter=False)
+            if step % max(cfg.batches, 1) == 0 or step == cfg.pretrain_steps:
+                self.agent.update_targets()
+        stats = self.agent.pop_stats()
+        msg = (f"epoch {self.epoch}: pre-trained on the demonstrations, {cfg.pretrain_steps} "
+               f"gradient steps (mean Q {stats['mean_q']:.2f}, critic loss "
+               f"{stats['critic_loss']:.4f}, actor loss {stats['actor_loss']:.4f})")
+        with open(self.run_dir / "events.log", "a") as f:
+            f.write(msg + "\n")
+        self._say(msg)
+
     def _explore_policy(self, o, g, rng: np.random.Generator):
         st = self.stage
         return self.agent.act(o, g, rng, st.noise_eps, st.random_eps)
@@ -574,6 +604,9 @@ class Trainer:
         try:
             while self.stage_index < len(self.method.stages):
                 self._setup_stage()
+                if self.epoch_in_stage == 0 and self.demo_buffer is not None \
+                        and self.cfg.pretrain_steps > 0:
+                    self._pretrain()
                 total = self.epoch + (self.epochs_per_stage - self.epoch_in_stage) + \
                     self.epochs_per_stage * (len(self.method.stages) - 1 - self.stage_index)
                 if self.progress and bar is None:
