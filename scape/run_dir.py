@@ -71,16 +71,21 @@ def find_runs(paths: list[Path]) -> list[Path]:
 
 def method_label(train: dict) -> str:
     """The run's method as tables and plots name it: the preset, with what differs from the
-    paper's: the actor-critic where it is not DDPG, demonstrations recorded at a held stiffness,
+    paper's: the actor-critic where it is not DDPG, demonstrations recorded at a held stiffness
+    or with the uncertainties on (``scape-demos --uncertainties``),
     the method options of scape-train (``scape (td3)``, ``scape (demos at k = 0.004 k_max)``,
     ``scape (no stiffness cloning)``). The env options have a column of their own."""
     method = str(train.get("method", "?"))
     notes = []
     if train.get("algorithm", "ddpg") != "ddpg":
         notes.append(str(train["algorithm"]))
-    held = float(train.get("demo_stiffness") or 0.0) or _held_stiffness_of_demos(train.get("demos"))
+    demos = _demo_metadata(train.get("demos"))
+    held = float(train.get("demo_stiffness") or 0.0) or float(demos.get("held_stiffness") or 0.0)
     if held:
         notes.append(f"demos at k = {held:g} k_max")
+    uncertain = demos.get("uncertainties")
+    if any(uncertain.values()) if isinstance(uncertain, dict) else bool(uncertain):
+        notes.append("demos with uncertainties")
     if train.get("clone_stiffness", True) is False:
         notes.append("no stiffness cloning")
     if train.get("regulator") == "never":
@@ -92,18 +97,16 @@ def method_label(train: dict) -> str:
     return f"{method} ({', '.join(notes)})" if notes else method
 
 
-def _held_stiffness_of_demos(path: str | None) -> float | None:
-    """``held_stiffness`` of the run's demonstration file (``scape-demos --stiffness``); None
-    for the paper's position-control demonstrations and for a file no longer there."""
+def _demo_metadata(path: str | None) -> dict:
+    """The metadata of the run's demonstration file; {} for a file no longer there."""
     from scape.demos.schema import read_demo_metadata
 
     if not path or not Path(path).is_file():
-        return None
+        return {}
     try:
-        held = read_demo_metadata(path).get("held_stiffness")
+        return read_demo_metadata(path)
     except ValueError:
-        return None
-    return None if held is None else float(held)
+        return {}
 
 
 def read_config(run: Path) -> dict:

@@ -147,7 +147,7 @@ def test_a_td3_run_is_named_and_sorted_beside_its_preset(tmp_path):
     assert [r.split("|")[1].strip() for r in rows] == ["scape", "scape (td3)", "rl"]
 
 
-def test_a_run_cloning_demos_at_a_held_stiffness_says_so(tmp_path):
+def test_a_run_cloning_demos_at_a_held_stiffness_or_with_uncertainties_says_so(tmp_path):
     from scape.demos import record_demos
     from scape.demos.schema import save_demos
     from scape.report.tables import summarize, table
@@ -155,14 +155,19 @@ def test_a_run_cloning_demos_at_a_held_stiffness_says_so(tmp_path):
 
     held = save_demos(tmp_path / "held.npz", record_demos(
         "scape/NuFingersStiffServo-v0", "v0", NuFingersDemoScript(), n=1, held_stiffness=0.004))
-    for name, demos in (("held_s0", str(held)), ("gone_s0", str(tmp_path / "moved.npz"))):
+    noisy = save_demos(tmp_path / "noisy.npz", record_demos(
+        "scape/NuFingersStiffServo-v0", "v0", NuFingersDemoScript(), n=1, uncertainties=True,
+        max_attempts=20))
+    names = ("held_s0", "noisy_s0", "gone_s0")
+    for name, demos in zip(names, (str(held), str(noisy), str(tmp_path / "moved.npz"))):
         run = tmp_path / name
         run.mkdir()
         (run / "config.json").write_text(json.dumps(
             {"train": {"env": "nufingers-stiff", "seed": 0, "method": "scape", "demos": demos}}))
         (run / "metrics.csv").write_text("epoch,env_steps,wall_time_s,eval_overall_success\n1,1500,30,0.5\n")
-    rows = table([summarize(tmp_path / n) for n in ("held_s0", "gone_s0")]).splitlines()[2:]
-    assert sorted(r.split("|")[1].strip() for r in rows) == ["scape", "scape (demos at k = 0.004 k_max)"]
+    rows = table([summarize(tmp_path / n) for n in names]).splitlines()[2:]
+    assert sorted(r.split("|")[1].strip() for r in rows) == [
+        "scape", "scape (demos at k = 0.004 k_max)", "scape (demos with uncertainties)"]
 
 
 def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path):
