@@ -86,11 +86,12 @@ def test_buffer_ring_and_state_dict_roundtrip():
 
 
 def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False,
-           algorithm="ddpg", cloned_dims=0):
+           algorithm="ddpg", cloned_dims=0, filter_critic="first"):
     torch.manual_seed(seed)
     a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
                            q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype,
-                           compile=compile, algorithm=algorithm, cloned_dims=cloned_dims))
+                           compile=compile, algorithm=algorithm, cloned_dims=cloned_dims,
+                           filter_critic=filter_critic))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -178,7 +179,8 @@ def test_explicit_backward_equals_autograd(cloned_dims):
 
 
 def _td3_reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc, noise):
-    """TD3's first update (the actor steps) written out plainly, with fresh Adam states."""
+    """TD3's first update (the actor steps) written out plainly, with fresh Adam states; the
+    Q-filter asks the critic of ``agent.cfg.filter_critic``."""
     c = agent.cfg
     actor, critics = copy.deepcopy(agent.actor), [copy.deepcopy(agent.critic),
                                                    copy.deepcopy(agent.critic2)]
@@ -189,9 +191,10 @@ def _td3_reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc, noise):
         y = torch.clamp(r + c.gamma * q_next, -1.0 / (1.0 - c.gamma), 0.0)
     critic_losses = [torch.mean((y - critic(x, u).squeeze(-1)) ** 2) for critic in critics]
     pi = actor(x)
-    q, q_pi = critics[0](x, u).squeeze(-1), critics[0](x, pi).squeeze(-1)
+    q_pi = critics[0](x, pi).squeeze(-1)
+    judge = critics[1] if c.filter_critic == "second" else critics[0]
     d = slice(len(o) - n_bc, None)
-    mask = (q[d] > q_pi[d]).float().detach()
+    mask = (judge(x, u).squeeze(-1)[d] > judge(x, pi).squeeze(-1)[d]).float().detach()
     actor_loss = (-c.q_weight * q_pi.mean() + c.q_weight * (pi ** 2).mean()
                   + c.bc_weight * torch.sum(mask * ((pi[d] - u[d]) ** 2).sum(-1)))
     nets = [actor] + critics
@@ -203,8 +206,9 @@ def _td3_reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc, noise):
     return nets
 
 
-def test_td3_update_matches_the_written_out_losses():
-    agent = _agent(algorithm="td3")
+@pytest.mark.parametrize("filter_critic", ["first", "second"])
+def test_td3_update_matches_the_written_out_losses(filter_critic):
+    agent = _agent(algorithm="td3", filter_critic=filter_critic)
     batch = _batch()
     torch.manual_seed(11)
     noise, actor_step = agent._td3_step_inputs(len(batch[0]))
@@ -215,6 +219,26 @@ def test_td3_update_matches_the_written_out_losses():
     for net, ref in zip((agent.actor, agent.critic, agent.critic2), reference):
         for p, q in zip(net.parameters(), ref.parameters()):
             torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
+
+
+def test_the_second_critic_judges_the_q_filter_when_asked():
+    """With filter_critic="second" the rows cloned are those where Q_2 prefers the demonstration
+    (on this batch another set than Q_1's), counted in bc_filter_pass."""
+    batch = _batch(seed=3)
+    passes = {}
+    for judge in ("first", "second"):
+        agent = _agent(algorithm="td3", filter_critic=judge)
+        x = agent.inputs(batch[0], batch[1])
+        with torch.no_grad():
+            pi = agent.actor(x)
+            critic = agent.critic2 if judge == "second" else agent.critic
+            expected = (critic(x, batch[3]) > critic(x, pi)).squeeze(-1)[-32:]
+        agent.update(*batch, n_bc=32)
+        passes[judge] = agent.pop_stats()["bc_filter_pass"]
+        assert passes[judge] == pytest.approx(float(expected.float().mean()))
+    assert passes["first"] != passes["second"]
+    with pytest.raises(ValueError, match="'second' needs td3"):
+        _agent(filter_critic="second")
 
 
 def test_td3_actor_steps_every_second_update_and_both_critics_every_update():
@@ -232,8 +256,8 @@ def test_td3_actor_steps_every_second_update_and_both_critics_every_update():
     assert len(agent.critic_params) == 2 * len(list(agent.critic.parameters()))
 
 
-def _td3_trained(update_name: str, compile: bool = False) -> DDPGBC:
-    agent = _agent(algorithm="td3", compile=compile)
+def _td3_trained(update_name: str, compile: bool = False, filter_critic: str = "first") -> DDPGBC:
+    agent = _agent(algorithm="td3", compile=compile, filter_critic=filter_critic)
     batch = _batch(seed=5)
     for step in range(3):                  # actor steps at updates 0 and 2
         torch.manual_seed(100 + step)      # the same target-policy noise for every agent
@@ -241,10 +265,12 @@ def _td3_trained(update_name: str, compile: bool = False) -> DDPGBC:
     return agent
 
 
-@pytest.mark.parametrize("other", ["autograd", "compiled"])
-def test_td3_explicit_backward_equals_autograd_and_the_compiled_step(other):
-    explicit = _td3_trained("update")
-    twin = _td3_trained("update_autograd") if other == "autograd" else _td3_trained("update", True)
+@pytest.mark.parametrize("other,filter_critic", [("autograd", "first"), ("compiled", "first"),
+                                                  ("autograd", "second")])
+def test_td3_explicit_backward_equals_autograd_and_the_compiled_step(other, filter_critic):
+    explicit = _td3_trained("update", filter_critic=filter_critic)
+    twin = (_td3_trained("update_autograd", filter_critic=filter_critic) if other == "autograd"
+            else _td3_trained("update", True, filter_critic))
     for p, q in zip(explicit.critic2.parameters(), twin.critic2.parameters()):
         torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5)
     _assert_same_training(explicit, twin, rtol=1e-4, atol=1e-5)

@@ -129,3 +129,13 @@ def test_pretraining_without_demonstrations_is_refused(tmp_path, capsys):
     err = _error(capsys, ["--method", "rl", "--pretrain-steps", "100", "--out", str(tmp_path / "run")])
     assert "--pretrain-steps trains on the demonstrations; method 'rl' has none" in err
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("extra,message", [
+    (["--env", "block", "--paper"], "--q-filter-critic second asks td3's second critic"),
+    (["--env", "block", "--method", "il"], "--q-filter-critic applies to methods with the Q-filter"),
+])
+def test_q_filter_critic_where_it_cannot_apply_is_refused(tmp_path, capsys, extra, message):
+    err = _error(capsys, [*extra, "--q-filter-critic", "second", "--out", str(tmp_path / "run")])
+    assert message in err
+    assert not (tmp_path / "run").exists()

@@ -32,7 +32,8 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "regulator": "regulator", "regulator_episodes": "regulator_episodes",
                 "algorithm": "algorithm", "env_kwargs": "env_kwargs",
                 "demo_stiffness": "demo_stiffness", "clone_stiffness": "clone_stiffness",
-                "self_imitation": "self_imitation", "pretrain_steps": "pretrain_steps"}
+                "self_imitation": "self_imitation", "pretrain_steps": "pretrain_steps",
+                "q_filter_critic": "filter_critic"}
 
 
 def demo_file(text: str) -> str:
@@ -103,6 +104,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="N gradient steps on the demonstrations alone before the first "
                         "exploration episode: the critic learns their returns, the actor clones "
                         "them without the Q-filter (default 0: none, the paper's)")
+    p.add_argument("--q-filter-critic", default=None, choices=["first", "second"],
+                   help="the critic the Q-filter asks, Q(s, a_demo) > Q(s, pi(s)) (default first, "
+                        "the one the actor climbs; second: td3's twin, which the actor does not "
+                        "climb; docs/learner.md)")
     p.add_argument("--regulator-episodes", type=arguments.count(1), default=None,
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),

@@ -26,6 +26,10 @@ term, Q-filter and regulator, an option beside the paper's DDPG: two critics, wh
 value is the critic target, ``y = clip(r + gamma * min_i Q_i'(s', clip(pi'(s') + e, -1, 1)), ...)``
 with target-policy noise ``e = clip(N(0, 0.2), -0.5, 0.5)``; both critics learn from y; the actor
 (and the Q-filter) use the first critic, and the actor steps only every ``policy_delay``-th update.
+With ``filter_critic="second"`` the Q-filter compares Q_2(s, a_demo) with Q_2(s, pi(s)) instead:
+the actor climbs Q_1, so near the demonstrations pi(s) is a local ascent of Q_1 and wins the
+comparison under Q_1 whatever the demonstration is worth; Q_2 learns from the same target but is
+not climbed.
 """
 from __future__ import annotations
 
@@ -70,6 +74,7 @@ class AgentConfig:
     target_noise: float = 0.2      # td3: std of the target-policy noise ...
     target_noise_clip: float = 0.5  # ... clipped to +-this
     policy_delay: int = 2          # td3: the actor steps every policy_delay-th update
+    filter_critic: str = "first"   # td3: the critic the Q-filter asks: first | second
 
     @property
     def bc_scale(self) -> float:
@@ -95,6 +100,7 @@ class AgentConfig:
 
 
 ALGORITHMS = ("ddpg", "td3")
+FILTER_CRITICS = ("first", "second")
 
 
 def _compiled(fn):
@@ -129,6 +135,9 @@ class DDPGBC:
         self.cfg = c = config
         if c.algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {', '.join(ALGORITHMS)}, got '{c.algorithm}'")
+        if c.filter_critic not in FILTER_CRITICS or (c.filter_critic == "second" and not c.twin):
+            raise ValueError(f"filter_critic must be one of {', '.join(FILTER_CRITICS)} "
+                             f"('second' needs td3's twin critic), got '{c.filter_critic}'")
         n_in = c.obs_dim + c.goal_dim
         self.own_action_dim = c.action_dim - c.base_action_dim
         if c.base_action_dim and base_policy is None:
@@ -332,9 +341,15 @@ class DDPGBC:
         actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = torch.zeros((), dtype=q.dtype)
         if n_bc > 0:
-            keep = self.clone_mask(q[-n_bc:], q_pi[-n_bc:], q_filter)        # the Q-filter
+            if c.filter_critic == "second":
+                filter_demo = q_second[-n_bc:, 0]
+                filter_pi = self._stacks["critic2"].output(
+                    torch.cat([x[-n_bc:], pi[-n_bc:]], dim=-1))[:, 0]
+            else:
+                filter_demo, filter_pi = q[-n_bc:], q_pi[-n_bc:]
+            keep = self.clone_mask(filter_demo, filter_pi, q_filter)        # the Q-filter
             actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
-                pi[-n_bc:], u[-n_bc:], q[-n_bc:], q_pi[-n_bc:], q_filter)
+                pi[-n_bc:], u[-n_bc:], filter_demo, filter_pi, q_filter)
             n_pass = keep.sum()
         stats = torch.stack([q_pi.mean(), critic_loss, actor_loss, n_pass])
         if not actor_step:
@@ -384,10 +399,15 @@ class DDPGBC:
         actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = 0.0
         if n_bc > 0:
+            if c.filter_critic == "second":
+                with torch.no_grad():
+                    filter_demo = self.critic2(x[-n_bc:], u[-n_bc:]).squeeze(-1)
+                    filter_pi = self.critic2(x[-n_bc:], pi[-n_bc:]).squeeze(-1)
+            else:
+                filter_demo, filter_pi = q[-n_bc:].detach(), q_pi[-n_bc:].detach()
             actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
-                pi[-n_bc:], u[-n_bc:], q[-n_bc:].detach(), q_pi[-n_bc:].detach(), q_filter)
-            n_pass = float(self.clone_mask(q[-n_bc:].detach(), q_pi[-n_bc:].detach(),
-                                           q_filter).sum())
+                pi[-n_bc:], u[-n_bc:], filter_demo, filter_pi, q_filter)
+            n_pass = float(self.clone_mask(filter_demo, filter_pi, q_filter).sum())
             self._n_bc_rows += n_bc
         grads = torch.autograd.grad(actor_loss, self.actor_params)
         for p, grad in zip(self.actor_params, grads):

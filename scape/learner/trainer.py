@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, AgentConfig
+from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, AgentConfig
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
@@ -91,6 +91,7 @@ class TrainConfig:
     clone_stiffness: bool = True    # False: the cloning term leaves out the stiffness entries
     self_imitation: str = "replay"  # after the regulator's switch: replay | successful episodes
     pretrain_steps: int = 0         # > 0: gradient steps on the demos alone before exploring
+    filter_critic: str = "first"    # td3: the critic the Q-filter asks (first | second)
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -125,6 +126,12 @@ class TrainConfig:
         if self.algorithm not in ALGORITHMS:
             raise TrainError(f"--algorithm must be one of {', '.join(ALGORITHMS)}, "
                              f"got '{self.algorithm}'")
+        if self.filter_critic not in FILTER_CRITICS:
+            raise TrainError(f"--q-filter-critic must be one of {', '.join(FILTER_CRITICS)}, "
+                             f"got '{self.filter_critic}'")
+        if self.filter_critic == "second" and self.algorithm != "td3":
+            raise TrainError("--q-filter-critic second asks td3's second critic; add "
+                             "--algorithm td3")
 
 
 def check_method_options(cfg: TrainConfig, method: Method) -> None:
@@ -138,6 +145,9 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
                                    or any(s.uses_demos and s.control != "stiffness" for s in stages)):
         raise TrainError(f"--demo-stiffness records stiffness-control demonstrations; method "
                          f"'{method.name}' does not clone them")
+    if cfg.filter_critic != "first" and not any(s.uses_demos and s.q_filter for s in stages):
+        raise TrainError(f"--q-filter-critic applies to methods with the Q-filter, not "
+                         f"'{method.name}'")
     if cfg.pretrain_steps > 0 and not stages[0].uses_demos:
         raise TrainError(f"--pretrain-steps trains on the demonstrations; method '{method.name}' "
                          "has none")
@@ -154,16 +164,18 @@ def task_train_defaults(task: Task, method: Method, given: dict | None = None) -
     clone stiffness-control demonstrations, no "regulator never" beside a self-imitation option,
     ...)."""
     given = {k: v for k, v in (given or {}).items() if k not in ("env", "method")}
-    kept = {}
-    for name, value in task.train_defaults.items():
-        if name in given:
-            continue
-        try:
-            check_method_options(TrainConfig(**{**given, name: value}), method)
-        except TrainError:
-            continue
-        kept[name] = value
-    return kept
+    refused = not _method_options_fit(TrainConfig(**given), method)  # then that error comes first
+    return {name: value for name, value in task.train_defaults.items()
+            if name not in given
+            and (refused or _method_options_fit(TrainConfig(**{**given, name: value}), method))}
+
+
+def _method_options_fit(cfg: TrainConfig, method: Method) -> bool:
+    try:
+        check_method_options(cfg, method)
+    except TrainError:
+        return False
+    return True
 
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -319,7 +331,7 @@ class Trainer:
                            q_filter=stage.q_filter, base_action_dim=base_action_dim,
                            base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype,
                            compile=cfg.compile and base is None, workers=cfg.workers,
-                           algorithm=cfg.algorithm,
+                           algorithm=cfg.algorithm, filter_critic=cfg.filter_critic,
                            cloned_dims=0 if cfg.clone_stiffness or stage.control != "stiffness"
                            else action_dim - 2)
         self.agent = DDPGBC(acfg, base_policy=base)
