@@ -266,16 +266,18 @@ def test_spaces_labels_and_episode_length(control, n_obs, n_act):
         assert not terminated and truncated == (t == 49)
 
 
-def test_goal_is_position_and_five_times_the_fingertip_velocity():
+def test_goal_is_position_and_five_times_the_fingertip_motion_per_step():
+    """As the authors' fetch_env.py: achieved goal = [chip, 5 grip_velp], grip_velp the grip
+    site's velocity x dt (m per policy step, observation entries 10-12), not m/s."""
     env = make(uncertainties=False).unwrapped
     env.reset(seed=2)
     for _ in range(3):
         obs, _, _, _, info = env.step(np.array([1.0, 0.5, 0.0, 0.0, 0.0], np.float32))
     ag = obs["achieved_goal"]
     np.testing.assert_allclose(ag[:3], info["object_position"], atol=1e-12)
-    velocity = obs["observation"][10:13] / env.dt
-    assert np.linalg.norm(velocity) > 0.05
-    np.testing.assert_allclose(ag[3:], 5.0 * velocity, rtol=1e-9)
+    per_step = obs["observation"][10:13]
+    assert np.linalg.norm(per_step / env.dt) > 0.05
+    np.testing.assert_allclose(ag[3:], 5.0 * per_step, rtol=1e-9)
 
 
 def test_goals_on_the_incline_and_chip_placement():

@@ -139,3 +139,17 @@ def test_q_filter_critic_where_it_cannot_apply_is_refused(tmp_path, capsys, extr
     err = _error(capsys, [*extra, "--q-filter-critic", "second", "--out", str(tmp_path / "run")])
     assert message in err
     assert not (tmp_path / "run").exists()
+
+
+def test_demo_file_of_another_env_version_is_refused(tmp_path, capsys):
+    """A demonstration file recorded before the env changed what its goals or rewards mean is
+    refused, not cloned with stale achieved goals."""
+    from scape.demos import save_demos
+    from scape.tasks.block.demos import record_demos
+
+    demos = record_demos(n=1, seed=0)
+    demos.metadata["env_version"] = -1
+    path = save_demos(tmp_path / "old.npz", demos)
+    err = _error(capsys, ["--env", "block", "--epochs", "1", "--out", str(tmp_path / "run"),
+                          "--demos", str(path), "--no-compile", "--no-progress", "--paper"])
+    assert "recorded with version -1 of scape/Block-v0, this is version 0" in err

@@ -29,13 +29,16 @@ class DemoError(ValueError):
 def load_for_training(path: str | os.PathLike, augment: bool,
                       required_env_kwargs: dict[str, Any] | None = None,
                       env_defaults: dict[str, Any] | None = None,
-                      held_stiffness: float | None = None) -> dict:
+                      held_stiffness: float | None = None,
+                      env_version: int | None = None) -> dict:
     """Read demonstrations; with ``augment``, turn position-control ones into stiffness-control ones.
 
     ``required_env_kwargs`` (the task's ``demo_env_kwargs`` and the run's env options): refuse
     demonstrations recorded with another value of one of these env kwargs, or of an env option
     in ``env_defaults`` (a file without a kwarg was recorded with its default; without a default,
-    with the value required). ``held_stiffness`` K: refuse a file not recorded at k = K k_max."""
+    with the value required). ``held_stiffness`` K: refuse a file not recorded at k = K k_max.
+    ``env_version``: refuse a file recorded with another version of the env (its goals or rewards
+    mean something else there)."""
     path = Path(path)
     if not path.is_file():
         raise DemoError(f"demonstration file {path} not found")
@@ -43,6 +46,11 @@ def load_for_training(path: str | os.PathLike, augment: bool,
         demos = load_demos(path)
     except Exception as error:  # noqa: BLE001 - any unreadable file is a user error here
         raise DemoError(f"cannot read demonstrations {path}: {error}") from None
+    recorded_version = demos.metadata.get("env_version")
+    if env_version is not None and recorded_version != env_version:
+        raise DemoError(f"demonstrations {path} were recorded with version {recorded_version} of "
+                        f"{demos.metadata.get('env_id', 'the env')}, this is version {env_version}; "
+                        "remake them (delete the file, or scape-demos --force)")
     recorded_kwargs = demos.metadata.get("env_kwargs") or {}
     defaults = dict(env_defaults or {})
     required = {**defaults, **(required_env_kwargs or {})}

@@ -395,7 +395,8 @@ class Trainer:
             demos = load_for_training(
                 path, augment=self.stage.demos == "augmented",
                 required_env_kwargs={**self.spec.demo_env_kwargs, **cfg.env_kwargs},
-                env_defaults=effective_env_kwargs(self.spec, {}), held_stiffness=held)
+                env_defaults=effective_env_kwargs(self.spec, {}), held_stiffness=held,
+                env_version=getattr(self.env.unwrapped, "env_version", None))
         except DemoError as error:
             raise TrainError(str(error)) from None
         if demos["observation"].shape[-1] != obs_dim or demos["action"].shape[-1] != action_dim:

@@ -98,6 +98,8 @@ class BlockEnv(TaskEnv):
         render_mode: None or ``"rgb_array"``.
     """
 
+    env_version = ENV_VERSION   # written into demonstration files; checked when they load
+
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
     reward_info_shapes = {"force_est": (2,)}
     step_draws = 5     # [control failure, noise x, y, z, kick]

@@ -12,7 +12,7 @@ from scape.tasks.block import SCREEN_DEFAULTS
 ENV_ID = "scape/Chip-v0"
 
 register_task(
-    Task(name="chip", gym_id=ENV_ID, version="v1", sr_ref=0.85, k_max=50.0, steps=100_000,
+    Task(name="chip", gym_id=ENV_ID, version="v2", sr_ref=0.85, k_max=50.0, steps=100_000,
          make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.chip.demos", 20),
          description="compliant wrist, fragile chip slid up an incline",
          train_defaults=dict(SCREEN_DEFAULTS)),   # Block's screen chose it (docs/tasks.md)

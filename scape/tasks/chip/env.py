@@ -27,7 +27,8 @@ from scape.tasks.task_env import (FORCE_ESTIMATES, TaskEnv, require_choice, requ
 from scape.tasks.uncertainties import Uncertainties
 
 ENV_ID = "scape/Chip-v0"
-ENV_VERSION = 1   # 1: the hand and chip from the Shadow hand and the authors' numbers
+ENV_VERSION = 2   # 1: the hand and chip from the Shadow hand and the authors' numbers;
+                  # 2: the goal's velocity entries in m per step, as the authors' code
 CAMERA = FreeCamera(lookat=(1.0, 0.92, 0.08), distance=1.25, azimuth=140.0, elevation=-25.0)
 
 K_MAX = 50.0                     # N m/rad: the wrist servo's kp, the passive stiffness
@@ -40,7 +41,8 @@ PHYSICS_STEPS = 20               # per policy step: 20 x 0.002 s = 0.04 s
 POSITION_NOISE = 0.01            # m, U(-1, 1) cm on each coordinate of the observed chip
 KICK_SPEED = 0.5                 # m/s, U(-0.5, 0.5) added to the chip's velocity along x1
 KICK_DISTANCE = 0.03             # m: kicked while the (observed) chip is this close to the grip
-GOAL_VELOCITY_WEIGHT = 5.0       # achieved goal = [chip, 5 x fingertip velocity] (authors' code)
+GOAL_VELOCITY_WEIGHT = 5.0       # achieved goal = [chip, 5 x fingertip velocity x dt] (m per
+                                 # step, the authors' grip_velp * 5.0 with grip_velp = xvelp * dt)
 CHIP_X_RANGE = 0.25              # m: chip x + U(-0.25, 0.25)
 GOAL_BASE = (1.015, 0.78, -0.09)   # m: goal = base + (U(-0.24, 0.21), u, u), u ~ U(0, 0.3)
 GOAL_X = (GOAL_BASE[0] - 0.24, GOAL_BASE[0] + 0.21)   # m, goal x range
@@ -54,13 +56,13 @@ OBSERVATION_LABELS: tuple[str, ...] = (
     "goal-chip_x", "goal-chip_y", "goal-chip_z", "grip_vx*dt", "grip_vy*dt", "grip_vz*dt",
     "F/(2k_max)", "k/k_max", "k_lim/k_max",
 )
-GOAL_LABELS = ("x", "y", "z", "5vx", "5vy", "5vz")
+GOAL_LABELS = ("x", "y", "z", "5vx*dt", "5vy*dt", "5vz*dt")
 
 
 def authors_chip_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray,
                         distance_threshold: float) -> np.ndarray:
     """The authors' reward with the wrist force inside the goal (their fetch_env.py, Chip): the
-    distance over the chip position and 5 x fingertip velocity, and pressing beyond the goal's
+    distance over the chip position and 5 x fingertip velocity x dt, and pressing beyond the goal's
     force entry (zero, relabelled by HER like the rest) costs 2 per unit of F / (2 k_max)."""
     ag, g = np.asarray(achieved_goal), np.asarray(desired_goal)
     distance = np.linalg.norm(ag[..., :6] - g[..., :6], axis=-1)
@@ -71,7 +73,7 @@ def authors_chip_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray,
 def chip_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray, force_est: np.ndarray,
                 distance_threshold: float, force_weight: float) -> np.ndarray:
     """R = r_task + r_safety (paper A.2), vectorised: r_task = 0 where the 6-D goal (chip position
-    and 5 x fingertip velocity) is within ``distance_threshold``, else -1; r_safety =
+    and 5 x fingertip velocity x dt) is within ``distance_threshold``, else -1; r_safety =
     -force_weight |F_est| (N m, the wrist torque estimate)."""
     distance = np.linalg.norm(np.asarray(achieved_goal) - np.asarray(desired_goal), axis=-1)
     r_task = -(distance >= distance_threshold).astype(np.float64)
@@ -92,13 +94,15 @@ class ChipEnv(TaskEnv):
         fragility_threshold: the chip breaks when the filtered touch force exceeds this (N, 200).
         k_lim_min: lower bound of k_lim (N m/rad): the paper's k_max/25 (default) or the authors' 10.
         goal_includes_force: False (paper): the penalty reads the wrist force estimate from
-            ``info``. True (the authors' code): achieved goal = [chip, 5 x fingertip velocity,
+            ``info``. True (the authors' code): achieved goal = [chip, 5 x fingertip velocity x dt,
             F / (2 k_max)], desired goal = [goal, 0, 0, 0, 0], reward ``authors_chip_reward``,
             all of it relabelled by HER.
         force_estimate: ``"deflection"`` or ``"commanded"`` (``ControllerConfig.force_estimate``;
             the authors' code reads the commanded wrist torque, 50 (ctrl - q)).
         render_mode: None or ``"rgb_array"``.
     """
+
+    env_version = ENV_VERSION   # written into demonstration files; checked when they load
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
     reward_info_shapes = {"force_est": (1,)}
@@ -269,11 +273,12 @@ class ChipEnv(TaskEnv):
         k, k_lim = self.controller.k, self.controller.k_lim
         to_grip = [x - y for x, y in zip(observed, grip)]
         to_goal = [x - y for x, y in zip(goal, observed)]
-        values = (grip + to_grip + [self._hinge_q()] + to_goal + [v * self.dt for v in velocity]
+        per_step = [v * self.dt for v in velocity]   # m per policy step
+        values = (grip + to_grip + [self._hinge_q()] + to_goal + per_step
                   + [float(force[0]) / FORCE_SCALE])
         if self.stiffness:
             values += [k / self.k_max, k_lim / self.k_max]
-        achieved = observed + [GOAL_VELOCITY_WEIGHT * v for v in velocity]
+        achieved = observed + [GOAL_VELOCITY_WEIGHT * v for v in per_step]
         desired = goal + [0.0, 0.0, 0.0]
         if self.goal_includes_force:
             achieved, desired = achieved + [float(force[0]) / FORCE_SCALE], desired + [0.0]

@@ -126,6 +126,8 @@ class NuFingersEnv(TaskEnv):
         render_mode: None or ``"rgb_array"``.
     """
 
+    env_version = ENV_VERSION   # written into demonstration files; checked when they load
+
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
     # The per-step info entries compute_reward reads (stored with every transition and demo).
     reward_info_shapes = {"force_est": (2,), "joint_motion": (4,)}
