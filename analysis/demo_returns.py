@@ -43,13 +43,19 @@ def main() -> int:
               f"with {meta.get('env_kwargs') or 'its default options'}", file=sys.stderr)
         return 2
 
+    if meta.get("env_version") != getattr(env.unwrapped, "env_version", None):
+        print(f"demo_returns: error: {args.demos} was recorded with version "
+              f"{meta.get('env_version')} of the env, this is version "
+              f"{getattr(env.unwrapped, 'env_version', None)}; remake it", file=sys.stderr)
+        return 2
+    no_force = {key: np.zeros((T,) + np.shape(value)[2:], np.float64)
+                for key, value in demos.info.items() if key not in ("is_safe", "is_success")}
+
     print(f"{n} demonstrations of {T} steps, {args.demos}")
     print(f"{'demo':>4} {'return':>8} {'first r_task=0':>15} {'safety part':>12} {'stay away':>10}")
     beats = 0
     for i in range(n):
         goal = demos.desired_goal[i, :T]
-        no_force = {key: np.zeros((T,) + np.shape(value)[2:], np.float64)
-                    for key, value in demos.info.items() if key not in ("is_safe", "is_success")}
         # the task part: the same achieved goals without the penalty's force (for a layout with
         # the force inside the goal this still holds it; then the safety column reads 0)
         task = np.asarray(reward(demos.achieved_goal[i, 1:T + 1], goal, no_force), np.float64)

@@ -47,7 +47,7 @@ demo_file.bad = ["", ".", "/proc/x/d.npz", "/dev/null/d.npz"]   # type: ignore[a
 
 
 def _parser() -> argparse.ArgumentParser:
-    from scape.learner.ddpg_bc import ALGORITHMS
+    from scape.learner.ddpg_bc import ALGORITHMS, FILTER_CRITICS
     from scape.learner.presets import METHODS
     from scape.learner.regulator import RULES
     from scape.learner.trainer import SELF_IMITATION, TrainConfig
@@ -104,7 +104,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="N gradient steps on the demonstrations alone before the first "
                         "exploration episode: the critic learns their returns, the actor clones "
                         "them without the Q-filter (default 0: none, the paper's)")
-    p.add_argument("--q-filter-critic", default=None, choices=["first", "second"],
+    p.add_argument("--q-filter-critic", default=None, choices=list(FILTER_CRITICS),
                    help="the critic the Q-filter asks, Q(s, a_demo) > Q(s, pi(s)) (default first, "
                         "the one the actor climbs; second: td3's twin, which the actor does not "
                         "climb; docs/learner.md)")
