@@ -443,7 +443,8 @@ def test_one_env_step_is_twenty_physics_steps():
 
 
 def test_chip_cli_short_training_exports_a_policy(tmp_path):
-    """CI: one short epoch of Chip through the installed entry points."""
+    """CI: one short epoch of Chip through the installed entry points, evaluated, and its
+    Q-filter read by analysis/q_filter_rows.py."""
     import subprocess
     import sys
     from pathlib import Path
@@ -460,6 +461,15 @@ def test_chip_cli_short_training_exports_a_policy(tmp_path):
                                 "--env", "chip", "--episodes", "2"],
                                capture_output=True, text=True, timeout=300)
     assert evaluated.returncode == 0 and "overall  success" in evaluated.stdout, evaluated.stderr
+    rows = subprocess.run([sys.executable, str(Path(__file__).parents[1] / "analysis" /
+                                               "q_filter_rows.py"), str(run), "--rows", "400"],
+                          capture_output=True, text=True, timeout=300)
+    assert rows.returncode == 0, rows.stderr[-2000:]
+    table = {line[:34].strip(): line[34:].split() for line in rows.stdout.splitlines()[2:]}
+    share = {name: float(values[0]) for name, values in table.items()}
+    assert share["all"] == 1.0
+    assert share["recorded goal"] + share["relabelled goal"] == pytest.approx(1.0, abs=0.011)
+    assert all(0.0 <= float(values[1]) <= 1.0 for values in table.values())
 
 
 def test_the_authors_goal_layout_and_force_estimate_are_options():
