@@ -92,6 +92,8 @@ def method_label(train: dict) -> str:
         notes.append("regulator never switches")
     if train.get("filter_critic", "first") != "first":
         notes.append(f"Q-filter on the {train['filter_critic']} critic")
+    if train.get("filter_margin", "none") != "none":
+        notes.append(f"Q-filter margin: {train['filter_margin']}")
     if int(train.get("pretrain_steps") or 0) > 0:
         notes.append(f"pre-trained {int(train['pretrain_steps'])} steps")
     if train.get("self_imitation", "replay") != "replay":

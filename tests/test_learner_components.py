@@ -86,12 +86,12 @@ def test_buffer_ring_and_state_dict_roundtrip():
 
 
 def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False,
-           algorithm="ddpg", cloned_dims=0, filter_critic="first"):
+           algorithm="ddpg", cloned_dims=0, filter_critic="first", filter_margin="none"):
     torch.manual_seed(seed)
     a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
                            q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype,
                            compile=compile, algorithm=algorithm, cloned_dims=cloned_dims,
-                           filter_critic=filter_critic))
+                           filter_critic=filter_critic, filter_margin=filter_margin))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -107,7 +107,8 @@ def _batch(n=64, seed=0):
 
 def _reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc):
     """The losses of the paper written out plainly, applied with fresh Adam states (cloning only
-    the first ``cloned_dims`` action entries when that is set)."""
+    the first ``cloned_dims`` action entries when that is set; with the filter's TD-error margin
+    when ``filter_margin`` is set)."""
     c = agent.cfg
     actor, critic = copy.deepcopy(agent.actor), copy.deepcopy(agent.critic)
     x = agent.inputs(o, g)
@@ -122,7 +123,8 @@ def _reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc):
     actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * (pi ** 2).mean()
     if n_bc:
         d = slice(len(o) - n_bc, None)
-        mask = (q[d] > q_pi[d]).float() if c.q_filter else torch.ones(n_bc)
+        margin = critic_loss.sqrt() if c.filter_margin == "td-error" else 0.0
+        mask = (q[d] > q_pi[d] - margin).float() if c.q_filter else torch.ones(n_bc)
         cloned = slice(0, c.cloned_dims or None)
         actor_loss = actor_loss + c.bc_weight * torch.sum(mask.detach() *
                                                           ((pi[d, cloned] - u[d, cloned]) ** 2).sum(-1))
@@ -139,10 +141,13 @@ def _reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc):
     return actor, critic
 
 
-@pytest.mark.parametrize("q_filter,n_bc,q_weight,cloned_dims", [
-    (True, 32, 0.001, 0), (False, 32, 0.001, 0), (True, 0, 1.0, 0), (True, 32, 0.001, 1)])
-def test_update_matches_the_written_out_losses(q_filter, n_bc, q_weight, cloned_dims):
-    agent = _agent(q_filter=q_filter, q_weight=q_weight, cloned_dims=cloned_dims)
+@pytest.mark.parametrize("q_filter,n_bc,q_weight,cloned_dims,filter_margin", [
+    (True, 32, 0.001, 0, "none"), (False, 32, 0.001, 0, "none"), (True, 0, 1.0, 0, "none"),
+    (True, 32, 0.001, 1, "none"), (True, 32, 0.001, 0, "td-error")])
+def test_update_matches_the_written_out_losses(q_filter, n_bc, q_weight, cloned_dims,
+                                               filter_margin):
+    agent = _agent(q_filter=q_filter, q_weight=q_weight, cloned_dims=cloned_dims,
+                   filter_margin=filter_margin)
     batch = _batch()
     ref_actor, ref_critic = _reference_step(agent, *batch, n_bc)
     agent.update(*batch, n_bc=n_bc)
@@ -168,9 +173,10 @@ def _assert_same_training(a: DDPGBC, b: DDPGBC, rtol: float, atol: float) -> Non
         assert sb[key] == pytest.approx(sa[key], rel=rtol, abs=atol)
 
 
-@pytest.mark.parametrize("cloned_dims", [0, 1])
-def test_explicit_backward_equals_autograd(cloned_dims):
-    a, b = _agent(cloned_dims=cloned_dims), _agent(cloned_dims=cloned_dims)
+@pytest.mark.parametrize("cloned_dims,filter_margin", [(0, "none"), (1, "none"), (0, "td-error")])
+def test_explicit_backward_equals_autograd(cloned_dims, filter_margin):
+    a = _agent(cloned_dims=cloned_dims, filter_margin=filter_margin)
+    b = _agent(cloned_dims=cloned_dims, filter_margin=filter_margin)
     batch = _batch(seed=5)
     for _ in range(3):
         a.update(*batch, n_bc=32)
@@ -180,7 +186,8 @@ def test_explicit_backward_equals_autograd(cloned_dims):
 
 def _td3_reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc, noise):
     """TD3's first update (the actor steps) written out plainly, with fresh Adam states; the
-    Q-filter asks the critic of ``agent.cfg.filter_critic``."""
+    Q-filter asks the critic of ``agent.cfg.filter_critic``, with that critic's TD-error margin
+    when ``agent.cfg.filter_margin`` is set."""
     c = agent.cfg
     actor, critics = copy.deepcopy(agent.actor), [copy.deepcopy(agent.critic),
                                                    copy.deepcopy(agent.critic2)]
@@ -192,9 +199,11 @@ def _td3_reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc, noise):
     critic_losses = [torch.mean((y - critic(x, u).squeeze(-1)) ** 2) for critic in critics]
     pi = actor(x)
     q_pi = critics[0](x, pi).squeeze(-1)
-    judge = critics[1] if c.filter_critic == "second" else critics[0]
+    judge = 1 if c.filter_critic == "second" else 0
+    margin = critic_losses[judge].detach().sqrt() if c.filter_margin == "td-error" else 0.0
     d = slice(len(o) - n_bc, None)
-    mask = (judge(x, u).squeeze(-1)[d] > judge(x, pi).squeeze(-1)[d]).float().detach()
+    mask = (critics[judge](x, u).squeeze(-1)[d]
+            > critics[judge](x, pi).squeeze(-1)[d] - margin).float().detach()
     actor_loss = (-c.q_weight * q_pi.mean() + c.q_weight * (pi ** 2).mean()
                   + c.bc_weight * torch.sum(mask * ((pi[d] - u[d]) ** 2).sum(-1)))
     nets = [actor] + critics
@@ -206,9 +215,10 @@ def _td3_reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc, noise):
     return nets
 
 
-@pytest.mark.parametrize("filter_critic", ["first", "second"])
-def test_td3_update_matches_the_written_out_losses(filter_critic):
-    agent = _agent(algorithm="td3", filter_critic=filter_critic)
+@pytest.mark.parametrize("filter_critic,filter_margin", [
+    ("first", "none"), ("second", "none"), ("first", "td-error"), ("second", "td-error")])
+def test_td3_update_matches_the_written_out_losses(filter_critic, filter_margin):
+    agent = _agent(algorithm="td3", filter_critic=filter_critic, filter_margin=filter_margin)
     batch = _batch()
     torch.manual_seed(11)
     noise, actor_step = agent._td3_step_inputs(len(batch[0]))
@@ -239,6 +249,30 @@ def test_the_second_critic_judges_the_q_filter_when_asked():
     assert passes["first"] != passes["second"]
     with pytest.raises(ValueError, match="'second' needs td3"):
         _agent(filter_critic="second")
+
+
+def test_the_td_error_margin_clones_where_the_critic_prefers_pi_by_less_than_its_error():
+    """filter_margin="td-error": a row is cloned unless Q(s, pi(s)) exceeds Q(s, a_demo) by more
+    than the root of the critic's mean squared TD error on the batch; so it passes every row the
+    plain filter passes, and more (bc_filter_pass)."""
+    batch = _batch(seed=3)
+    passes = {}
+    for margin in ("none", "td-error"):
+        agent = _agent(filter_margin=margin)
+        x, x2 = agent.inputs(batch[0], batch[1]), agent.inputs(batch[2], batch[1])
+        with torch.no_grad():
+            q_demo = agent.critic(x, batch[3]).squeeze(-1)
+            q_pi = agent.critic(x, agent.actor(x)).squeeze(-1)
+            y = (batch[4] + agent.cfg.gamma * agent.critic_target(
+                x2, agent.actor_target(x2)).squeeze(-1)).clamp(-agent.cfg.clip_return, 0.0)
+            tolerance = (y - q_demo).square().mean().sqrt() if margin == "td-error" else 0.0
+            expected = (q_demo > q_pi - tolerance)[-32:].float().mean()
+        agent.update(*batch, n_bc=32)
+        passes[margin] = agent.pop_stats()["bc_filter_pass"]
+        assert passes[margin] == pytest.approx(float(expected))
+    assert passes["none"] < passes["td-error"]
+    with pytest.raises(ValueError, match="filter_margin must be one of none, td-error"):
+        _agent(filter_margin="half")
 
 
 def test_td3_actor_steps_every_second_update_and_both_critics_every_update():

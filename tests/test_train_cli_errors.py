@@ -141,6 +141,17 @@ def test_q_filter_critic_where_it_cannot_apply_is_refused(tmp_path, capsys, extr
     assert not (tmp_path / "run").exists()
 
 
+@pytest.mark.parametrize("extra,message", [
+    (["--method", "il"], "--q-filter-margin applies to methods with the Q-filter, not 'il'"),
+    (["--method", "rl"], "--q-filter-margin applies to methods with the Q-filter, not 'rl'"),
+])
+def test_q_filter_margin_without_the_q_filter_is_refused(tmp_path, capsys, extra, message):
+    err = _error(capsys, ["--env", "chip", *extra, "--q-filter-margin", "td-error",
+                          "--out", str(tmp_path / "run")])
+    assert message in err
+    assert not (tmp_path / "run").exists()
+
+
 def test_demo_file_of_another_env_version_is_refused(tmp_path, capsys):
     """A demonstration file recorded before the env changed what its goals or rewards mean is
     refused, not cloned with stale achieved goals."""

@@ -33,7 +33,7 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "algorithm": "algorithm", "env_kwargs": "env_kwargs",
                 "demo_stiffness": "demo_stiffness", "clone_stiffness": "clone_stiffness",
                 "self_imitation": "self_imitation", "pretrain_steps": "pretrain_steps",
-                "q_filter_critic": "filter_critic"}
+                "q_filter_critic": "filter_critic", "q_filter_margin": "filter_margin"}
 
 
 def demo_file(text: str) -> str:
@@ -47,7 +47,7 @@ demo_file.bad = ["", ".", "/proc/x/d.npz", "/dev/null/d.npz"]   # type: ignore[a
 
 
 def _parser() -> argparse.ArgumentParser:
-    from scape.learner.ddpg_bc import ALGORITHMS, FILTER_CRITICS
+    from scape.learner.ddpg_bc import ALGORITHMS, FILTER_CRITICS, FILTER_MARGINS
     from scape.learner.presets import METHODS
     from scape.learner.regulator import RULES
     from scape.learner.trainer import SELF_IMITATION, TrainConfig
@@ -108,6 +108,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="the critic the Q-filter asks, Q(s, a_demo) > Q(s, pi(s)) (default first, "
                         "the one the actor climbs; second: td3's twin, which the actor does not "
                         "climb; docs/learner.md)")
+    p.add_argument("--q-filter-margin", default=None, choices=list(FILTER_MARGINS),
+                   help="the Q-filter's tolerance (default none, the paper's: clone where "
+                        "Q(s, a_demo) > Q(s, pi(s)); td-error: where Q(s, a_demo) > Q(s, pi(s)) - "
+                        "sqrt(the critic's mean squared TD error on the batch); docs/learner.md)")
     p.add_argument("--regulator-episodes", type=arguments.count(1), default=None,
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),

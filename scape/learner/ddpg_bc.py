@@ -30,6 +30,12 @@ With ``filter_critic="second"`` the Q-filter compares Q_2(s, a_demo) with Q_2(s,
 the actor climbs Q_1, so near the demonstrations pi(s) is a local ascent of Q_1 and wins the
 comparison under Q_1 whatever the demonstration is worth; Q_2 learns from the same target but is
 not climbed.
+
+With ``filter_margin="td-error"`` a row is cloned unless the filter's critic prefers pi(s) by more
+than its own error: 1[Q(s, a_demo) > Q(s, pi(s)) - sqrt(L)], L that critic's mean squared TD error
+on this batch. The filter's margins are mostly far below that error (docs/learner.md), so the plain
+comparison decides those rows by the critic's noise; with the margin it acts only where the critic
+is surer than it is wrong.
 """
 from __future__ import annotations
 
@@ -75,6 +81,7 @@ class AgentConfig:
     target_noise_clip: float = 0.5  # ... clipped to +-this
     policy_delay: int = 2          # td3: the actor steps every policy_delay-th update
     filter_critic: str = "first"   # td3: the critic the Q-filter asks: first | second
+    filter_margin: str = "none"    # none | td-error: the Q-filter's tolerance (module docstring)
 
     @property
     def bc_scale(self) -> float:
@@ -101,6 +108,7 @@ class AgentConfig:
 
 ALGORITHMS = ("ddpg", "td3")
 FILTER_CRITICS = ("first", "second")
+FILTER_MARGINS = ("none", "td-error")
 
 
 def _compiled(fn):
@@ -138,6 +146,9 @@ class DDPGBC:
         if c.filter_critic not in FILTER_CRITICS or (c.filter_critic == "second" and not c.twin):
             raise ValueError(f"filter_critic must be one of {', '.join(FILTER_CRITICS)} "
                              f"('second' needs td3's twin critic), got '{c.filter_critic}'")
+        if c.filter_margin not in FILTER_MARGINS:
+            raise ValueError(f"filter_margin must be one of {', '.join(FILTER_MARGINS)}, "
+                             f"got '{c.filter_margin}'")
         n_in = c.obs_dim + c.goal_dim
         self.own_action_dim = c.action_dim - c.base_action_dim
         if c.base_action_dim and base_policy is None:
@@ -332,10 +343,13 @@ class DDPGBC:
         grad_q = torch.cat([(2.0 / n) * (q - y), torch.full_like(q_pi, -c.q_weight / n)])
         critic_grads, dq_dinput = critic.backward(critic_inputs, grad_q.unsqueeze(-1),
                                                   weight_rows=n, input_rows=n if actor_step else 0)
+        filter_loss = critic_loss
         if c.twin:
             q_second, second_inputs = self._stacks["critic2"].forward(torch.cat([x, u], dim=-1))
             critic_grads = critic_grads + self._stacks["critic2"].backward(
                 second_inputs, (2.0 / n) * (q_second - y.unsqueeze(-1)))[0]
+            if c.filter_critic == "second":
+                filter_loss = (q_second[:, 0] - y).square().mean()
 
         # actor: L_pi = -w_q mean Q(s, pi) + w_q l2 mean pi^2 + w_bc sum_clone ||pi - a||^2
         actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
@@ -347,9 +361,10 @@ class DDPGBC:
                     torch.cat([x[-n_bc:], pi[-n_bc:]], dim=-1))[:, 0]
             else:
                 filter_demo, filter_pi = q[-n_bc:], q_pi[-n_bc:]
-            keep = self.clone_mask(filter_demo, filter_pi, q_filter)        # the Q-filter
+            margin = self._filter_margin(filter_loss)
+            keep = self.clone_mask(filter_demo, filter_pi, q_filter, margin)  # the Q-filter
             actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
-                pi[-n_bc:], u[-n_bc:], filter_demo, filter_pi, q_filter)
+                pi[-n_bc:], u[-n_bc:], filter_demo, filter_pi, q_filter, margin)
             n_pass = keep.sum()
         stats = torch.stack([q_pi.mean(), critic_loss, actor_loss, n_pass])
         if not actor_step:
@@ -386,9 +401,12 @@ class DDPGBC:
         q = self.critic(x, u).squeeze(-1)
         critic_loss = (y - q).square().mean()
         self.critic_opt.zero_grad(set_to_none=True)
-        both_losses = critic_loss
+        both_losses = filter_loss = critic_loss
         if c.twin:
-            both_losses = both_losses + (y - self.critic2(x, u).squeeze(-1)).square().mean()
+            second_loss = (y - self.critic2(x, u).squeeze(-1)).square().mean()
+            both_losses = both_losses + second_loss
+            if c.filter_critic == "second":
+                filter_loss = second_loss
         both_losses.backward()
 
         # actor, through the critic as it was before this step (input gradients only)
@@ -405,9 +423,10 @@ class DDPGBC:
                     filter_pi = self.critic2(x[-n_bc:], pi[-n_bc:]).squeeze(-1)
             else:
                 filter_demo, filter_pi = q[-n_bc:].detach(), q_pi[-n_bc:].detach()
+            margin = self._filter_margin(filter_loss.detach())
             actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
-                pi[-n_bc:], u[-n_bc:], filter_demo, filter_pi, q_filter)
-            n_pass = float(self.clone_mask(filter_demo, filter_pi, q_filter).sum())
+                pi[-n_bc:], u[-n_bc:], filter_demo, filter_pi, q_filter, margin)
+            n_pass = float(self.clone_mask(filter_demo, filter_pi, q_filter, margin).sum())
             self._n_bc_rows += n_bc
         grads = torch.autograd.grad(actor_loss, self.actor_params)
         for p, grad in zip(self.actor_params, grads):
@@ -425,10 +444,12 @@ class DDPGBC:
                                          float(actor_loss), n_pass, 1.0], dtype=torch.float64)
 
     def cloning_loss(self, pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor,
-                     q_pi: torch.Tensor, q_filter: bool = True) -> torch.Tensor:
-        """Summed squared cloning error; with the Q-filter only where Q(s, a_demo) > Q(s, pi(s))."""
+                     q_pi: torch.Tensor, q_filter: bool = True,
+                     margin: torch.Tensor | float = 0.0) -> torch.Tensor:
+        """Summed squared cloning error; with the Q-filter only where
+        Q(s, a_demo) > Q(s, pi(s)) - margin."""
         error = ((pi - a_demo) * self._cloned_columns(pi.shape[-1], pi.dtype)).square().sum(dim=-1)
-        keep = self.clone_mask(q_demo.detach(), q_pi.detach(), q_filter)
+        keep = self.clone_mask(q_demo.detach(), q_pi.detach(), q_filter, margin)
         return (error * keep).sum()
 
     def _cloned_columns(self, action_dim: int, dtype: torch.dtype) -> torch.Tensor:
@@ -438,13 +459,18 @@ class DDPGBC:
             columns[self.cfg.cloned_dims:] = 0.0
         return columns
 
-    def clone_mask(self, q_demo: torch.Tensor, q_pi: torch.Tensor,
-                   q_filter: bool = True) -> torch.Tensor:
-        """The Q-filter: 1 where Q(s, a_demo) > Q(s, pi(s)); all ones without the filter (in the
-        config, or ``q_filter=False`` for this call)."""
+    def clone_mask(self, q_demo: torch.Tensor, q_pi: torch.Tensor, q_filter: bool = True,
+                   margin: torch.Tensor | float = 0.0) -> torch.Tensor:
+        """The Q-filter: 1 where Q(s, a_demo) > Q(s, pi(s)) - margin; all ones without the filter
+        (in the config, or ``q_filter=False`` for this call)."""
         if self.cfg.q_filter and q_filter:
-            return (q_demo > q_pi).to(q_demo.dtype)
+            return (q_demo > q_pi - margin).to(q_demo.dtype)
         return torch.ones_like(q_demo)
+
+    def _filter_margin(self, filter_loss: torch.Tensor) -> torch.Tensor | float:
+        """The Q-filter's tolerance: the root of its critic's mean squared TD error on this batch
+        with ``filter_margin="td-error"``, else 0."""
+        return filter_loss.sqrt() if self.cfg.filter_margin == "td-error" else 0.0
 
     def _targets(self) -> list[nn.Module]:
         return [net for net in (self.actor_target, self.critic_target, self.critic2_target)

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, AgentConfig
+from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS, AgentConfig
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
@@ -92,6 +92,7 @@ class TrainConfig:
     self_imitation: str = "replay"  # after the regulator's switch: replay | successful episodes
     pretrain_steps: int = 0         # > 0: gradient steps on the demos alone before exploring
     filter_critic: str = "first"    # td3: the critic the Q-filter asks (first | second)
+    filter_margin: str = "none"     # the Q-filter's tolerance: none | td-error
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -132,6 +133,9 @@ class TrainConfig:
         if self.filter_critic == "second" and self.algorithm != "td3":
             raise TrainError("--q-filter-critic second asks td3's second critic; add "
                              "--algorithm td3")
+        if self.filter_margin not in FILTER_MARGINS:
+            raise TrainError(f"--q-filter-margin must be one of {', '.join(FILTER_MARGINS)}, "
+                             f"got '{self.filter_margin}'")
 
 
 def check_method_options(cfg: TrainConfig, method: Method) -> None:
@@ -145,8 +149,12 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
                                    or any(s.uses_demos and s.control != "stiffness" for s in stages)):
         raise TrainError(f"--demo-stiffness records stiffness-control demonstrations; method "
                          f"'{method.name}' does not clone them")
-    if cfg.filter_critic != "first" and not any(s.uses_demos and s.q_filter for s in stages):
+    filtered = any(s.uses_demos and s.q_filter for s in stages)
+    if cfg.filter_critic != "first" and not filtered:
         raise TrainError(f"--q-filter-critic applies to methods with the Q-filter, not "
+                         f"'{method.name}'")
+    if cfg.filter_margin != "none" and not filtered:
+        raise TrainError(f"--q-filter-margin applies to methods with the Q-filter, not "
                          f"'{method.name}'")
     if cfg.pretrain_steps > 0 and not stages[0].uses_demos:
         raise TrainError(f"--pretrain-steps trains on the demonstrations; method '{method.name}' "
@@ -162,12 +170,14 @@ def task_train_defaults(task: Task, method: Method, given: dict | None = None) -
     to the options the user ``given`` (TrainConfig fields): each is kept where
     :func:`check_method_options` accepts it beside them (a demo stiffness only for methods that
     clone stiffness-control demonstrations, no "regulator never" beside a self-imitation option,
-    ...)."""
+    ...). Where the given options are refused anyway, a default is kept where it fits the method
+    alone, so that the error named is the user's option, not a default's."""
     given = {k: v for k, v in (given or {}).items() if k not in ("env", "method")}
-    refused = not _method_options_fit(TrainConfig(**given), method)  # then that error comes first
+    refused = not _method_options_fit(TrainConfig(**given), method)
+    beside = {} if refused else given
     return {name: value for name, value in task.train_defaults.items()
             if name not in given
-            and (refused or _method_options_fit(TrainConfig(**{**given, name: value}), method))}
+            and _method_options_fit(TrainConfig(**{**beside, name: value}), method)}
 
 
 def _method_options_fit(cfg: TrainConfig, method: Method) -> bool:
@@ -332,6 +342,7 @@ class Trainer:
                            base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype,
                            compile=cfg.compile and base is None, workers=cfg.workers,
                            algorithm=cfg.algorithm, filter_critic=cfg.filter_critic,
+                           filter_margin=cfg.filter_margin,
                            cloned_dims=0 if cfg.clone_stiffness or stage.control != "stiffness"
                            else action_dim - 2)
         self.agent = DDPGBC(acfg, base_policy=base)
