@@ -12,15 +12,18 @@ filter's comparison Q(s, a_demo) > Q(s, pi(s)) is made with the run's critic (th
   have to move for it);
 - the phase of the demonstration: before the object has moved 1 cm from where the episode
   started, or after.
-Per group: the share of the rows, the pass rate, the mean Q(s, a_demo), the mean margin
-Q(s, pi(s)) - Q(s, a_demo) and the mean distance between the two actions (Euclidean, in the
-action space [-1, 1]^n). The rates are of the critic as it is now, on every demonstration row; ``bc_filter_pass`` in
+Per group: the share of the rows, the pass rate, the mean Q(s, a_demo), the mean and the median
+margin Q(s, pi(s)) - Q(s, a_demo) and the mean distance between the two actions (Euclidean, in
+the action space [-1, 1]^n). The margins compare with the critic's RMS TD error, the root of the
+last epoch's ``critic_loss`` in metrics.csv, printed first. The rates are of the critic as it is now, on every demonstration row; ``bc_filter_pass`` in
 metrics.csv is the same rate over the rows of each epoch's batches.
 """
 from __future__ import annotations
 
 import argparse
+import csv
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -44,6 +47,12 @@ def _trainer(run: Path):
     if trainer.demo_buffer is None:
         raise SystemExit(f"q_filter_rows: error: the run in {run} has no demonstrations")
     return trainer
+
+
+def _last_td_error(run: Path) -> float:
+    with open(run / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return math.sqrt(float(rows[-1]["critic_loss"])) if rows else float("nan")
 
 
 def main() -> int:
@@ -74,12 +83,15 @@ def main() -> int:
         pi = agent.policy(o, gt)
         q_pi = critic(x, pi).squeeze(-1).numpy()
     passed = q_demo > q_pi   # DDPGBC.clone_mask's comparison, made whether the run filters or not
+    margin = q_pi - q_demo
     gap = np.linalg.norm(pi.numpy() - buf.u[ep, t], axis=-1)
 
     filters = "" if agent.cfg.q_filter else " (the run does not filter: what the filter would pass)"
     print(f"{args.run}: epoch {trainer.epoch}, {args.rows} demonstration rows, "
           f"{agent.cfg.filter_critic} critic, HER probability {trainer.future_p:.2f}{filters}")
-    print(f"{'rows':<34} {'share':>6} {'pass':>6} {'Q demo':>8} {'Q pi - Q demo':>14} "
+    print(f"the critic's RMS TD error in the last epoch (metrics.csv critic_loss): "
+          f"{_last_td_error(args.run):.3f}")
+    print(f"{'rows':<34} {'share':>6} {'pass':>6} {'Q demo':>8} {'margin':>8} {'median':>8} "
           f"{'|pi - a_demo|':>14}")
     groups = [("all", np.ones_like(passed)),
               ("recorded goal", ~her),
@@ -91,8 +103,8 @@ def main() -> int:
     for name, mask in groups:
         if mask.any():
             print(f"{name:<34} {mask.mean():6.2f} {passed[mask].mean():6.2f} "
-                  f"{q_demo[mask].mean():8.2f} {(q_pi - q_demo)[mask].mean():14.3f} "
-                  f"{gap[mask].mean():14.3f}")
+                  f"{q_demo[mask].mean():8.2f} {margin[mask].mean():8.3f} "
+                  f"{np.median(margin[mask]):8.3f} {gap[mask].mean():14.3f}")
     return 0
 
 

@@ -465,7 +465,7 @@ def test_chip_cli_short_training_exports_a_policy(tmp_path):
                                                "q_filter_rows.py"), str(run), "--rows", "400"],
                           capture_output=True, text=True, timeout=300)
     assert rows.returncode == 0, rows.stderr[-2000:]
-    table = {line[:34].strip(): line[34:].split() for line in rows.stdout.splitlines()[2:]}
+    table = {line[:34].strip(): line[34:].split() for line in rows.stdout.splitlines()[3:]}
     share = {name: float(values[0]) for name, values in table.items()}
     assert share["all"] == 1.0
     assert share["recorded goal"] + share["relabelled goal"] == pytest.approx(1.0, abs=0.011)
