@@ -45,7 +45,7 @@ FIGURES = {
     "force.png": ("force in evaluation", [("mean_force_est", "estimated"),
                                           ("mean_force_true", "ground truth")], "mean |force|"),
     "stiffness.png": ("stiffness in evaluation", [("mean_k", "k"), ("mean_k_lim", "k_lim")],
-                      "stiffness / k_max"),
+                      "stiffness (the task's units)"),
     "q.png": ("critic", [("mean_q", "mean Q(s, pi(s))")], "Q"),
 }
 
@@ -82,14 +82,29 @@ def plot(runs: list[Path], out: Path) -> list[Path]:
             ax.grid(alpha=0.3)
             if "success" in column:
                 ax.set_ylim(-0.03, 1.03)
-        axes[0][0].legend(fontsize=8)
         fig.suptitle(title)
-        fig.tight_layout()
+        _legend_below(fig, axes[0])
         path = out / name
         _save_atomic(fig, path)
         plt.close(fig)
         written.append(path)
     return written
+
+
+def _legend_below(fig, axes) -> None:
+    """One legend for the figure, under the panels, one line a run group: the method labels are
+    long (docs/sweeps.md) and a legend inside a panel would cover the curves."""
+    entries = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    width, height = fig.get_size_inches()
+    legend_height = 0.18 * len(entries) + 0.15
+    fig.set_size_inches(width, height + legend_height)
+    if entries:
+        fig.legend(list(entries.values()), list(entries), loc="lower center", fontsize=8,
+                   frameon=False)
+    fig.tight_layout(rect=(0.0, legend_height / (height + legend_height), 1.0, 1.0))
 
 
 def _save_atomic(fig, path: Path) -> None:
