@@ -15,8 +15,10 @@ filter's comparison Q(s, a_demo) > Q(s, pi(s)) is made with the run's critic (th
 Per group: the share of the rows, the pass rate, the mean Q(s, a_demo), the mean and the median
 margin Q(s, pi(s)) - Q(s, a_demo) and the mean distance between the two actions (Euclidean, in
 the action space [-1, 1]^n). The margins compare with the critic's RMS TD error, the root of the
-last epoch's ``critic_loss`` in metrics.csv, printed first. The rates are of the critic as it is now, on every demonstration row; ``bc_filter_pass`` in
-metrics.csv is the same rate over the rows of each epoch's batches.
+last epoch's ``critic_loss`` in metrics.csv, printed first. The pass rates are those of the plain
+comparison, also for a run trained with ``--q-filter-margin``, made by the critic as it is now on
+every demonstration row; ``bc_filter_pass`` in metrics.csv is the run's own filter over the rows
+of each epoch's batches.
 """
 from __future__ import annotations
 
