@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import math
 import sys
 from pathlib import Path
@@ -36,14 +35,10 @@ MOVED = 0.01   # m: the object has moved
 
 
 def _trainer(run: Path):
-    from scape.learner.trainer import TrainConfig, Trainer, TrainError
+    from scape.learner.trainer import Trainer, TrainError
 
     try:
-        cfg = TrainConfig.from_dict(json.loads((run / "config.json").read_text())["train"])
-        trainer = Trainer(run, cfg, progress=False, resume=True)
-        trainer._setup_stage()   # networks, normalisers and buffers from the checkpoint
-    except FileNotFoundError:
-        raise SystemExit(f"q_filter_rows: error: {run} holds no run (no config.json)")
+        trainer = Trainer.restore(run)
     except TrainError as error:
         raise SystemExit(f"q_filter_rows: error: {error}")
     if trainer.demo_buffer is None:

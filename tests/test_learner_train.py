@@ -281,3 +281,23 @@ def test_pretraining_needs_demonstrations(tmp_path):
         Trainer(tmp_path / "run", TrainConfig(env="toy", method="rl", pretrain_steps=10),
                 progress=False)
     assert not (tmp_path / "run").exists()
+
+
+def test_restore_gives_the_run_as_its_checkpoint_left_it(tmp_path):
+    """Trainer.restore (what analyses of a run build on): the last checkpoint's networks and
+    buffers, the run's own config; a directory without a run is one TrainError."""
+    from scape.learner.trainer import TrainError
+
+    cfg = TrainConfig(env="toy", method="scape", epochs=1, cycles=2, batches=3, test_episodes=1,
+                      hidden=32, threads=1, compile=False, demos=str(tmp_path / "d.npz"))
+    trained = Trainer(tmp_path / "run", cfg, progress=False)
+    trained.train()
+    restored = Trainer.restore(tmp_path / "run")
+    assert restored.cfg == trained.cfg and restored.epoch == 1
+    for name, tensor in trained.agent.state_dict().items():
+        if isinstance(tensor, torch.Tensor):
+            assert torch.equal(tensor, restored.agent.state_dict()[name]), name
+    assert restored.buffer.size == trained.buffer.size > 0
+    assert np.array_equal(restored.demo_buffer.u, trained.demo_buffer.u)
+    with pytest.raises(TrainError, match="holds no run"):
+        Trainer.restore(tmp_path / "empty")

@@ -286,6 +286,20 @@ class Trainer:
                  "env": {"name": self.spec.name, "gym_id": self.spec.gym_id,
                          "sr_ref": self.spec.sr_ref}}, indent=2))
 
+    @classmethod
+    def restore(cls, run_dir: str | os.PathLike) -> "Trainer":
+        """The run in ``run_dir`` as its last checkpoint left it, its current stage set up
+        (networks, normalisers, buffers, RNG states): for analyses of a finished or stopped run.
+        Raises TrainError when the directory holds no run."""
+        run_dir = Path(run_dir)
+        try:
+            train = json.loads((run_dir / "config.json").read_text())["train"]
+        except FileNotFoundError:
+            raise TrainError(f"{run_dir} holds no run (no config.json)") from None
+        trainer = cls(run_dir, TrainConfig.from_dict(train), progress=False, resume=True)
+        trainer._setup_stage()
+        return trainer
+
     def _check_env_kwargs(self) -> None:
         from scape.tasks.env_options import EnvOptionError, check_env_kwargs
 
