@@ -96,6 +96,8 @@ def method_label(train: dict) -> str:
         notes.append(f"Q-filter margin: {train['filter_margin']}")
     if int(train.get("pretrain_steps") or 0) > 0:
         notes.append(f"pre-trained {int(train['pretrain_steps'])} steps")
+    if int(train.get("batch_size") or 256) != 256:
+        notes.append(f"batch {int(train['batch_size'])}")
     if train.get("self_imitation", "replay") != "replay":
         notes.append(f"self-imitation from {train['self_imitation']} episodes")
     return f"{method} ({', '.join(notes)})" if notes else method

@@ -86,12 +86,14 @@ def test_buffer_ring_and_state_dict_roundtrip():
 
 
 def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False,
-           algorithm="ddpg", cloned_dims=0, filter_critic="first", filter_margin="none"):
+           algorithm="ddpg", cloned_dims=0, filter_critic="first", filter_margin="none",
+           workers=1, cloning_rows=128):
     torch.manual_seed(seed)
     a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
                            q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype,
                            compile=compile, algorithm=algorithm, cloned_dims=cloned_dims,
-                           filter_critic=filter_critic, filter_margin=filter_margin))
+                           filter_critic=filter_critic, filter_margin=filter_margin,
+                           workers=workers, cloning_rows=cloning_rows))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -171,6 +173,21 @@ def _assert_same_training(a: DDPGBC, b: DDPGBC, rtol: float, atol: float) -> Non
     sa, sb = a.pop_stats(), b.pop_stats()
     for key in sa:
         assert sb[key] == pytest.approx(sa[key], rel=rtol, abs=atol)
+
+
+def test_a_larger_batch_weighs_the_cloning_as_averaged_workers_do():
+    """--batch-size 1024 at one worker (512 cloning rows) takes the step that 4 workers' batches
+    of 256 take on the same rows; at 256 rows per worker the summed cloning term would weigh
+    4 x as much and the step would differ."""
+    batch = _batch(n=1024, seed=7)
+    large = _agent(cloning_rows=512)
+    workers = _agent(workers=4)
+    unscaled = _agent()
+    for agent in (large, workers, unscaled):
+        agent.update(*batch, n_bc=512)
+    _assert_same_training(large, workers, rtol=1e-5, atol=1e-6)
+    assert not all(torch.allclose(p, q) for p, q in zip(large.actor.parameters(),
+                                                         unscaled.actor.parameters()))
 
 
 @pytest.mark.parametrize("cloned_dims,filter_margin", [(0, "none"), (1, "none"), (0, "td-error")])

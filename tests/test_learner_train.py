@@ -301,3 +301,23 @@ def test_restore_gives_the_run_as_its_checkpoint_left_it(tmp_path):
     assert np.array_equal(restored.demo_buffer.u, trained.demo_buffer.u)
     with pytest.raises(TrainError, match="holds no run"):
         Trainer.restore(tmp_path / "empty")
+
+
+def test_batch_size_sets_the_rows_of_each_gradient_step(tmp_path, monkeypatch):
+    """--batch-size N: every gradient step sees N rows, the last N / 2 of them cloning rows, and
+    the run's config.json keeps N (so --resume and scape-report see it)."""
+    out = tmp_path / "run"
+    seen = []
+    from scape.learner.ddpg_bc import DDPGBC
+
+    update = DDPGBC.update
+
+    def recording(self, o, g, o2, u, r, n_bc=0, q_filter=True):
+        seen.append((len(o), n_bc))
+        return update(self, o, g, o2, u, r, n_bc, q_filter)
+
+    monkeypatch.setattr(DDPGBC, "update", recording)
+    assert train_cli.main(SMALL + ["--method", "il", "--epochs", "1", "--batch-size", "64",
+                                   "--demos", str(tmp_path / "d.npz"), "--out", str(out)]) == 0
+    assert seen and set(seen) == {(64, 32)}
+    assert json.loads((out / "config.json").read_text())["train"]["batch_size"] == 64

@@ -33,7 +33,8 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "algorithm": "algorithm", "env_kwargs": "env_kwargs",
                 "demo_stiffness": "demo_stiffness", "clone_stiffness": "clone_stiffness",
                 "self_imitation": "self_imitation", "pretrain_steps": "pretrain_steps",
-                "q_filter_critic": "filter_critic", "q_filter_margin": "filter_margin"}
+                "q_filter_critic": "filter_critic", "q_filter_margin": "filter_margin",
+                "batch_size": "batch_size"}
 
 
 def demo_file(text: str) -> str:
@@ -112,6 +113,11 @@ def _parser() -> argparse.ArgumentParser:
                    help="the Q-filter's tolerance (default none, the paper's: clone where "
                         "Q(s, a_demo) > Q(s, pi(s)); td-error: where Q(s, a_demo) > Q(s, pi(s)) - "
                         "sqrt(the critic's mean squared TD error on the batch); docs/learner.md)")
+    p.add_argument("--batch-size", type=arguments.count(2), default=None, metavar="N",
+                   help=f"rows per gradient step and worker, half of them cloning rows where the "
+                        f"method clones (default {d.batch_size}, the paper's; the authors' 8 "
+                        "workers average 8 such batches: --workers 8 or, at one worker's data, "
+                        "--batch-size 2048)")
     p.add_argument("--regulator-episodes", type=arguments.count(1), default=None,
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),

@@ -52,6 +52,9 @@ from scape.learner.networks import Actor, Critic
 from scape.learner.normalizer import Normalizer
 
 
+REFERENCE_CLONING_ROWS = 128   # the authors' cloning rows per worker and step (of a batch of 256)
+
+
 @dataclass
 class AgentConfig:
     obs_dim: int
@@ -76,6 +79,7 @@ class AgentConfig:
     matmul_dtype: str = "float32"  # of all layers but the last in update (mlp_kernels)
     compile: bool = False          # torch.compile the gradient computation (falls back if it fails)
     workers: int = 1               # the batch joins this many workers' batches (see bc_scale)
+    cloning_rows: int = REFERENCE_CLONING_ROWS  # cloning rows of one worker's batch
     algorithm: str = "ddpg"        # ddpg (the paper's) | td3 (module docstring)
     target_noise: float = 0.2      # td3: std of the target-policy noise ...
     target_noise_clip: float = 0.5  # ... clipped to +-this
@@ -85,10 +89,12 @@ class AgentConfig:
 
     @property
     def bc_scale(self) -> float:
-        """Weight of the summed cloning error: bc_weight / workers. With N workers the batch is N
-        workers' batches side by side; every other term is a mean, so one step on it equals the
-        average of the N workers' gradients, and the summed term matches once divided by N."""
-        return self.bc_weight / self.workers
+        """Weight of the summed cloning error: bc_weight, for the authors' 128 cloning rows of one
+        worker. With N workers the batch is N workers' batches side by side; every other term is a
+        mean, so one step on it equals the average of the N workers' gradients, and the summed term
+        matches once divided by N. A larger batch per worker (more ``cloning_rows``) is scaled the
+        same way, so that it changes the gradient's noise, not the balance of its terms."""
+        return self.bc_weight * (REFERENCE_CLONING_ROWS / self.cloning_rows) / self.workers
 
     @property
     def gamma(self) -> float:

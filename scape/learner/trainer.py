@@ -2,8 +2,8 @@
 
 One epoch = ``cycles`` x (1 exploration episode per worker, ``batches`` gradient steps, 1 target
 update), then ``test_episodes`` deterministic evaluation episodes per worker (the reference
-schedule: 20 x (1, 40, 1) + 10). Each gradient step draws 256 samples per worker: 128 from the
-agent's replay and 128 for the cloning term (``workers``: N x each, one step on the joined batch =
+schedule: 20 x (1, 40, 1) + 10). Each gradient step draws ``batch_size`` (256) samples per worker:
+half from the agent's replay, half for the cloning term (``workers``: N x each, one step on the joined batch =
 the average of N workers' gradients, see ``AgentConfig.bc_scale``). The **imitation regulator**
 (``_cloning_source``, decision in ``regulator``) decides where the cloning half comes from: the demo
 buffer until the evaluations show overall success >= SR_ref, the agent's own replay
@@ -70,8 +70,7 @@ class TrainConfig:
     cycles: int = 20
     batches: int = 40
     test_episodes: int = 10
-    batch_size: int = 256
-    demo_batch: int = 128
+    batch_size: int = 256           # rows per gradient step and worker; half are cloning rows
     n_demos: int = 25
     demos: str = ""                 # demonstration file; made there when absent
     buffer_size: int = 1_000_000
@@ -94,6 +93,12 @@ class TrainConfig:
     filter_critic: str = "first"    # td3: the critic the Q-filter asks (first | second)
     filter_margin: str = "none"     # the Q-filter's tolerance: none | td-error
 
+    @property
+    def demo_batch(self) -> int:
+        """Cloning rows of a gradient step's batch (per worker), where the method clones: half,
+        the authors' 128 of 256."""
+        return self.batch_size // 2
+
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
         names = {f.name for f in fields(cls)}
@@ -108,6 +113,7 @@ class TrainConfig:
                  ("--epochs", self.epochs, 0, "0 (use --steps) or more"),
                  ("--cycles", self.cycles, 1, "at least 1"),
                  ("--batches", self.batches, 0, "0 or more"),
+                 ("--batch-size", self.batch_size, 2, "at least 2"),
                  ("--test-episodes", self.test_episodes, 1, "at least 1"),
                  ("--threads", self.threads, 1, "at least 1"),
                  ("--workers", self.workers, 1, "at least 1"),
@@ -355,6 +361,7 @@ class Trainer:
                            q_filter=stage.q_filter, base_action_dim=base_action_dim,
                            base_obs_dim=base_obs_dim, matmul_dtype=cfg.matmul_dtype,
                            compile=cfg.compile and base is None, workers=cfg.workers,
+                           cloning_rows=cfg.demo_batch,
                            algorithm=cfg.algorithm, filter_critic=cfg.filter_critic,
                            filter_margin=cfg.filter_margin,
                            cloned_dims=0 if cfg.clone_stiffness or stage.control != "stiffness"
