@@ -13,7 +13,7 @@ ENV_ID = "scape/Block-v0"
 # The Block screen's configuration (docs/block_env.md, "What the toolkit trains"): demonstrations
 # recorded at a held k = 0.4 k_max, TD3 under the paper's cloning, the cloning kept on the
 # demonstrations (the regulator's switch lowered every run where it came); --paper: the paper's
-# augmentation, DDPG and regulator. Chip trains with it too.
+# augmentation, DDPG and regulator. Chip starts from it (scape.tasks.chip).
 SCREEN_DEFAULTS = {"demo_stiffness": 0.4, "algorithm": "td3", "regulator": "never"}
 
 register_task(

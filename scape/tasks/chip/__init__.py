@@ -11,9 +11,14 @@ from scape.tasks.block import SCREEN_DEFAULTS
 
 ENV_ID = "scape/Chip-v0"
 
+# Block's screen configuration, and a Q-filter that acts only where its critic's preference for
+# pi(s) exceeds the critic's own error: with the plain filter SCAPE ends at 0.35 / 0.14 / 0.35 on
+# seeds 0-2, with the margin at 0.71 / 0.95 / 0.81 (docs/chip_env.md, "What the toolkit trains").
+CHIP_DEFAULTS = {**SCREEN_DEFAULTS, "filter_margin": "td-error"}
+
 register_task(
     Task(name="chip", gym_id=ENV_ID, version="v2", sr_ref=0.85, k_max=50.0, steps=100_000,
          make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.chip.demos", 20),
          description="compliant wrist, fragile chip slid up an incline",
-         train_defaults=dict(SCREEN_DEFAULTS)),   # Block's screen chose it (docs/tasks.md)
+         train_defaults=CHIP_DEFAULTS),
     entry_point="scape.tasks.chip.env:ChipEnv", max_episode_steps=50)
