@@ -322,6 +322,26 @@ class Trainer:
         return self.method.stages[self.stage_index]
 
     def _setup_stage(self) -> None:
+        """The current stage's envs, agent, buffers and regulator; from the checkpoint when
+        resuming inside this stage."""
+        dims = self._make_envs()
+        self._make_agent(*dims)
+        resume = self._resume_state is not None and int(self._resume_state["stage"]) == self.stage_index
+        self._make_buffers(*dims, load_demos=not resume)
+        self.regulator = ImitationRegulator(self.spec.sr_ref, self.cfg.regulator,
+                                            self.cfg.regulator_episodes)
+        if not self.stage.uses_demos:
+            self.regulator_source = "none"
+        elif not resume:
+            self.regulator_source = "demo"
+        if resume:
+            self._restore(self._resume_state)
+            self._resume_state = None
+        self.metadata = self._metadata(*dims)
+
+    def _make_envs(self) -> tuple[int, int, int]:
+        """One env per worker; the episode length, reward and info layout from a first step.
+        Returns (obs_dim, goal_dim, action_dim)."""
         stage, cfg = self.stage, self.cfg
         try:
             envs = [self.spec.make(stage.control, stage.force_penalty, **cfg.env_kwargs)
@@ -339,13 +359,15 @@ class Trainer:
         self.info_shapes = reward_info_shapes(self.reward_fn, obs2["achieved_goal"],
                                               obs2["desired_goal"], info)
         self.k_max = float(np.asarray(info.get("k_max", self.spec.k_max)))
-        obs_dim = obs["observation"].shape[-1]
-        goal_dim = obs["desired_goal"].shape[-1]
-        action_dim = self.env.action_space.shape[-1]
         self.future_p = 1.0 - 1.0 / (1.0 + cfg.replay_k)
         self.epochs_per_stage = cfg.epochs if cfg.epochs > 0 else max(
             1, (cfg.steps or self.spec.steps) // (cfg.cycles * self.T))
+        return (obs["observation"].shape[-1], obs["desired_goal"].shape[-1],
+                self.env.action_space.shape[-1])
 
+    def _make_agent(self, obs_dim: int, goal_dim: int, action_dim: int) -> None:
+        """The stage's agent; the hybrid's second stage acts on top of the first's policy."""
+        stage, cfg = self.stage, self.cfg
         base = None
         base_action_dim = base_obs_dim = 0
         if stage.frozen_base:
@@ -367,39 +389,36 @@ class Trainer:
                            cloned_dims=0 if cfg.clone_stiffness or stage.control != "stiffness"
                            else action_dim - 2)
         self.agent = DDPGBC(acfg, base_policy=base)
+
+    def _make_buffers(self, obs_dim: int, goal_dim: int, action_dim: int, load_demos: bool) -> None:
+        """The replay, and where the stage clones: the demonstrations (read from their file
+        unless a checkpoint brings them) and, for self-imitation of successes, their buffer."""
+        stage, cfg = self.stage, self.cfg
         self.buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, cfg.buffer_size,
                                     self.info_shapes)
         self.demo_buffer = self.success_buffer = None
-        resume = self._resume_state is not None and int(self._resume_state["stage"]) == self.stage_index
         if stage.uses_demos and cfg.self_imitation == "successful":
             self.success_buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim,
                                                 cfg.buffer_size, self.info_shapes)
         if stage.uses_demos:
-            n = cfg.n_demos
-            self.demo_buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim, n * self.T,
-                                             self.info_shapes)
-            if not resume:
+            self.demo_buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim,
+                                             cfg.n_demos * self.T, self.info_shapes)
+            if load_demos:
                 self._load_demos(obs_dim, action_dim)
-        self.regulator = ImitationRegulator(self.spec.sr_ref, cfg.regulator, cfg.regulator_episodes)
-        if not stage.uses_demos:
-            self.regulator_source = "none"
-        elif not resume:
-            self.regulator_source = "demo"
-        if resume:
-            s = self._resume_state
-            self.agent.load_state_dict(s["agent"])
-            self.buffer.load_state_dict(s["buffer"])
-            if self.demo_buffer is not None:
-                self.demo_buffer.load_state_dict(s["demo_buffer"])
-            if self.success_buffer is not None:
-                self.success_buffer.load_state_dict(s["success_buffer"])
-            self.rng.bit_generator.state = s["rng"]
-            for rng, state in zip(self.worker_rngs[1:], s.get("worker_rngs", [])):
-                rng.bit_generator.state = state
-            self.regulator.load_state_dict(_regulator_history(s, cfg.test_episodes * cfg.workers))
-            torch.set_rng_state(s["torch_rng"])
-            self._resume_state = None
-        self.metadata = self._metadata(obs_dim, goal_dim, action_dim)
+
+    def _restore(self, s: dict) -> None:
+        """Weights, buffers, RNG states and the regulator's history from a checkpoint."""
+        self.agent.load_state_dict(s["agent"])
+        self.buffer.load_state_dict(s["buffer"])
+        if self.demo_buffer is not None:
+            self.demo_buffer.load_state_dict(s["demo_buffer"])
+        if self.success_buffer is not None:
+            self.success_buffer.load_state_dict(s["success_buffer"])
+        self.rng.bit_generator.state = s["rng"]
+        for rng, state in zip(self.worker_rngs[1:], s.get("worker_rngs", [])):
+            rng.bit_generator.state = state
+        self.regulator.load_state_dict(_regulator_history(s, self.cfg.test_episodes * self.cfg.workers))
+        torch.set_rng_state(s["torch_rng"])
 
     def _demo_path(self) -> Path:
         """--demos, else ``demos/<env>_position.npz`` for the paper's demonstrations, with the
