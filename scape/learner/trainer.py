@@ -2,13 +2,13 @@
 
 One epoch = ``cycles`` x (1 exploration episode per worker, ``batches`` gradient steps, 1 target
 update), then ``test_episodes`` deterministic evaluation episodes per worker (the reference
-schedule: 20 x (1, 40, 1) + 10). Each gradient step draws ``batch_size`` (256) samples per worker:
-half from the agent's replay, half for the cloning term (``workers``: N x each, one step on the joined batch =
-the average of N workers' gradients, see ``AgentConfig.bc_scale``). The **imitation regulator**
-(``_cloning_source``, decision in ``regulator``) decides where the cloning half comes from: the demo
-buffer until the evaluations show overall success >= SR_ref, the agent's own replay
-(self-imitation) from then on; the switch is irreversible, logged to ``events.log``, the progress
-output and the ``regulator_source`` column.
+schedule: 20 x (1, 40, 1) + 10). Each gradient step draws ``batch_size`` (256) samples per
+worker: half from the agent's replay, half for the cloning term (``workers``: N x each, one step
+on the joined batch = the average of N workers' gradients, see ``AgentConfig.bc_scale``). The
+**imitation regulator** (``_cloning_source``, decision in ``regulator``) decides where the
+cloning half comes from: the demo buffer until the evaluations show overall success >= SR_ref,
+the agent's own replay (self-imitation) from then on; the switch is irreversible, logged to
+``events.log``, the progress output and the ``regulator_source`` column.
 
 The run directory holds ``config.json``, ``metrics.csv`` (one row per epoch), TensorBoard events,
 ``checkpoint.pt`` (written atomically every epoch; tensors and plain containers only, so it loads
@@ -326,7 +326,8 @@ class Trainer:
         resuming inside this stage."""
         dims = self._make_envs()
         self._make_agent(*dims)
-        resume = self._resume_state is not None and int(self._resume_state["stage"]) == self.stage_index
+        resume = (self._resume_state is not None
+                  and int(self._resume_state["stage"]) == self.stage_index)
         self._make_buffers(*dims, load_demos=not resume)
         self.regulator = ImitationRegulator(self.spec.sr_ref, self.cfg.regulator,
                                             self.cfg.regulator_episodes)
@@ -417,7 +418,8 @@ class Trainer:
         self.rng.bit_generator.state = s["rng"]
         for rng, state in zip(self.worker_rngs[1:], s.get("worker_rngs", [])):
             rng.bit_generator.state = state
-        self.regulator.load_state_dict(_regulator_history(s, self.cfg.test_episodes * self.cfg.workers))
+        episodes = self.cfg.test_episodes * self.cfg.workers
+        self.regulator.load_state_dict(_regulator_history(s, episodes))
         torch.set_rng_state(s["torch_rng"])
 
     def _demo_path(self) -> Path:
