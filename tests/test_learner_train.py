@@ -301,6 +301,10 @@ def test_restore_gives_the_run_as_its_checkpoint_left_it(tmp_path):
     assert np.array_equal(restored.demo_buffer.u, trained.demo_buffer.u)
     with pytest.raises(TrainError, match="holds no run"):
         Trainer.restore(tmp_path / "empty")
+    (tmp_path / "damaged").mkdir()
+    (tmp_path / "damaged" / "config.json").write_text("{not json")
+    with pytest.raises(TrainError, match="is damaged; start a new run"):
+        Trainer.restore(tmp_path / "damaged")
 
 
 def test_batch_size_sets_the_rows_of_each_gradient_step(tmp_path, monkeypatch):

@@ -156,13 +156,9 @@ def _given(args: argparse.Namespace) -> dict:
 def _resumed_config(out: Path, args: argparse.Namespace):
     from scape.learner.trainer import TrainConfig, TrainError
 
-    cfg_file = out / "config.json"
-    if not cfg_file.is_file():
+    if not (out / "config.json").is_file():
         raise TrainError(f"{out} holds no run to resume (no config.json)")
-    try:
-        cfg = TrainConfig.from_dict(json.loads(cfg_file.read_text())["train"])
-    except (ValueError, KeyError, TypeError):
-        raise TrainError(f"{cfg_file} is damaged; start a new run") from None
+    cfg = TrainConfig.of_run(out)
     stored = asdict(cfg)
     for field, value in _given(args).items():
         if field == "matmul_dtype" and value == "auto":

@@ -100,6 +100,18 @@ class TrainConfig:
         return self.batch_size // 2
 
     @classmethod
+    def of_run(cls, run_dir: str | os.PathLike) -> "TrainConfig":
+        """The configuration stored in a run directory's config.json; TrainError when there is
+        none or it is damaged."""
+        cfg_file = Path(run_dir) / "config.json"
+        if not cfg_file.is_file():
+            raise TrainError(f"{run_dir} holds no run (no config.json)")
+        try:
+            return cls.from_dict(json.loads(cfg_file.read_text())["train"])
+        except (ValueError, KeyError, TypeError):
+            raise TrainError(f"{cfg_file} is damaged; start a new run") from None
+
+    @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
         names = {f.name for f in fields(cls)}
         values = {k: v for k, v in d.items() if k in names}
@@ -297,12 +309,7 @@ class Trainer:
         """The run in ``run_dir`` as its last checkpoint left it, its current stage set up
         (networks, normalisers, buffers, RNG states): for analyses of a finished or stopped run.
         Raises TrainError when the directory holds no run."""
-        run_dir = Path(run_dir)
-        try:
-            train = json.loads((run_dir / "config.json").read_text())["train"]
-        except FileNotFoundError:
-            raise TrainError(f"{run_dir} holds no run (no config.json)") from None
-        trainer = cls(run_dir, TrainConfig.from_dict(train), progress=False, resume=True)
+        trainer = cls(run_dir, TrainConfig.of_run(run_dir), progress=False, resume=True)
         trainer._setup_stage()
         return trainer
 
