@@ -75,6 +75,8 @@ def method_label(train: dict) -> str:
     or with the uncertainties on (``scape-demos --uncertainties``),
     the method options of scape-train (``scape (td3)``, ``scape (demos at k = 0.004 k_max)``,
     ``scape (no stiffness cloning)``). The env options have a column of their own."""
+    from scape.demos.schema import PAPER_DEMOS
+
     method = str(train.get("method", "?"))
     notes = []
     if train.get("algorithm", "ddpg") != "ddpg":
@@ -96,6 +98,8 @@ def method_label(train: dict) -> str:
         notes.append(f"Q-filter margin: {train['filter_margin']}")
     if int(train.get("pretrain_steps") or 0) > 0:
         notes.append(f"pre-trained {int(train['pretrain_steps'])} steps")
+    if int(train.get("n_demos") or PAPER_DEMOS) != PAPER_DEMOS:
+        notes.append(f"{int(train['n_demos'])} demos")
     if int(train.get("batch_size") or 256) != 256:
         notes.append(f"batch {int(train['batch_size'])}")
     if train.get("self_imitation", "replay") != "replay":

@@ -307,6 +307,27 @@ def test_restore_gives_the_run_as_its_checkpoint_left_it(tmp_path):
         Trainer.restore(tmp_path / "damaged")
 
 
+def test_n_demos_sets_the_demonstrations_cloned_and_refuses_a_smaller_file(tmp_path, capsys):
+    """--n-demos N: the run makes and clones N demonstration episodes (its own default file,
+    never the 25-episode one), keeps N in config.json, and refuses a --demos file with fewer
+    episodes in one line instead of cloning what the file has."""
+    from scape.cli.train import main
+
+    out, demos = tmp_path / "run", tmp_path / "d.npz"
+    assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "3",
+                         "--demos", str(demos), "--out", str(out)]) == 0
+    assert np.load(demos)["obs"].shape[0] == 3
+    assert json.loads((out / "config.json").read_text())["train"]["n_demos"] == 3
+    trainer = Trainer.restore(out)
+    assert trainer.demo_buffer.size == 3
+    capsys.readouterr()
+    assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "4",
+                         "--demos", str(demos), "--out", str(tmp_path / "more")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "hold 3 episodes, the run clones 4 (--n-demos)" in err
+    assert not (tmp_path / "more" / "checkpoint.pt").exists()
+
+
 def test_batch_size_sets_the_rows_of_each_gradient_step(tmp_path, monkeypatch):
     """--batch-size N: every gradient step sees N rows, the last N / 2 of them cloning rows, and
     the run's config.json keeps N (so --resume and scape-report see it)."""

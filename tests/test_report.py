@@ -179,7 +179,8 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
                         "demo_stiffness": 0.4, "env_kwargs": {"goal_includes_force": True,
                                                                "force_estimate": "commanded"}},
             "sil_s0": {"method": "scape", "self_imitation": "successful"},
-            "pre_s0": {"method": "il", "pretrain_steps": 5000, "batch_size": 2048},
+            "pre_s0": {"method": "il", "pretrain_steps": 5000, "batch_size": 2048,
+                       "n_demos": 100},
             "margin_s0": {"method": "scape", "algorithm": "td3", "filter_critic": "second",
                           "filter_margin": "td-error"}}
     for name, train in runs.items():
@@ -195,5 +196,5 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
     assert opts[1] == "force_estimate=commanded goal_includes_force=true"
     assert opts[-1] == "replay (from epoch 2)"
     assert "scape (self-imitation from successful episodes)" in rows
-    assert "il (pre-trained 5000 steps, batch 2048)" in rows
+    assert "il (pre-trained 5000 steps, 100 demos, batch 2048)" in rows
     assert "scape (td3, Q-filter on the second critic, Q-filter margin: td-error)" in rows

@@ -135,6 +135,8 @@ def test_a_variant_has_its_run_directory_its_options_and_its_demonstrations(tmp_
         "--cycles", "2", "--demo-stiffness", "0.4", "--regulator", "never"]
     paper = trial_command(trials[0], tmp_path, tmp_path / "demos", 1, [], 5).train
     assert paper[paper.index("--demos") + 1].endswith("toy_paper.npz")
+    more = trial_command(trials[0], tmp_path, tmp_path / "demos", 1, ["--n-demos", "50"], 5).train
+    assert more[more.index("--demos") + 1].endswith("toy_paper_n50.npz")   # never the 25-file
 
 
 def test_workers_reach_the_trainer_only_when_not_one(tmp_path):

@@ -19,7 +19,8 @@ def _error(capsys, argv) -> str:
 @pytest.mark.parametrize("option,value", [("--epochs", "-3"), ("--batches", "-1"),
                                           ("--steps", "-5"), ("--cycles", "0"),
                                           ("--test-episodes", "0"), ("--threads", "0"),
-                                          ("--pretrain-steps", "-1"), ("--batch-size", "1")])
+                                          ("--pretrain-steps", "-1"), ("--batch-size", "1"),
+                                          ("--n-demos", "0")])
 def test_negative_numbers_are_refused_naming_the_option(tmp_path, capsys, option, value):
     err = _error(capsys, ["--out", str(tmp_path / "run"), option, value])
     assert option in err

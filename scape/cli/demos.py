@@ -16,6 +16,7 @@ import numpy as np
 
 from scape.cli import arguments
 from scape.cli.signals import command
+from scape.demos.schema import PAPER_DEMOS
 
 
 @command("scape-demos")
@@ -25,8 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = arguments.Parser(prog="scape-demos", description=__doc__.splitlines()[0])
     parser.add_argument("--env", default=DEFAULT_TASK, choices=task_names(),
                         help=f"task (default {DEFAULT_TASK})")
-    parser.add_argument("--n", type=arguments.count(1), default=25,
-                        help="number of successful demos (default 25)")
+    parser.add_argument("--n", type=arguments.count(1), default=PAPER_DEMOS,
+                        help=f"number of successful demos (default {PAPER_DEMOS}, the paper's)")
     parser.add_argument("--out", required=True, type=arguments.output_file_in_new_folder,
                         help="output .npz file (its folder is made when missing)")
     parser.add_argument("--force", action="store_true", help="replace an existing --out file")

@@ -4,7 +4,7 @@
                 [--out runs/...] [--demos demos/ENV_position.npz] [--resume] [--threads 1]
                 [--matmul auto|float32|bfloat16] [--no-compile] [--regulator wilson|latest|never]
                 [--algorithm ddpg|td3] [--env-kwargs KEY=VALUE ...] [--demo-stiffness K]
-                [--no-stiffness-cloning] [--self-imitation replay|successful]
+                [--no-stiffness-cloning] [--self-imitation replay|successful] [--n-demos 25]
 
 The run directory gets config.json, metrics.csv, TensorBoard events, checkpoint.pt (every epoch)
 and policy.pt (TorchScript). ``--resume`` continues a stopped run from its last checkpoint with the
@@ -34,7 +34,7 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "demo_stiffness": "demo_stiffness", "clone_stiffness": "clone_stiffness",
                 "self_imitation": "self_imitation", "pretrain_steps": "pretrain_steps",
                 "q_filter_critic": "filter_critic", "q_filter_margin": "filter_margin",
-                "batch_size": "batch_size"}
+                "batch_size": "batch_size", "n_demos": "n_demos"}
 
 
 def demo_file(text: str) -> str:
@@ -132,6 +132,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=arguments.output_dir, default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
     p.add_argument("--demos", type=demo_file, default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
+    p.add_argument("--n-demos", type=arguments.count(1), default=None, metavar="N",
+                   help=f"demonstration episodes the run clones (default {d.n_demos}, the "
+                        "paper's); the first N of a --demos file, which must hold at least N "
+                        "(scape-demos --n N)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--device", default=None, help="torch device (cpu)")
     p.add_argument("--threads", type=arguments.threads, default=None,

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 from scape import _core
-from scape.demos.schema import REQUIRED_INFO_KEYS, DemoSet
+from scape.demos.schema import PAPER_DEMOS, REQUIRED_INFO_KEYS, DemoSet
 
 Policy = Callable[[dict[str, np.ndarray], dict[str, Any]], np.ndarray]
 
@@ -89,7 +89,7 @@ def record_episode(env: gym.Env, seed: int, script: DemoScript, horizon: int
     return episode, bool(info["is_success"])
 
 
-def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int = 25, seed: int = 0,
+def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int = PAPER_DEMOS, seed: int = 0,
                  uncertainties: bool | dict[str, bool] = False, max_attempts: int | None = None,
                  keep_failures: bool = False, held_stiffness: float | None = None,
                  **env_kwargs: Any) -> DemoSet:

@@ -30,6 +30,7 @@ import numpy as np
 import torch
 
 from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS, AgentConfig
+from scape.demos.schema import PAPER_DEMOS
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
@@ -71,7 +72,7 @@ class TrainConfig:
     batches: int = 40
     test_episodes: int = 10
     batch_size: int = 256           # rows per gradient step and worker; half are cloning rows
-    n_demos: int = 25
+    n_demos: int = PAPER_DEMOS      # demonstration episodes cloned
     demos: str = ""                 # demonstration file; made there when absent
     buffer_size: int = 1_000_000
     replay_k: int = 4
@@ -431,11 +432,14 @@ class Trainer:
 
     def _demo_path(self) -> Path:
         """--demos, else ``demos/<env>_position.npz`` for the paper's demonstrations, with the
-        run's demo stiffness and env options in the name where they change what is recorded
-        (``demos/block_position_k0.4.npz``), so runs of another configuration never share it."""
+        run's demo stiffness, number of demonstrations and env options in the name where they
+        change what is recorded (``demos/block_position_k0.4_n100.npz``), so runs of another
+        configuration never share it."""
         if self.cfg.demos:
             return Path(self.cfg.demos)
         held = f"_k{self.cfg.demo_stiffness:g}" if self.cfg.demo_stiffness > 0 else ""
+        if self.cfg.n_demos != PAPER_DEMOS:
+            held += f"_n{self.cfg.n_demos}"
         options = "".join(f"_{k}-{str(v).lower()}" for k, v in sorted(self.cfg.env_kwargs.items()))
         return Path("demos") / f"{self.spec.name}_position{held}{options}.npz"
 
@@ -473,7 +477,11 @@ class Trainer:
                              "the reward needs; remake them")
         demos["info"] = {k: demos["info"][k].reshape(demos["action"].shape[:2] + shape)
                          for k, shape in self.info_shapes.items()}
-        n = min(len(demos["observation"]), self.cfg.n_demos)
+        n = self.cfg.n_demos
+        if len(demos["observation"]) < n:
+            raise TrainError(f"demonstrations {path} hold {len(demos['observation'])} episodes, "
+                             f"the run clones {n} (--n-demos): record more (scape-demos --n {n}) "
+                             "or give fewer")
         sel = {k: demos[k][:n] for k in ("observation", "achieved_goal", "desired_goal", "action")}
         sel["info"] = {k: v[:n] for k, v in demos["info"].items()}
         self.demo_buffer.store_many(sel)

@@ -29,13 +29,11 @@ def _make_demos(trials: list[Trial], folder: Path, train_options: tuple[str, ...
     """The demonstration file of each trial that needs one, recorded with the trial's env options
     and demo stiffness, as its scape-train would make it; trials that agree share one file."""
     from scape.learner.demo_data import DemoError, make_demo_file
-    from scape.learner.trainer import TrainConfig
     from scape.tasks import get_task
 
-    n = TrainConfig().n_demos
     for trial in trials:
-        env_kwargs, held = trial_demo_options(trial, train_options)
-        path = demo_file(folder, trial.env, trial.variant, held)
+        env_kwargs, held, n = trial_demo_options(trial, train_options)
+        path = demo_file(folder, trial.env, trial.variant, held, n)
         if not path.exists():
             print(f"making {n} demonstrations of {trial.env} into {path}", flush=True)
             folder.mkdir(parents=True, exist_ok=True)
@@ -66,10 +64,14 @@ def trial_train_config(trial: Trial, train_options: tuple[str, ...] = ()):
 
 
 def trial_demo_options(trial: Trial, train_options: tuple[str, ...] = ()
-                       ) -> tuple[dict, float | None]:
-    """(env options, held demo stiffness or None) of the trial's demonstrations."""
+                       ) -> tuple[dict, float | None, int]:
+    """(env options, held demo stiffness or None, number of episodes) of the trial's
+    demonstrations."""
+    from scape.demos.schema import PAPER_DEMOS
+
     fields = trial_train_config(trial, train_options)
-    return fields.get("env_kwargs", {}), fields.get("demo_stiffness") or None
+    return (fields.get("env_kwargs", {}), fields.get("demo_stiffness") or None,
+            fields.get("n_demos", PAPER_DEMOS))
 
 
 def _activity(trial: Trial, out: Path, started: float, current: str) -> str:

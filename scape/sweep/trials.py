@@ -84,12 +84,16 @@ class TrialCommand:
 
 
 def demo_file(folder: Path, env: str, variant: Variant = Variant(),
-              held_stiffness: float | None = None) -> Path:
+              held_stiffness: float | None = None, n: int | None = None) -> Path:
     """The sweep's demonstration file of ``env`` under ``variant`` (shared by its trials, made
     once): ``<env>_position.npz``, or ``<env>_<variant>.npz`` (a variant's env options change
-    what is recorded), with ``_k<K>`` for demonstrations at a held stiffness K."""
+    what is recorded), with ``_k<K>`` for demonstrations at a held stiffness K and ``_n<N>`` for
+    N episodes other than the paper's number."""
+    from scape.demos.schema import PAPER_DEMOS
+
     held = "" if held_stiffness is None else f"_k{held_stiffness:g}"
-    return folder / f"{env}_{variant.name or 'position'}{held}.npz"
+    count = "" if n in (None, PAPER_DEMOS) else f"_n{n}"
+    return folder / f"{env}_{variant.name or 'position'}{held}{count}.npz"
 
 
 def parse_variant(text: str) -> Variant:
@@ -184,8 +188,8 @@ def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_opti
     if (run / "checkpoint.pt").is_file():
         train = ["-m", "scape.cli.train", "--out", str(run), "--resume"]
     else:
-        _, held = trial_demo_options(trial, tuple(train_options))
-        demos_path = demo_file(demos, trial.env, trial.variant, held).resolve()
+        _, held, n = trial_demo_options(trial, tuple(train_options))
+        demos_path = demo_file(demos, trial.env, trial.variant, held, n).resolve()
         train = ["-m", "scape.cli.train", "--env", trial.env, "--method", trial.method,
                  "--seed", str(trial.seed), "--out", str(run), "--demos", str(demos_path),
                  *train_options, *trial.variant.options]
