@@ -138,6 +138,12 @@ def test_pretraining_without_demonstrations_is_refused(tmp_path, capsys):
     assert not (tmp_path / "run").exists()
 
 
+def test_n_demos_without_demonstrations_is_refused(tmp_path, capsys):
+    err = _error(capsys, ["--method", "rl", "--n-demos", "100", "--out", str(tmp_path / "run")])
+    assert "--n-demos applies to methods that clone demonstrations; method 'rl' has none" in err
+    assert not (tmp_path / "run").exists()
+
+
 @pytest.mark.parametrize("extra,message", [
     (["--env", "block", "--paper"], "--q-filter-critic second asks td3's second critic"),
     (["--env", "block", "--method", "il"], "--q-filter-critic applies to methods with the Q-filter"),

@@ -175,6 +175,9 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.filter_margin != "none" and not filtered:
         raise TrainError(f"--q-filter-margin applies to methods with the Q-filter, not "
                          f"'{method.name}'")
+    if cfg.n_demos != PAPER_DEMOS and not any(s.uses_demos for s in stages):
+        raise TrainError(f"--n-demos applies to methods that clone demonstrations; method "
+                         f"'{method.name}' has none")
     if cfg.pretrain_steps > 0 and not stages[0].uses_demos:
         raise TrainError(f"--pretrain-steps trains on the demonstrations; method '{method.name}' "
                          "has none")
