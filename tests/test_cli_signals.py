@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from scape.demos import load_demos
+from scape.tasks import TASKS
 
 
 def _default_signals() -> None:
@@ -67,7 +68,8 @@ def test_train_stopped_in_its_first_seconds_leaves_nothing_or_a_resumable_run(tm
         assert f"scape-train --out {run} --resume" in line
     else:
         assert "nothing to resume" in line and not run.exists()
-    assert not demos.exists() or len(load_demos(demos)) == 25      # never half-written
+    made = TASKS["block"].train_defaults["n_demos"]
+    assert not demos.exists() or len(load_demos(demos)) == made      # never half-written
 
 
 @pytest.mark.parametrize("delay,signum", [(1.0, signal.SIGTERM), (2.0, signal.SIGINT)])

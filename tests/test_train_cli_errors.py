@@ -112,24 +112,26 @@ def test_a_tasks_own_defaults_apply_where_the_method_admits_them(monkeypatch):
 @pytest.mark.parametrize("env,filter_defaults", [("block", {}),
                                                  ("chip", {"filter_margin": "td-error"})])
 def test_block_and_chip_train_with_the_screens_configuration(env, filter_defaults):
-    """docs/tasks.md: demonstrations at a held 0.4 k_max, TD3, no regulator switch (Chip: and the
-    Q-filter's TD-error margin, for the methods with the filter); position control beside it gets
-    the same learner (no stiffness to hold); --paper is the paper's method."""
+    """docs/tasks.md: 100 demonstrations (methods that clone them) at a held 0.4 k_max, TD3, no
+    regulator switch (Chip: and the Q-filter's TD-error margin, for the methods with the filter);
+    position control beside it gets the same learner and number of demonstrations (no stiffness
+    to hold); --paper is the paper's method."""
     from scape.cli.train import _task_defaults
 
     learner = {"algorithm": "td3", "regulator": "never"}
-    assert _task_defaults({"env": env}, paper=False) == {"demo_stiffness": 0.4, **learner,
-                                                         **filter_defaults}
+    demo_defaults = {"n_demos": 100}
+    held = {"demo_stiffness": 0.4, **demo_defaults}
+    assert _task_defaults({"env": env}, paper=False) == {**held, **learner, **filter_defaults}
     assert _task_defaults({"env": env, "method": "position"}, paper=False) == {
-        **learner, **filter_defaults}
-    assert _task_defaults({"env": env, "method": "il"}, paper=False) == {"demo_stiffness": 0.4,
-                                                                         **learner}
+        **demo_defaults, **learner, **filter_defaults}
+    assert _task_defaults({"env": env, "method": "il"}, paper=False) == {**held, **learner}
+    assert _task_defaults({"env": env, "method": "rl"}, paper=False) == learner
     assert _task_defaults({"env": env, "algorithm": "ddpg", "regulator": "wilson"},
-                          paper=False) == {"demo_stiffness": 0.4, **filter_defaults}
+                          paper=False) == {**held, **filter_defaults}
     assert _task_defaults({"env": env}, paper=True) == {}
     # a default yields to a given option it cannot stand beside: self-imitation needs a switch
     assert _task_defaults({"env": env, "self_imitation": "successful"}, paper=False) == {
-        "demo_stiffness": 0.4, "algorithm": "td3", **filter_defaults}
+        **held, "algorithm": "td3", **filter_defaults}
 
 
 def test_pretraining_without_demonstrations_is_refused(tmp_path, capsys):

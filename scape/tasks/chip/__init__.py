@@ -11,9 +11,11 @@ from scape.tasks.block import SCREEN_DEFAULTS
 
 ENV_ID = "scape/Chip-v0"
 
-# Block's screen configuration, and a Q-filter that acts only where its critic's preference for
-# pi(s) exceeds the critic's own error: with the plain filter SCAPE ends at 0.35 / 0.14 / 0.35 on
-# seeds 0-2, with the margin at 0.71 / 0.95 / 0.81 (docs/chip_env.md, "What the toolkit trains").
+# Block's screen configuration (100 demonstrations included), and a Q-filter that acts only where
+# its critic's preference for pi(s) exceeds the critic's own error: SCAPE on seeds 0-2 ends at
+# 0.35 / 0.14 / 0.35 with the plain filter and the paper's 25 demonstrations, 0.71 / 0.95 / 0.81
+# with the margin and 25, 0.94 / 0.96 / 0.98 with the margin and 100 (docs/chip_env.md, "What
+# the toolkit trains").
 CHIP_DEFAULTS = {**SCREEN_DEFAULTS, "filter_margin": "td-error"}
 
 register_task(
