@@ -134,8 +134,8 @@ def _parser() -> argparse.ArgumentParser:
                    "default demos/ENV_position.npz)")
     p.add_argument("--n-demos", type=arguments.count(1), default=None, metavar="N",
                    help=f"demonstration episodes the run clones (default {d.n_demos}, the "
-                        "paper's; Block and Chip 100: docs/tasks.md); the first N of a --demos file, which "
-                        "must hold at least N (scape-demos --n N)")
+                        "paper's; Block and Chip 100: docs/tasks.md); the first N of a --demos "
+                        "file, which must hold at least N (scape-demos --n N)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--device", default=None, help="torch device (cpu)")
     p.add_argument("--threads", type=arguments.threads, default=None,

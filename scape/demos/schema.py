@@ -36,9 +36,9 @@ from typing import Any
 
 import numpy as np
 
+PAPER_DEMOS = 25   # demonstration episodes per task (paper A.1)
 # Every file holds these per-step info entries; a task adds those its compute_reward reads
 # (the env's ``reward_info_keys``), e.g. NuFingers ``force_est`` and ``joint_motion``.
-PAPER_DEMOS = 25   # demonstration episodes per task (paper A.1)
 REQUIRED_INFO_KEYS = ("is_safe", "is_success")
 ARRAY_KEYS = ("obs", "achieved_goal", "desired_goal", "actions", "rewards", "episode_seed")
 FORMAT_VERSION = 1

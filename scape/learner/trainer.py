@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS, AgentConfig
 from scape.demos.schema import PAPER_DEMOS
+from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS, AgentConfig
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
