@@ -37,11 +37,20 @@ from typing import Any
 import numpy as np
 
 PAPER_DEMOS = 25   # demonstration episodes per task (paper A.1)
+
+
 # Every file holds these per-step info entries; a task adds those its compute_reward reads
 # (the env's ``reward_info_keys``), e.g. NuFingers ``force_est`` and ``joint_motion``.
 REQUIRED_INFO_KEYS = ("is_safe", "is_success")
 ARRAY_KEYS = ("obs", "achieved_goal", "desired_goal", "actions", "rewards", "episode_seed")
 FORMAT_VERSION = 1
+
+
+def recording_suffix(held_stiffness: float | None, n: int) -> str:
+    """What a default demonstration file's name adds for how it was recorded: ``_k<K>`` for a
+    held stiffness K, ``_n<N>`` for N episodes other than the paper's (``_k0.4_n100``)."""
+    held = f"_k{held_stiffness:g}" if held_stiffness else ""
+    return held + (f"_n{n}" if n != PAPER_DEMOS else "")
 
 
 @dataclass

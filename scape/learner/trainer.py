@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from scape.demos.schema import PAPER_DEMOS
+from scape.demos.schema import PAPER_DEMOS, recording_suffix
 from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS, AgentConfig
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
@@ -440,11 +440,9 @@ class Trainer:
         configuration never share it."""
         if self.cfg.demos:
             return Path(self.cfg.demos)
-        held = f"_k{self.cfg.demo_stiffness:g}" if self.cfg.demo_stiffness > 0 else ""
-        if self.cfg.n_demos != PAPER_DEMOS:
-            held += f"_n{self.cfg.n_demos}"
+        recorded = recording_suffix(self.cfg.demo_stiffness, self.cfg.n_demos)
         options = "".join(f"_{k}-{str(v).lower()}" for k, v in sorted(self.cfg.env_kwargs.items()))
-        return Path("demos") / f"{self.spec.name}_position{held}{options}.npz"
+        return Path("demos") / f"{self.spec.name}_position{recorded}{options}.npz"
 
     def _load_demos(self, obs_dim: int, action_dim: int) -> None:
         from scape.tasks.env_options import effective_env_kwargs

@@ -89,11 +89,10 @@ def demo_file(folder: Path, env: str, variant: Variant = Variant(),
     once): ``<env>_position.npz``, or ``<env>_<variant>.npz`` (a variant's env options change
     what is recorded), with ``_k<K>`` for demonstrations at a held stiffness K and ``_n<N>`` for
     N episodes other than the paper's number."""
-    from scape.demos.schema import PAPER_DEMOS
+    from scape.demos.schema import PAPER_DEMOS, recording_suffix
 
-    held = "" if held_stiffness is None else f"_k{held_stiffness:g}"
-    count = "" if n in (None, PAPER_DEMOS) else f"_n{n}"
-    return folder / f"{env}_{variant.name or 'position'}{held}{count}.npz"
+    recorded = recording_suffix(held_stiffness, PAPER_DEMOS if n is None else n)
+    return folder / f"{env}_{variant.name or 'position'}{recorded}.npz"
 
 
 def parse_variant(text: str) -> Variant:
