@@ -346,3 +346,22 @@ def test_batch_size_sets_the_rows_of_each_gradient_step(tmp_path, monkeypatch):
                                    "--demos", str(tmp_path / "d.npz"), "--out", str(out)]) == 0
     assert seen and set(seen) == {(64, 32)}
     assert json.loads((out / "config.json").read_text())["train"]["batch_size"] == 64
+
+
+def test_save_every_keeps_the_policy_of_a_shorter_run(tmp_path):
+    """policy_epochE.pt of a long run is the final policy of a run of E epochs: what lets one
+    run measure several budgets (docs/learner.md, --save-every)."""
+    demos = tmp_path / "demos.npz"
+    args = ["--env", "toy", "--cycles", "3", "--batches", "5", "--test-episodes", "2",
+            "--no-progress", "--threads", "1", "--no-compile", "--demos", str(demos)]
+    assert train_cli.main(args + ["--epochs", "3", "--save-every", "2", "--out", str(tmp_path / "long")]) == 0
+    assert train_cli.main(args + ["--epochs", "2", "--out", str(tmp_path / "short")]) == 0
+    kept = sorted(p.name for p in (tmp_path / "long").glob("policy_epoch*.pt"))
+    assert kept == ["policy_epoch2.pt"]
+    a = torch.jit.load(str(tmp_path / "long" / "policy_epoch2.pt")).state_dict()
+    b = torch.jit.load(str(tmp_path / "short" / "policy.pt")).state_dict()
+    c = torch.jit.load(str(tmp_path / "long" / "policy.pt")).state_dict()
+    assert a.keys() == b.keys()
+    for name, tensor in a.items():
+        torch.testing.assert_close(b[name], tensor, rtol=0, atol=0)
+    assert any(not torch.equal(c[name], tensor) for name, tensor in a.items())   # epoch 3 moved on

@@ -93,6 +93,7 @@ class TrainConfig:
     pretrain_steps: int = 0         # > 0: gradient steps on the demos alone before exploring
     filter_critic: str = "first"    # td3: the critic the Q-filter asks (first | second)
     filter_margin: str = "none"     # the Q-filter's tolerance: none | td-error
+    save_every: int = 0             # > 0: also keep policy_epochE.pt every this many epochs
 
     @property
     def demo_batch(self) -> int:
@@ -131,7 +132,8 @@ class TrainConfig:
                  ("--threads", self.threads, 1, "at least 1"),
                  ("--workers", self.workers, 1, "at least 1"),
                  ("--regulator-episodes", self.regulator_episodes, 1, "at least 1"),
-                 ("--pretrain-steps", self.pretrain_steps, 0, "0 (none) or more"))
+                 ("--pretrain-steps", self.pretrain_steps, 0, "0 (none) or more"),
+                 ("--save-every", self.save_every, 0, "0 (none) or more"))
         for option, value, lowest, what in rules:
             if value < lowest:
                 raise TrainError(f"{option} must be {what}, got {value}")
@@ -659,6 +661,13 @@ class Trainer:
             writer.writeheader()
             writer.writerows(rows)
 
+    def _export_policies(self) -> None:
+        """policy.pt after every epoch; with --save-every N also a kept policy_epochE.pt every N
+        epochs (the authors' policy_save_interval), so one run measures several budgets."""
+        export_policy(self.agent, self.metadata, self.run_dir / "policy.pt")
+        if self.cfg.save_every and self.epoch % self.cfg.save_every == 0:
+            export_policy(self.agent, self.metadata, self.run_dir / f"policy_epoch{self.epoch}.pt")
+
     def save_checkpoint(self) -> None:
         state = {"format": CHECKPOINT_FORMAT, "stage": self.stage_index,
                  "epoch_in_stage": self.epoch_in_stage, "epoch": self.epoch,
@@ -697,7 +706,7 @@ class Trainer:
                 while self.epoch_in_stage < self.epochs_per_stage:
                     row = self.run_epoch()
                     self._write_metrics(row)
-                    export_policy(self.agent, self.metadata, self.run_dir / "policy.pt")
+                    self._export_policies()
                     self.save_checkpoint()
                     last_row = row
                     if bar is not None:
