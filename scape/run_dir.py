@@ -104,6 +104,8 @@ def method_label(train: dict) -> str:
         notes.append(f"batch {int(train['batch_size'])}")
     if train.get("self_imitation", "replay") != "replay":
         notes.append(f"self-imitation from {train['self_imitation']} episodes")
+    if float(train.get("policy_average") or 0.0) > 0.0:
+        notes.append(f"policy averaged over the last {float(train['policy_average']):.0%}")
     return f"{method} ({', '.join(notes)})" if notes else method
 
 

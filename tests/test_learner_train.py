@@ -365,3 +365,43 @@ def test_save_every_keeps_the_policy_of_a_shorter_run(tmp_path):
     for name, tensor in a.items():
         torch.testing.assert_close(b[name], tensor, rtol=0, atol=0)
     assert any(not torch.equal(c[name], tensor) for name, tensor in a.items())   # epoch 3 moved on
+
+
+def test_policy_average_exports_the_mean_of_the_last_actors_and_survives_resume(tmp_path):
+    """--policy-average 0.5 over 4 epochs: policy.pt carries the mean of the actors of epochs 3
+    and 4 (kept by --save-every 1), policy_latest.pt the actor of epoch 4; a run stopped after
+    epoch 3 and resumed exports the same average."""
+    demos = tmp_path / "demos.npz"
+    args = ["--env", "toy", "--cycles", "3", "--batches", "5", "--test-episodes", "2",
+            "--no-progress", "--threads", "1", "--no-compile", "--demos", str(demos),
+            "--policy-average", "0.5", "--save-every", "1"]
+    run = tmp_path / "run"
+    assert train_cli.main(args + ["--epochs", "4", "--out", str(run)]) == 0
+    sd = {name: torch.jit.load(str(run / name)).state_dict()
+          for name in ("policy.pt", "policy_latest.pt", "policy_epoch3.pt", "policy_epoch4.pt")}
+    bodies = [k for k in sd["policy.pt"] if k.startswith("body.")]
+    for k in bodies:
+        torch.testing.assert_close(sd["policy.pt"][k], (sd["policy_epoch3.pt"][k] + sd["policy_epoch4.pt"][k]) / 2)
+        torch.testing.assert_close(sd["policy_latest.pt"][k], sd["policy_epoch4.pt"][k], rtol=0, atol=0)
+    assert not torch.equal(sd["policy_epoch3.pt"][bodies[0]], sd["policy_epoch4.pt"][bodies[0]])
+    for k in ("o_mean", "o_std"):   # the normaliser: the latest statistics
+        torch.testing.assert_close(sd["policy.pt"][k], sd["policy_latest.pt"][k], rtol=0, atol=0)
+
+    class Killed(Exception):
+        pass
+
+    class KilledAfterEpoch3(Trainer):
+        def save_checkpoint(self) -> None:
+            super().save_checkpoint()
+            if self.epoch == 3:
+                raise Killed
+
+    killed = tmp_path / "killed"
+    cfg = TrainConfig(env="toy", method="scape", epochs=4, cycles=3, batches=5, test_episodes=2,
+                      demos=str(demos), threads=1, policy_average=0.5, save_every=1)
+    with pytest.raises(Killed):
+        KilledAfterEpoch3(killed, cfg, progress=False).train()
+    assert train_cli.main(["--out", str(killed), "--resume", "--no-progress"]) == 0
+    resumed = torch.jit.load(str(killed / "policy.pt")).state_dict()
+    for k in bodies:
+        torch.testing.assert_close(resumed[k], sd["policy.pt"][k], rtol=0, atol=0)

@@ -178,7 +178,7 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
     runs = {"opts_s0": {"method": "scape", "clone_stiffness": False, "regulator": "never",
                         "demo_stiffness": 0.4, "env_kwargs": {"goal_includes_force": True,
                                                                "force_estimate": "commanded"}},
-            "sil_s0": {"method": "scape", "self_imitation": "successful"},
+            "sil_s0": {"method": "scape", "self_imitation": "successful", "policy_average": 0.4},
             "pre_s0": {"method": "il", "pretrain_steps": 5000, "batch_size": 2048,
                        "n_demos": 100},
             "margin_s0": {"method": "scape", "algorithm": "td3", "filter_critic": "second",
@@ -195,6 +195,6 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
     opts = rows["scape (demos at k = 0.4 k_max, no stiffness cloning, regulator never switches)"]
     assert opts[1] == "force_estimate=commanded goal_includes_force=true"
     assert opts[-1] == "replay (from epoch 2)"
-    assert "scape (self-imitation from successful episodes)" in rows
+    assert "scape (self-imitation from successful episodes, policy averaged over the last 40%)" in rows
     assert "il (pre-trained 5000 steps, 100 demos, batch 2048)" in rows
     assert "scape (td3, Q-filter on the second critic, Q-filter margin: td-error)" in rows

@@ -20,7 +20,10 @@ def _error(capsys, argv) -> str:
                                           ("--steps", "-5"), ("--cycles", "0"),
                                           ("--test-episodes", "0"), ("--threads", "0"),
                                           ("--pretrain-steps", "-1"), ("--batch-size", "1"),
-                                          ("--n-demos", "0")])
+                                          ("--n-demos", "0"), ("--save-every", "-1"),
+                                          ("--policy-average", "1.5"),
+                                          ("--policy-average", "-0.1"),
+                                          ("--policy-average", "nan")])
 def test_negative_numbers_are_refused_naming_the_option(tmp_path, capsys, option, value):
     err = _error(capsys, ["--out", str(tmp_path / "run"), option, value])
     assert option in err
@@ -109,16 +112,17 @@ def test_a_tasks_own_defaults_apply_where_the_method_admits_them(monkeypatch):
     assert _task_defaults({"env": "nufingers"}, paper=False) == {}
 
 
-@pytest.mark.parametrize("env,filter_defaults", [("block", {}),
-                                                 ("chip", {"filter_margin": "td-error"})])
-def test_block_and_chip_train_with_the_screens_configuration(env, filter_defaults):
+@pytest.mark.parametrize("env,filter_defaults,export", [
+    ("block", {}, {"policy_average": 0.4}), ("chip", {"filter_margin": "td-error"}, {})])
+def test_block_and_chip_train_with_the_screens_configuration(env, filter_defaults, export):
     """docs/tasks.md: 100 demonstrations (methods that clone them) at a held 0.4 k_max, TD3, no
-    regulator switch (Chip: and the Q-filter's TD-error margin, for the methods with the filter);
+    regulator switch (Chip: and the Q-filter's TD-error margin, for the methods with the filter;
+    Block: the exported policy averaged over the last 40 % of the epochs, for every method);
     position control beside it gets the same learner and number of demonstrations (no stiffness
     to hold); --paper is the paper's method."""
     from scape.cli.train import _task_defaults
 
-    learner = {"algorithm": "td3", "regulator": "never"}
+    learner = {"algorithm": "td3", "regulator": "never", **export}
     demo_defaults = {"n_demos": 100}
     held = {"demo_stiffness": 0.4, **demo_defaults}
     assert _task_defaults({"env": env}, paper=False) == {**held, **learner, **filter_defaults}
@@ -127,11 +131,11 @@ def test_block_and_chip_train_with_the_screens_configuration(env, filter_default
     assert _task_defaults({"env": env, "method": "il"}, paper=False) == {**held, **learner}
     assert _task_defaults({"env": env, "method": "rl"}, paper=False) == learner
     assert _task_defaults({"env": env, "algorithm": "ddpg", "regulator": "wilson"},
-                          paper=False) == {**held, **filter_defaults}
+                          paper=False) == {**held, **filter_defaults, **export}
     assert _task_defaults({"env": env}, paper=True) == {}
     # a default yields to a given option it cannot stand beside: self-imitation needs a switch
     assert _task_defaults({"env": env, "self_imitation": "successful"}, paper=False) == {
-        **held, "algorithm": "td3", **filter_defaults}
+        **held, "algorithm": "td3", **filter_defaults, **export}
 
 
 def test_pretraining_without_demonstrations_is_refused(tmp_path, capsys):

@@ -34,7 +34,8 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "demo_stiffness": "demo_stiffness", "clone_stiffness": "clone_stiffness",
                 "self_imitation": "self_imitation", "pretrain_steps": "pretrain_steps",
                 "q_filter_critic": "filter_critic", "q_filter_margin": "filter_margin",
-                "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every"}
+                "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every",
+                "policy_average": "policy_average"}
 
 
 def demo_file(text: str) -> str:
@@ -136,6 +137,9 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"demonstration episodes the run clones (default {d.n_demos}, the "
                         "paper's; Block and Chip 100: docs/tasks.md); the first N of a --demos "
                         "file, which must hold at least N (scape-demos --n N)")
+    p.add_argument("--policy-average", type=arguments.number(0.0, 1.0), default=None, metavar="F",
+                   help="policy.pt averages the actor's weights over the last fraction F of each "
+                        "stage's epochs (default 0: the last actor; Block 0.4; docs/learner.md)")
     p.add_argument("--save-every", type=arguments.count(0), default=None, metavar="N",
                    help="also keep the policy of every N-th epoch as policy_epochE.pt (default 0: "
                         "only the latest, policy.pt)")

@@ -23,9 +23,11 @@ from scape.learner.normalizer import normalize
 class _Policy(nn.Module):
     metadata_json: str
 
-    def __init__(self, agent: DDPGBC, metadata_json: str):
+    def __init__(self, agent: DDPGBC, metadata_json: str, body_state: dict | None = None):
         super().__init__()
         self.body = copy.deepcopy(agent.actor.body).eval()
+        if body_state:
+            self.body.load_state_dict(body_state)
         for p in self.body.parameters():
             p.requires_grad_(False)
         self.register_buffer("o_mean", agent.o_norm.mean_t.clone())
@@ -50,8 +52,8 @@ class _Policy(nn.Module):
 class _ComposedPolicy(_Policy):
     """Hybrid stage 2: the frozen stage-1 policy gives the first action entries."""
 
-    def __init__(self, agent: DDPGBC, metadata_json: str):
-        super().__init__(agent, metadata_json)
+    def __init__(self, agent: DDPGBC, metadata_json: str, body_state: dict | None = None):
+        super().__init__(agent, metadata_json, body_state)
         self.base = agent.base_policy
         self.base_obs_dim = int(agent.cfg.base_obs_dim)
 
@@ -60,15 +62,19 @@ class _ComposedPolicy(_Policy):
         return torch.cat([base, self.own(observation, desired_goal)], dim=-1).clamp(-1.0, 1.0)
 
 
-def script_policy(agent: DDPGBC, metadata: dict) -> torch.jit.ScriptModule:
+def script_policy(agent: DDPGBC, metadata: dict,
+                  body_state: dict | None = None) -> torch.jit.ScriptModule:
+    """The agent's policy as TorchScript; ``body_state``: actor weights to export instead of the
+    agent's own (``policy_average.WeightAverage.mean``)."""
     meta = json.dumps(metadata, sort_keys=True)
-    module = _ComposedPolicy(agent, meta) if agent.base_policy is not None else _Policy(agent, meta)
-    return torch.jit.script(module.eval())
+    kind = _ComposedPolicy if agent.base_policy is not None else _Policy
+    return torch.jit.script(kind(agent, meta, body_state).eval())
 
 
-def export_policy(agent: DDPGBC, metadata: dict, path: str | os.PathLike) -> None:
+def export_policy(agent: DDPGBC, metadata: dict, path: str | os.PathLike,
+                  body_state: dict | None = None) -> None:
     """Write the TorchScript policy atomically (temporary file, then rename)."""
-    scripted = script_policy(agent, metadata)
+    scripted = script_policy(agent, metadata, body_state)
     buffer = io.BytesIO()
     torch.jit.save(scripted, buffer)
     path = Path(path)

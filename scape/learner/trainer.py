@@ -33,6 +33,7 @@ from scape.demos.schema import PAPER_DEMOS, recording_suffix
 from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS, AgentConfig
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
+from scape.learner.policy_average import WeightAverage, first_averaged_epoch
 from scape.learner.her_replay import EpisodeBuffer
 from scape.learner.mlp_kernels import resolve_matmul_dtype
 from scape.learner.presets import METHODS, Method, Stage
@@ -94,6 +95,7 @@ class TrainConfig:
     filter_critic: str = "first"    # td3: the critic the Q-filter asks (first | second)
     filter_margin: str = "none"     # the Q-filter's tolerance: none | td-error
     save_every: int = 0             # > 0: also keep policy_epochE.pt every this many epochs
+    policy_average: float = 0.0     # > 0: policy.pt averages the actor over this end fraction of a stage
 
     @property
     def demo_batch(self) -> int:
@@ -139,6 +141,8 @@ class TrainConfig:
                 raise TrainError(f"{option} must be {what}, got {value}")
         if self.regulator not in RULES:
             raise TrainError(f"--regulator must be one of {', '.join(RULES)}, got '{self.regulator}'")
+        if not 0.0 <= self.policy_average <= 1.0:
+            raise TrainError(f"--policy-average must be in [0, 1], got {self.policy_average}")
         if self.self_imitation not in SELF_IMITATION:
             raise TrainError(f"--self-imitation must be one of {', '.join(SELF_IMITATION)}, "
                              f"got '{self.self_imitation}'")
@@ -342,6 +346,7 @@ class Trainer:
         resume = (self._resume_state is not None
                   and int(self._resume_state["stage"]) == self.stage_index)
         self._make_buffers(*dims, load_demos=not resume)
+        self.average = WeightAverage()
         self.regulator = ImitationRegulator(self.spec.sr_ref, self.cfg.regulator,
                                             self.cfg.regulator_episodes)
         if not self.stage.uses_demos:
@@ -433,6 +438,8 @@ class Trainer:
             rng.bit_generator.state = state
         episodes = self.cfg.test_episodes * self.cfg.workers
         self.regulator.load_state_dict(_regulator_history(s, episodes))
+        if s.get("policy_average"):
+            self.average.load_state_dict(s["policy_average"])
         torch.set_rng_state(s["torch_rng"])
 
     def _demo_path(self) -> Path:
@@ -661,10 +668,20 @@ class Trainer:
             writer.writeheader()
             writer.writerows(rows)
 
+    def _average_actor(self) -> None:
+        """--policy-average F: the actor of this epoch enters the average if it is one of the
+        stage's last ceil(F x epochs)."""
+        if self.epoch_in_stage >= first_averaged_epoch(self.cfg.policy_average, self.epochs_per_stage):
+            self.average.add(self.agent.actor.body)
+
     def _export_policies(self) -> None:
-        """policy.pt after every epoch; with --save-every N also a kept policy_epochE.pt every N
-        epochs (the authors' policy_save_interval), so one run measures several budgets."""
-        export_policy(self.agent, self.metadata, self.run_dir / "policy.pt")
+        """policy.pt after every epoch (with --policy-average, the average once it has begun, and
+        the actor itself as policy_latest.pt); with --save-every N also a kept policy_epochE.pt of
+        the actor every N epochs (the authors' policy_save_interval), so one run measures several
+        budgets."""
+        export_policy(self.agent, self.metadata, self.run_dir / "policy.pt", self.average.mean())
+        if self.cfg.policy_average > 0:
+            export_policy(self.agent, self.metadata, self.run_dir / "policy_latest.pt")
         if self.cfg.save_every and self.epoch % self.cfg.save_every == 0:
             export_policy(self.agent, self.metadata, self.run_dir / f"policy_epoch{self.epoch}.pt")
 
@@ -679,6 +696,7 @@ class Trainer:
                  "success_buffer": self.success_buffer.state_dict() if self.success_buffer else None,
                  "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                  "worker_rngs": [r.bit_generator.state for r in self.worker_rngs[1:]],
+                 "policy_average": self.average.state_dict(),
                  "config": asdict(self.cfg)}
         buffer = io.BytesIO()
         torch.save(state, buffer)
@@ -706,6 +724,7 @@ class Trainer:
                 while self.epoch_in_stage < self.epochs_per_stage:
                     row = self.run_epoch()
                     self._write_metrics(row)
+                    self._average_actor()
                     self._export_policies()
                     self.save_checkpoint()
                     last_row = row
@@ -718,7 +737,8 @@ class Trainer:
                         bar.update(1)
                 if self.stage_index + 1 < len(self.method.stages):
                     export_policy(self.agent, self.metadata,
-                                  self.run_dir / f"stage{self.stage_index + 1}_policy.pt")
+                                  self.run_dir / f"stage{self.stage_index + 1}_policy.pt",
+                                  self.average.mean())
                     self.stage_index += 1
                     self.epoch_in_stage = 0
                     self.workers.close()

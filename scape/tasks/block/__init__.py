@@ -16,10 +16,14 @@ ENV_ID = "scape/Block-v0"
 # demonstrations (the regulator's switch lowered every run where it came); --paper: the paper's
 # 25 augmented demonstrations, DDPG and regulator. Chip starts from it (scape.tasks.chip).
 SCREEN_DEFAULTS = {"demo_stiffness": 0.4, "algorithm": "td3", "regulator": "never", "n_demos": 100}
+# and the exported policy averaged over the last 40 % of the epochs: the actor's success swings by
+# up to 0.3 from one kept epoch to the next, the average holds it (docs/block_env.md, "The
+# exported policy").
+BLOCK_DEFAULTS = {**SCREEN_DEFAULTS, "policy_average": 0.4}
 
 register_task(
     Task(name="block", gym_id=ENV_ID, version="v0", sr_ref=0.65, k_max=250.0, steps=50_000,
          make=gym_maker(ENV_ID), record_demos=demo_recorder("scape.tasks.block.demos", 10),
          description="Fetch gripper, fragile pick-and-place",
-         train_defaults=SCREEN_DEFAULTS),
+         train_defaults=BLOCK_DEFAULTS),
     entry_point="scape.tasks.block.env:BlockEnv", max_episode_steps=50)
