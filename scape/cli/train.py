@@ -141,8 +141,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="policy.pt averages the actor's weights over the last fraction F of each "
                         "stage's epochs (default 0: the last actor; Block 0.4; docs/learner.md)")
     p.add_argument("--save-every", type=arguments.count(0), default=None, metavar="N",
-                   help="also keep the policy of every N-th epoch as policy_epochE.pt (default 0: "
-                        "only the latest, policy.pt)")
+                   help="also keep the actor of every N-th epoch as policy_epochE.pt (default 0: "
+                        "none)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--device", default=None, help="torch device (cpu)")
     p.add_argument("--threads", type=arguments.threads, default=None,

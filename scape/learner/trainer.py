@@ -33,9 +33,9 @@ from scape.demos.schema import PAPER_DEMOS, recording_suffix
 from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS, AgentConfig
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
-from scape.learner.policy_average import WeightAverage, first_averaged_epoch
 from scape.learner.her_replay import EpisodeBuffer
 from scape.learner.mlp_kernels import resolve_matmul_dtype
+from scape.learner.policy_average import WeightAverage, first_averaged_epoch
 from scape.learner.presets import METHODS, Method, Stage
 from scape.learner.regulator import RULES, ImitationRegulator
 from scape.learner.rollout import mean_metrics, reward_info_shapes
