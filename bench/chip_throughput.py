@@ -9,6 +9,9 @@ controller, no Python env). The actions are those of the scripted push with rand
 actions (the fingertip on the chip most of the time), recorded once and then replayed from the same
 seed. The C++ loop runs the stiffness controller at each of the 20 physics steps.
 Target: env / physics >= 0.9.
+
+--breakdown adds where a step's time goes, in thread CPU time (physics_limit.cost_breakdown):
+the physics alone, the C++ loop around it, the Python env around that.
 """
 from __future__ import annotations
 
@@ -18,7 +21,8 @@ import gymnasium as gym
 import numpy as np
 
 import scape  # noqa: F401
-from physics_limit import paired_rates, print_pairs, visited_states
+from physics_limit import (cost_breakdown, paired_rates, print_breakdown, print_pairs,
+                           visited_states)
 from scape.tasks.chip.demos import ChipDemoScript
 
 PHYSICS_STEPS = 20   # mj_step per policy step (0.04 s)
@@ -45,6 +49,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--repeats", type=int, default=3, help="plays of the action sequence")
+    parser.add_argument("--breakdown", action="store_true",
+                        help="also the thread CPU time of the physics, the C++ loop and the Python env")
     args = parser.parse_args()
     if args.steps < 1 or args.repeats < 1:
         parser.error("--steps and --repeats must be at least 1")
@@ -55,6 +61,9 @@ def main() -> None:
     for _ in range(args.repeats):
         pairs += paired_rates(env, physics_env, actions, 0, PHYSICS_STEPS, states, EPISODE)
     print_pairs({"env": pairs}, target=0.9)
+    if args.breakdown:
+        print_breakdown([cost_breakdown(env, physics_env, actions, 0, PHYSICS_STEPS, states)
+                         for _ in range(args.repeats)])
 
 
 if __name__ == "__main__":

@@ -110,6 +110,63 @@ def print_pairs(pairs: dict[str, list[tuple[float, float]]], target: float) -> N
     print(f"target: env / physics >= {target} (median over pairs)")
 
 
+class _TimedSimulation:
+    """Stands in for an env's C++ simulation loop: sums the thread CPU time of its step() calls."""
+
+    def __init__(self, simulation: Any) -> None:
+        self._simulation, self.ns = simulation, 0
+
+    def step(self, *args: Any) -> Any:
+        start = time.thread_time_ns()
+        result = self._simulation.step(*args)
+        self.ns += time.thread_time_ns() - start
+        return result
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._simulation, name)
+
+
+def cost_breakdown(env: Any, physics_env: Any, actions: list[np.ndarray], seed: int, nstep: int,
+                   states: list[tuple[np.ndarray, Any]]) -> dict[str, float]:
+    """Thread CPU microseconds per step (other processes' time does not count; their cache and
+    core sharing does) of an env with a C++ loop (``.simulation``): ``physics``, mj_step(nstep)
+    from the visited states; ``loop``, the loop's step() inside the env (the same physics, the
+    controller's cycles, the kinematics after them); ``env``, the whole env.step (resets
+    included); ``python``, env - loop."""
+    u = env.unwrapped
+    timed = _TimedSimulation(u.simulation)
+    u.simulation = timed
+    env.reset(seed=seed)
+    try:
+        start = time.thread_time_ns()
+        for action in actions:
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+        env_ns = time.thread_time_ns() - start
+    finally:
+        u.simulation = timed._simulation
+    model, data = physics_env.unwrapped.model, physics_env.unwrapped.data
+    start = time.thread_time_ns()
+    for state, _ in states:
+        mujoco.mj_setState(model, data, state, SPEC)
+        mujoco.mj_step(model, data, nstep=nstep)
+    physics_ns = time.thread_time_ns() - start
+    per_step = 1e-3 / len(actions)
+    return {"physics": physics_ns * per_step, "loop": timed.ns * per_step,
+            "env": env_ns * per_step, "python": (env_ns - timed.ns) * per_step}
+
+
+def print_breakdown(rows: list[dict[str, float]]) -> None:
+    """Median over the plays of each cost, and the loop's and Python's share beyond the physics."""
+    median = {name: float(np.median([row[name] for row in rows])) for name in rows[0]}
+    print("thread CPU time per step, median of " f"{len(rows)} plays:")
+    for name, value in median.items():
+        print(f"  {name:<8}{value:>9.1f} us")
+    print(f"  loop - physics {median['loop'] - median['physics']:.1f} us, "
+          f"physics / env {median['physics'] / median['env']:.3f}")
+
+
 def random_actions(env: Any, steps: int, seed: int) -> list[np.ndarray]:
     env.action_space.seed(seed)
     return [env.action_space.sample() for _ in range(steps)]

@@ -1,6 +1,7 @@
 """The paper's uncertainties (A.3), switchable per kind, and the action check every task shares."""
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
@@ -45,6 +46,7 @@ def checked_action(action: Any, n: int, control: str) -> np.ndarray:
         raise ValueError(f"action must be an array of {n} numbers, got {action!r}") from error
     if a.shape != (n,):
         raise ValueError(f"action must have shape ({n},) in control={control!r}, got {a.shape}")
-    if not np.isfinite(a).all():
+    values = a.tolist()   # a handful of numbers: Python scalars are cheaper than numpy calls here
+    if not all(map(math.isfinite, values)):
         raise ValueError(f"action must be finite, got {a}")
-    return np.minimum(np.maximum(a, -1.0), 1.0)
+    return np.array([min(max(x, -1.0), 1.0) for x in values])

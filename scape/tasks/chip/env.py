@@ -163,7 +163,7 @@ class ChipEnv(TaskEnv):
         self._kick_direction = -chip_model.UP_SLOPE
         # views into mjData (valid while self.data lives) and buffers of the step path
         d = self.data
-        self._ctrl = d.ctrl
+        self._ctrl, self._qpos = d.ctrl, d.qpos
         self._grip_xpos = d.site_xpos[self._grip_site]
         self._chip_xpos = d.xpos[self._chip_body]
         self._chip_linear_velocity = d.qvel[self._chip_dof:self._chip_dof + 3]
@@ -197,7 +197,7 @@ class ChipEnv(TaskEnv):
         self._initial_state = self._physics_state()
 
     def _hinge_q(self) -> float:
-        return float(self.data.qpos[self._hinge_qpos])
+        return float(self._qpos[self._hinge_qpos])
 
     # ------------------------------------------------------------------------------ task hooks
     def _reset_episode(self, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
