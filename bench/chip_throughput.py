@@ -62,8 +62,8 @@ def main() -> None:
         pairs += paired_rates(env, physics_env, actions, 0, PHYSICS_STEPS, states, EPISODE)
     print_pairs({"env": pairs}, target=0.9)
     if args.breakdown:
-        print_breakdown([cost_breakdown(env, physics_env, actions, 0, PHYSICS_STEPS, states)
-                         for _ in range(args.repeats)])
+        print_breakdown([row for _ in range(args.repeats) for row in
+                         cost_breakdown(env, physics_env, actions, 0, PHYSICS_STEPS, states, EPISODE)])
 
 
 if __name__ == "__main__":

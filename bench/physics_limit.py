@@ -127,44 +127,48 @@ class _TimedSimulation:
 
 
 def cost_breakdown(env: Any, physics_env: Any, actions: list[np.ndarray], seed: int, nstep: int,
-                   states: list[tuple[np.ndarray, Any]]) -> dict[str, float]:
+                   states: list[tuple[np.ndarray, Any]], chunk: int) -> list[dict[str, float]]:
     """Thread CPU microseconds per step (other processes' time does not count; their cache and
-    core sharing does) of an env with a C++ loop (``.simulation``): ``physics``, mj_step(nstep)
-    from the visited states; ``loop``, the loop's step() inside the env (the same physics, the
-    controller's cycles, the kinematics after them); ``env``, the whole env.step (resets
-    included); ``python``, env - loop."""
+    core sharing does) of an env with a C++ loop (``.simulation``), for each chunk of ``actions``
+    timed back to back as in ``paired_rates``: ``env``, the whole env.step (resets included);
+    ``loop``, the loop's step() inside it (the physics, the controller's cycles, the kinematics
+    after them); ``physics``, mj_step(nstep) from the chunk's visited states."""
     u = env.unwrapped
     timed = _TimedSimulation(u.simulation)
+    model, data = physics_env.unwrapped.model, physics_env.unwrapped.data
+    rows = []
     u.simulation = timed
-    env.reset(seed=seed)
     try:
-        start = time.thread_time_ns()
-        for action in actions:
-            _, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                env.reset()
-        env_ns = time.thread_time_ns() - start
+        env.reset(seed=seed)
+        for first in range(0, len(actions), chunk):
+            timed.ns, begin = 0, time.thread_time_ns()
+            for action in actions[first:first + chunk]:
+                _, _, terminated, truncated, _ = env.step(action)
+                if terminated or truncated:
+                    env.reset()
+            env_ns, loop_ns, begin = time.thread_time_ns() - begin, timed.ns, time.thread_time_ns()
+            for state, _ in states[first:first + chunk]:
+                mujoco.mj_setState(model, data, state, SPEC)
+                mujoco.mj_step(model, data, nstep=nstep)
+            physics_ns = time.thread_time_ns() - begin
+            per_step = 1e-3 / min(chunk, len(actions) - first)
+            rows.append({"physics": physics_ns * per_step, "loop": loop_ns * per_step,
+                         "env": env_ns * per_step})
     finally:
         u.simulation = timed._simulation
-    model, data = physics_env.unwrapped.model, physics_env.unwrapped.data
-    start = time.thread_time_ns()
-    for state, _ in states:
-        mujoco.mj_setState(model, data, state, SPEC)
-        mujoco.mj_step(model, data, nstep=nstep)
-    physics_ns = time.thread_time_ns() - start
-    per_step = 1e-3 / len(actions)
-    return {"physics": physics_ns * per_step, "loop": timed.ns * per_step,
-            "env": env_ns * per_step, "python": (env_ns - timed.ns) * per_step}
+    return rows
 
 
 def print_breakdown(rows: list[dict[str, float]]) -> None:
-    """Median over the plays of each cost, and the loop's and Python's share beyond the physics."""
-    median = {name: float(np.median([row[name] for row in rows])) for name in rows[0]}
-    print("thread CPU time per step, median of " f"{len(rows)} plays:")
-    for name, value in median.items():
-        print(f"  {name:<8}{value:>9.1f} us")
-    print(f"  loop - physics {median['loop'] - median['physics']:.1f} us, "
-          f"physics / env {median['physics'] / median['env']:.3f}")
+    """Medians over the chunks: the physics, the C++ loop beyond it, the Python env beyond that."""
+    def median(f: Callable[[dict[str, float]], float]) -> float:
+        return float(np.median([f(row) for row in rows]))
+
+    print(f"thread CPU time per step, median of {len(rows)} chunks:")
+    print(f"  physics (mj_step)     {median(lambda r: r['physics']):7.1f} us")
+    print(f"  C++ loop - physics    {median(lambda r: r['loop'] - r['physics']):7.1f} us")
+    print(f"  Python env - C++ loop {median(lambda r: r['env'] - r['loop']):7.1f} us")
+    print(f"  physics / env         {median(lambda r: r['physics'] / r['env']):7.3f}")
 
 
 def random_actions(env: Any, steps: int, seed: int) -> list[np.ndarray]:
