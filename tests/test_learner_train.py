@@ -328,6 +328,23 @@ def test_n_demos_sets_the_demonstrations_cloned_and_refuses_a_smaller_file(tmp_p
     assert not (tmp_path / "more" / "checkpoint.pt").exists()
 
 
+def test_a_recorded_demonstration_file_does_not_depend_on_the_run_seed(tmp_path):
+    """The file a run records when it is missing starts from scape-demos' seed, not the run's:
+    runs of two seeds record the same demonstrations, so a run's result never depends on which
+    run of a sweep made the shared file."""
+    from scape.cli.train import main
+    from scape.demos.schema import DEMO_SEED
+
+    files = {seed: tmp_path / f"demos_{seed}.npz" for seed in (DEMO_SEED, DEMO_SEED + 5)}
+    for seed, demos in files.items():
+        assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "3", "--seed", str(seed),
+                             "--demos", str(demos), "--out", str(tmp_path / f"run_{seed}")]) == 0
+    first, second = (np.load(f) for f in files.values())
+    assert json.loads(str(second["metadata"]))["seed"] == DEMO_SEED
+    for key in ("obs", "actions", "episode_seed"):
+        assert np.array_equal(first[key], second[key])
+
+
 def test_batch_size_sets_the_rows_of_each_gradient_step(tmp_path, monkeypatch):
     """--batch-size N: every gradient step sees N rows, the last N / 2 of them cloning rows, and
     the run's config.json keeps N (so --resume and scape-report see it)."""

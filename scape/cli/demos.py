@@ -16,7 +16,7 @@ import numpy as np
 
 from scape.cli import arguments
 from scape.cli.signals import command
-from scape.demos.schema import PAPER_DEMOS
+from scape.demos.schema import DEMO_SEED, PAPER_DEMOS
 
 
 @command("scape-demos")
@@ -31,7 +31,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, type=arguments.output_file_in_new_folder,
                         help="output .npz file (its folder is made when missing)")
     parser.add_argument("--force", action="store_true", help="replace an existing --out file")
-    parser.add_argument("--seed", type=arguments.seed, default=0, help="seed of the first attempt (default 0)")
+    parser.add_argument("--seed", type=arguments.seed, default=DEMO_SEED,
+                        help=f"seed of the first attempt (default {DEMO_SEED}, as scape-train's own files)")
     parser.add_argument("--uncertainties", action="store_true",
                         help="record with observation noise, kicks and control failures (default off)")
     source = parser.add_mutually_exclusive_group()

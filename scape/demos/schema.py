@@ -37,6 +37,11 @@ from typing import Any
 import numpy as np
 
 PAPER_DEMOS = 25   # demonstration episodes per task (paper A.1)
+# The first attempt's seed of every demonstration file recorded on demand (scape-train,
+# scape-sweep) and scape-demos' default: never a run's seed, so that a file's name (task, number,
+# held stiffness, env options) says all its content depends on, and a run's result does not depend
+# on which run recorded the file first.
+DEMO_SEED = 0
 
 
 # Every file holds these per-step info entries; a task adds those its compute_reward reads
@@ -123,7 +128,9 @@ def save_demos(path: str | Path, demos: DemoSet) -> Path:
         "episode_seed": demos.episode_seed,
         **{"info_" + k: v for k, v in demos.info.items()},
     }
-    tmp = path.with_name(f".{path.name}.tmp")   # a stop mid-write leaves no half-written file
+    # a stop mid-write leaves no half-written file; runs recording the same file at once do not
+    # share the temporary one
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with tmp.open("wb") as f:
             np.savez_compressed(f, metadata=np.array(json.dumps(metadata, sort_keys=True)), **arrays)

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from scape.demos import DemoSet, augment_to_stiffness, load_demos, save_demos
+from scape.demos.schema import DEMO_SEED
 
 
 class DemoError(ValueError):
@@ -82,9 +83,9 @@ def as_buffer_arrays(demos: DemoSet) -> dict:
     }
 
 
-def make_demo_file(task, n: int, seed: int, path: str | os.PathLike,
+def make_demo_file(task, n: int, path: str | os.PathLike,
                    env_kwargs: dict[str, Any] | None = None,
-                   held_stiffness: float | None = None) -> None:
+                   held_stiffness: float | None = None, seed: int = DEMO_SEED) -> None:
     """Record n scripted position-control demonstrations of ``task`` (a ``scape.tasks.Task``) to
     path, as ``scape-demos --env NAME --n N --out FILE [--env-kwargs ...] [--stiffness K]`` does."""
     try:

@@ -462,7 +462,7 @@ class Trainer:
             what = "" if held is None else f" at k = {held:g} k_max"
             self._say(f"making {cfg.n_demos} demonstrations{what} into {path}")
             try:
-                make_demo_file(self.spec, cfg.n_demos, cfg.seed, path, cfg.env_kwargs, held)
+                make_demo_file(self.spec, cfg.n_demos, path, cfg.env_kwargs, held)
             except DemoError as error:
                 raise TrainError(str(error)) from None
         try:

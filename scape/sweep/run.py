@@ -38,7 +38,7 @@ def _make_demos(trials: list[Trial], folder: Path, train_options: tuple[str, ...
             print(f"making {n} demonstrations of {trial.env} into {path}", flush=True)
             folder.mkdir(parents=True, exist_ok=True)
             try:
-                make_demo_file(get_task(trial.env), n, 0, path, env_kwargs, held)
+                make_demo_file(get_task(trial.env), n, path, env_kwargs, held)
             except DemoError as error:
                 raise SweepError(str(error)) from None
 
