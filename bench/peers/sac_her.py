@@ -66,6 +66,15 @@ def _sac(env, steps: int, seed: int, T: int):
                buffer_size=max(steps, 1), seed=seed, verbose=0, device="cpu")
 
 
+def _quiet(model):
+    """The model with a logger that writes nowhere: SB3's default makes an empty folder in the
+    temporary directory at every learn(); the run's figures go to metrics.csv."""
+    from stable_baselines3.common.logger import Logger
+
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
+
+
 def _episodes(model, env: LastObservation, T: int, seeds) -> list[dict]:
     from scape.learner.rollout import run_episode
 
@@ -102,12 +111,12 @@ def _start_or_resume(out: Path, env_name: str, train_env, steps: int, seed: int,
     if not (resume and checkpoint.exists()):
         if rows or checkpoint.exists():
             raise SystemExit(f"{out} already holds a run; --resume continues it")
-        return _sac(train_env, steps, seed, T), []
+        return _quiet(_sac(train_env, steps, seed, T)), []
     stored = json.loads((out / "config.json").read_text())["train"]
     if stored["steps"] != steps or stored["env"] != env_name:
         raise SystemExit(f"{out} is a run of {stored['steps']} env steps on {stored['env']}; "
                          "resume it with the same --env, --steps and --cycles")
-    model = SAC.load(checkpoint, env=train_env, device="cpu")
+    model = _quiet(SAC.load(checkpoint, env=train_env, device="cpu"))
     # checkpoints are taken at the end of an episode: no trajectory to cut
     model.load_replay_buffer(out / "replay.pkl", truncate_last_traj=False)
     done = int(model.num_timesteps // (stored["cycles"] * T))
