@@ -87,13 +87,14 @@ def test_buffer_ring_and_state_dict_roundtrip():
 
 def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False,
            algorithm="ddpg", cloned_dims=0, filter_critic="first", filter_margin="none",
-           workers=1, cloning_rows=128):
+           workers=1, cloning_rows=128, filter_scope="action"):
     torch.manual_seed(seed)
     a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
                            q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype,
                            compile=compile, algorithm=algorithm, cloned_dims=cloned_dims,
                            filter_critic=filter_critic, filter_margin=filter_margin,
-                           workers=workers, cloning_rows=cloning_rows))
+                           workers=workers, cloning_rows=cloning_rows,
+                           filter_scope=filter_scope, stiffness_dims=1))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -190,10 +191,12 @@ def test_a_larger_batch_weighs_the_cloning_as_averaged_workers_do():
                                                          unscaled.actor.parameters()))
 
 
-@pytest.mark.parametrize("cloned_dims,filter_margin", [(0, "none"), (1, "none"), (0, "td-error")])
-def test_explicit_backward_equals_autograd(cloned_dims, filter_margin):
-    a = _agent(cloned_dims=cloned_dims, filter_margin=filter_margin)
-    b = _agent(cloned_dims=cloned_dims, filter_margin=filter_margin)
+@pytest.mark.parametrize("cloned_dims,filter_margin,filter_scope", [
+    (0, "none", "action"), (1, "none", "action"), (0, "td-error", "action"), (0, "none", "parts"),
+    (1, "td-error", "parts")])
+def test_explicit_backward_equals_autograd(cloned_dims, filter_margin, filter_scope):
+    a = _agent(cloned_dims=cloned_dims, filter_margin=filter_margin, filter_scope=filter_scope)
+    b = _agent(cloned_dims=cloned_dims, filter_margin=filter_margin, filter_scope=filter_scope)
     batch = _batch(seed=5)
     for _ in range(3):
         a.update(*batch, n_bc=32)
@@ -292,6 +295,24 @@ def test_the_td_error_margin_clones_where_the_critic_prefers_pi_by_less_than_its
         _agent(filter_margin="half")
 
 
+def test_the_filter_per_part_clones_a_good_pose_beside_a_bad_stiffness():
+    """Q = -(a_pose - 1)^2 - (a_stiff + 1)^2, pi(s) = [0, 0], the demo [1, 1]: the whole demo
+    action is worse than pi's (-4 < -2), so one decision refuses both entries; per part, the
+    demo's pose beside pi's stiffness is better (-1), its stiffness beside pi's pose worse (-5)."""
+    def q_of(xa):
+        return -(xa[:, -2] - 1.0).square() - (xa[:, -1] + 1.0).square()
+
+    x, demo, pi = torch.zeros(1, 4), torch.ones(1, 2), torch.zeros(1, 2)
+    xa = torch.cat([x, demo], dim=-1), torch.cat([x, pi], dim=-1)
+    q_demo, q_pi = q_of(xa[0]), q_of(xa[1])
+    whole = _agent().clone_columns(q_of, x, demo, pi, q_demo, q_pi)
+    parts = _agent(filter_scope="parts").clone_columns(q_of, x, demo, pi, q_demo, q_pi)
+    assert whole.tolist() == [[0.0, 0.0]]
+    assert parts.tolist() == [[1.0, 0.0]]
+    assert _agent(filter_scope="parts").clone_columns(q_of, x, demo, pi, q_demo, q_pi,
+                                                      q_filter=False).tolist() == [[1.0, 1.0]]
+
+
 def test_td3_actor_steps_every_second_update_and_both_critics_every_update():
     agent = _agent(algorithm="td3")
     batch = _batch(seed=2)
@@ -307,8 +328,10 @@ def test_td3_actor_steps_every_second_update_and_both_critics_every_update():
     assert len(agent.critic_params) == 2 * len(list(agent.critic.parameters()))
 
 
-def _td3_trained(update_name: str, compile: bool = False, filter_critic: str = "first") -> DDPGBC:
-    agent = _agent(algorithm="td3", compile=compile, filter_critic=filter_critic)
+def _td3_trained(update_name: str, compile: bool = False, filter_critic: str = "first",
+                 filter_scope: str = "action") -> DDPGBC:
+    agent = _agent(algorithm="td3", compile=compile, filter_critic=filter_critic,
+                   filter_scope=filter_scope)
     batch = _batch(seed=5)
     for step in range(3):                  # actor steps at updates 0 and 2
         torch.manual_seed(100 + step)      # the same target-policy noise for every agent
@@ -316,12 +339,15 @@ def _td3_trained(update_name: str, compile: bool = False, filter_critic: str = "
     return agent
 
 
-@pytest.mark.parametrize("other,filter_critic", [("autograd", "first"), ("compiled", "first"),
-                                                  ("autograd", "second")])
-def test_td3_explicit_backward_equals_autograd_and_the_compiled_step(other, filter_critic):
-    explicit = _td3_trained("update", filter_critic=filter_critic)
-    twin = (_td3_trained("update_autograd", filter_critic=filter_critic) if other == "autograd"
-            else _td3_trained("update", True, filter_critic))
+@pytest.mark.parametrize("other,filter_critic,filter_scope", [
+    ("autograd", "first", "action"), ("compiled", "first", "action"),
+    ("autograd", "second", "action"), ("autograd", "first", "parts"),
+    ("compiled", "first", "parts"), ("autograd", "second", "parts")])
+def test_td3_explicit_backward_equals_autograd_and_the_compiled_step(other, filter_critic,
+                                                                    filter_scope):
+    explicit = _td3_trained("update", filter_critic=filter_critic, filter_scope=filter_scope)
+    twin = (_td3_trained("update_autograd", filter_critic=filter_critic, filter_scope=filter_scope)
+            if other == "autograd" else _td3_trained("update", True, filter_critic, filter_scope))
     for p, q in zip(explicit.critic2.parameters(), twin.critic2.parameters()):
         torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5)
     _assert_same_training(explicit, twin, rtol=1e-4, atol=1e-5)
@@ -406,9 +432,14 @@ def test_q_filter_clones_only_where_the_demo_action_is_rated_higher():
     a = torch.ones(4, 2)
     q_demo = torch.tensor([1.0, -1.0, 0.5, 0.0])
     q_pi = torch.tensor([0.0, 0.0, 0.0, 0.0])
-    assert float(agent.cloning_loss(pi, a, q_demo, q_pi)) == pytest.approx(2.0 * 2)  # rows 0, 2
+    x = torch.zeros(4, 4)
+
+    def loss() -> float:
+        keep = agent.clone_columns(None, x, a, pi, q_demo, q_pi)
+        return float(agent.cloning_loss(pi, a, keep))
+    assert loss() == pytest.approx(2.0 * 2)  # rows 0, 2
     agent.cfg.q_filter = False
-    assert float(agent.cloning_loss(pi, a, q_demo, q_pi)) == pytest.approx(2.0 * 4)  # all, summed
+    assert loss() == pytest.approx(2.0 * 4)  # all, summed
 
 
 def test_targets_follow_with_polyak_095_and_gamma():
@@ -454,9 +485,12 @@ def test_cloning_without_the_last_entries_leaves_them_to_the_critic():
     agent = _agent(q_filter=False, cloned_dims=1)
     pi = torch.tensor([[0.2, -0.5]])
     demo = torch.tensor([[0.2, 0.9]])
-    q = torch.zeros(1)
-    assert float(agent.cloning_loss(pi, demo, q, q)) == 0.0
-    assert float(_agent(q_filter=False).cloning_loss(pi, demo, q, q)) == pytest.approx(1.96)
+    q, x = torch.zeros(1), torch.zeros(1, 4)
+
+    def loss(a: DDPGBC) -> float:
+        return float(a.cloning_loss(pi, demo, a.clone_columns(None, x, demo, pi, q, q)))
+    assert loss(agent) == 0.0
+    assert loss(_agent(q_filter=False)) == pytest.approx(1.96)
 
 
 def test_the_regulator_that_never_switches():

@@ -65,6 +65,27 @@ def _refuse_own_options(options: list[str], where: str) -> None:
             raise SweepError(f"{option.split('=', 1)[0]} {where} is set by scape-sweep itself")
 
 
+def trial_config(trial, train_options: tuple[str, ...] = ()) -> dict:
+    """The TrainConfig fields a new trial's scape-train resolves from its options (the sweep's
+    pass-through ones, then its variant's) and the library's defaults: what decides its
+    demonstrations and which method options it uses."""
+    from scape.cli.train import _given
+    from scape.cli.train import _parser as train_parser
+    from scape.learner.configuration import resolve_train_config
+    from scape.sweep.trials import SweepError
+    from scape.tasks import get_task
+    from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
+
+    args, _ = train_parser().parse_known_args([*train_options, *trial.variant.options])
+    args.env, args.method, args.seed = trial.env, trial.method, trial.seed
+    try:
+        args.env_kwargs = parse_env_kwargs(get_task(trial.env), args.env_kwargs or [])
+    except EnvOptionError as error:
+        where = f"--variants {trial.variant.name}: " if trial.variant.name else ""
+        raise SweepError(f"{where}{error}") from None
+    return resolve_train_config(_given(args), args.paper)
+
+
 def _check_variants(trials: list, train_options: list[str]) -> None:
     """Each trial's options as its scape-train would read them: unknown options, env options
     the env refuses and method options that do not apply to the method are refused here, before
@@ -72,7 +93,6 @@ def _check_variants(trials: list, train_options: list[str]) -> None:
     from scape.cli.train import _parser as train_parser
     from scape.learner.presets import METHODS
     from scape.learner.trainer import TrainConfig, TrainError, check_method_options
-    from scape.sweep.run import trial_train_config
     from scape.sweep.trials import SweepError
     from scape.tasks import get_task
     from scape.tasks.env_options import EnvOptionError, check_env_kwargs
@@ -88,7 +108,7 @@ def _check_variants(trials: list, train_options: list[str]) -> None:
     checked_envs = set()
     for trial in trials:
         where = f" (--variants {trial.variant.name})" if trial.variant.name else ""
-        fields = trial_train_config(trial, tuple(train_options))
+        fields = trial_config(trial, tuple(train_options))
         env_kwargs = fields.get("env_kwargs") or {}
         key = (trial.env, tuple(sorted(env_kwargs.items())))
         try:
@@ -187,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
         opts = SweepOptions(out=out, demos=demos,
                             workers=args.workers, train_options=train_options,
                             eval_episodes=args.eval_episodes, address=args.address,
-                            num_cpus=args.cpus, loopback_only=args.netns)
+                            num_cpus=args.cpus, loopback_only=args.netns,
+                            trial_configs={t: trial_config(t, train_options) for t in trials})
         out.mkdir(parents=True, exist_ok=True)
         from scape.sweep.run import request_stop
 

@@ -35,7 +35,8 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "self_imitation": "self_imitation", "pretrain_steps": "pretrain_steps",
                 "q_filter_critic": "filter_critic", "q_filter_margin": "filter_margin",
                 "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every",
-                "policy_average": "policy_average"}
+                "policy_average": "policy_average", "demo_rungs": "demo_rungs",
+                "q_filter_scope": "filter_scope"}
 
 
 def demo_file(text: str) -> str:
@@ -49,7 +50,8 @@ demo_file.bad = ["", ".", "/proc/x/d.npz", "/dev/null/d.npz"]   # type: ignore[a
 
 
 def _parser() -> argparse.ArgumentParser:
-    from scape.learner.ddpg_bc import ALGORITHMS, FILTER_CRITICS, FILTER_MARGINS
+    from scape.learner.configuration import TOOLKIT_DEFAULTS as t
+    from scape.learner.ddpg_bc import ALGORITHMS, FILTER_CRITICS, FILTER_MARGINS, FILTER_SCOPES
     from scape.learner.presets import METHODS
     from scape.learner.regulator import RULES
     from scape.learner.trainer import SELF_IMITATION, TrainConfig
@@ -84,8 +86,8 @@ def _parser() -> argparse.ArgumentParser:
                         "goal_includes_force=true force_estimate=commanded for block; "
                         "docs/tasks.md); stored in config.json and the policy")
     p.add_argument("--regulator", default=None, choices=list(RULES),
-                   help=f"imitation regulator rule (default {d.regulator}, Block and Chip never: "
-                        "docs/tasks.md; wilson: the lower Wilson 95 %% "
+                   help=f"imitation regulator rule (default {t['regulator']}; --paper: "
+                        f"{d.regulator}; wilson: the lower Wilson 95 %% "
                         "bound of the latest evaluations' overall success, pooled over at least "
                         "--regulator-episodes, reaches SR_ref; latest: the authors' latest-"
                         "evaluation rule; never: clone the demonstrations throughout)")
@@ -114,6 +116,15 @@ def _parser() -> argparse.ArgumentParser:
                    help="the Q-filter's tolerance (default none, the paper's: clone where "
                         "Q(s, a_demo) > Q(s, pi(s)); td-error: where Q(s, a_demo) > Q(s, pi(s)) - "
                         "sqrt(the critic's mean squared TD error on the batch); docs/learner.md)")
+    p.add_argument("--demo-rungs", type=arguments.count(1), default=None, metavar="N",
+                   help=f"each position-control demonstration replayed in stiffness control at N "
+                        f"held stiffnesses, geometric from k_max down to the k_lim floor (default "
+                        f"{t['demo_rungs']}; 1: the paper's augmentation, k = k_max, as --paper; "
+                        "docs/learner.md)")
+    p.add_argument("--q-filter-scope", default=None, choices=list(FILTER_SCOPES),
+                   help=f"what one Q-filter decision covers (default {t['filter_scope']}: the pose "
+                        "part and the stiffness part of a demonstration's action apart; action: "
+                        "the whole action, the paper's and --paper's)")
     p.add_argument("--batch-size", type=arguments.count(2), default=None, metavar="N",
                    help=f"rows per gradient step and worker, half of them cloning rows where the "
                         f"method clones (default {d.batch_size}, the paper's; the authors' 8 "
@@ -123,23 +134,23 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"test episodes the wilson rule pools at least (default {d.regulator_episodes})")
     p.add_argument("--algorithm", default=None, choices=list(ALGORITHMS),
                    help=f"actor-critic under the cloning term, Q-filter and regulator (default "
-                        f"{d.algorithm}: the paper's DDPG; Block and Chip: td3, docs/tasks.md; "
-                        "td3: twin critics, target-policy noise, delayed actor steps; "
-                        "docs/learner.md)")
+                        f"{t['algorithm']}; --paper: {d.algorithm}, the paper's DDPG; td3: twin "
+                        "critics, target-policy noise, delayed actor steps; docs/learner.md)")
     p.add_argument("--paper", action="store_true",
-                   help="the paper's method as written: none of the task's own defaults "
-                        "(docs/tasks.md; Block and Chip: demonstrations at a held stiffness, TD3, "
-                        "no regulator switch)")
+                   help="the paper's method as written: DDPG, the imitation regulator, the "
+                        "paper's augmentation (k = k_max), one Q-filter decision per action, the "
+                        "last actor exported (default: the toolkit's method, docs/learner.md)")
     p.add_argument("--out", type=arguments.output_dir, default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
     p.add_argument("--demos", type=demo_file, default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
     p.add_argument("--n-demos", type=arguments.count(1), default=None, metavar="N",
                    help=f"demonstration episodes the run clones (default {d.n_demos}, the "
-                        "paper's; Block and Chip 100: docs/tasks.md); the first N of a --demos "
-                        "file, which must hold at least N (scape-demos --n N)")
+                        "paper's; on the ladder each is replayed at every rung); the first N of "
+                        "a --demos file, which must hold at least N (scape-demos --n N)")
     p.add_argument("--policy-average", type=arguments.number(0.0, 1.0), default=None, metavar="F",
                    help="policy.pt averages the actor's weights over the last fraction F of each "
-                        "stage's epochs (default 0: the last actor; Block 0.4; docs/learner.md)")
+                        f"stage's epochs (default {t['policy_average']:g}; --paper 0: the last "
+                        "actor; docs/learner.md)")
     p.add_argument("--save-every", type=arguments.count(0), default=None, metavar="N",
                    help="also keep the actor of every N-th epoch as policy_epochE.pt (default 0: "
                         "none)")
@@ -179,22 +190,6 @@ def _resumed_config(out: Path, args: argparse.Namespace):
             raise TrainError(f"--{option} {value} differs from the run in {out} ({stored[field]}); "
                              "--resume continues a run with its stored configuration")
     return cfg
-
-
-def _task_defaults(given: dict, paper: bool) -> dict:
-    """The task's own defaults for the options the user did not give (none with --paper)."""
-    from scape.learner.presets import METHODS
-    from scape.learner.trainer import TrainConfig, task_train_defaults
-    from scape.tasks import UnknownTaskError, get_task
-
-    d = TrainConfig()
-    try:
-        task, method = get_task(given.get("env", d.env)), METHODS[given.get("method", d.method)]
-    except (UnknownTaskError, KeyError):
-        return {}   # the Trainer names the unknown env or method
-    if paper:
-        return {}
-    return task_train_defaults(task, method, given)
 
 
 def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:
@@ -252,6 +247,7 @@ def _discard_unstarted_run(out: Path, ancestor: Path) -> bool:
 @command("scape-train")
 def main(argv: list[str] | None = None) -> int:
     passive_openmp()
+    from scape.learner.configuration import resolve_train_config
     from scape.learner.trainer import TrainConfig, Trainer, TrainError
 
     args = _parser().parse_args(argv)
@@ -275,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
             cfg = _resumed_config(out, args)
             cfg.compile = cfg.compile and not args.no_compile   # a speed option: it applies
         else:
-            cfg = TrainConfig(**_task_defaults(given, args.paper), **given,
+            cfg = TrainConfig(**resolve_train_config(given, args.paper),
                               compile=not args.no_compile)
             cfg.check()
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)

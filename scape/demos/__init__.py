@@ -1,9 +1,11 @@
 """Demonstrations: the ``.npz`` file format, recording a task's scripted position-control
-episodes, and the paper's augmentation of them to stiffness control. The scripts themselves belong
+episodes, the paper's augmentation of them to stiffness control, and their replay on a stiffness
+ladder (the default rule). The scripts themselves belong
 to the tasks (``scape.tasks.<task>.demos``)."""
 from scape.demos.augmentation import augment_to_stiffness
 from scape.demos.recording import DemoScript, HeldStiffness, record_demos, record_episode
 from scape.demos.schema import DemoSet, load_demos, read_demo_metadata, save_demos
+from scape.demos.stiffness_ladder import replay_on_ladder, stiffness_ladder
 
 __all__ = [
     "DemoScript",
@@ -14,5 +16,7 @@ __all__ = [
     "record_demos",
     "read_demo_metadata",
     "record_episode",
+    "replay_on_ladder",
     "save_demos",
+    "stiffness_ladder",
 ]

@@ -92,6 +92,13 @@ class DemoSet:
     def horizon(self) -> int:
         return int(self.actions.shape[1])
 
+    def first(self, n: int) -> DemoSet:
+        """The first ``n`` episodes."""
+        return DemoSet(obs=self.obs[:n], achieved_goal=self.achieved_goal[:n],
+                       desired_goal=self.desired_goal[:n], actions=self.actions[:n],
+                       rewards=self.rewards[:n], info={k: v[:n] for k, v in self.info.items()},
+                       episode_seed=self.episode_seed[:n], metadata=dict(self.metadata))
+
     def validate(self) -> None:
         n, t = self.actions.shape[:2]
         expected = {

@@ -36,6 +36,14 @@ than its own error: 1[Q(s, a_demo) > Q(s, pi(s)) - sqrt(L)], L that critic's mea
 on this batch. The filter's margins are mostly far below that error (docs/learner.md), so the plain
 comparison decides those rows by the critic's noise; with the margin it acts only where the critic
 is surer than it is wrong.
+
+With ``filter_scope="parts"`` the filter decides the pose part and the stiffness part of a
+stiffness-control action (its last ``stiffness_dims`` entries, [a_k, a_klim]) apart: the demo's
+pose entries are cloned where Q(s, [a_pose, pi_stiff(s)]) > Q(s, pi(s)) - margin, its stiffness
+entries where Q(s, [pi_pose(s), a_stiff]) > Q(s, pi(s)) - margin. One decision for the whole action
+clones a demonstration's motion only together with its stiffness: from demonstrations replayed at
+several stiffnesses, a good motion at a crushing stiffness is refused whole, and a safe stiffness
+during a poor motion too. Without stiffness entries (position control) the parts are the action.
 """
 from __future__ import annotations
 
@@ -86,6 +94,8 @@ class AgentConfig:
     policy_delay: int = 2          # td3: the actor steps every policy_delay-th update
     filter_critic: str = "first"   # td3: the critic the Q-filter asks: first | second
     filter_margin: str = "none"    # none | td-error: the Q-filter's tolerance (module docstring)
+    filter_scope: str = "action"   # action | parts: one Q-filter decision per action, or per part
+    stiffness_dims: int = 0        # the action's last entries that are the stiffness part
 
     @property
     def bc_scale(self) -> float:
@@ -115,6 +125,7 @@ class AgentConfig:
 ALGORITHMS = ("ddpg", "td3")
 FILTER_CRITICS = ("first", "second")
 FILTER_MARGINS = ("none", "td-error")
+FILTER_SCOPES = ("action", "parts")
 
 
 def _compiled(fn):
@@ -155,6 +166,11 @@ class DDPGBC:
         if c.filter_margin not in FILTER_MARGINS:
             raise ValueError(f"filter_margin must be one of {', '.join(FILTER_MARGINS)}, "
                              f"got '{c.filter_margin}'")
+        if c.filter_scope not in FILTER_SCOPES:
+            raise ValueError(f"filter_scope must be one of {', '.join(FILTER_SCOPES)}, "
+                             f"got '{c.filter_scope}'")
+        if not 0 <= c.stiffness_dims < c.action_dim:
+            raise ValueError(f"stiffness_dims must be in [0, {c.action_dim}), got {c.stiffness_dims}")
         n_in = c.obs_dim + c.goal_dim
         self.own_action_dim = c.action_dim - c.base_action_dim
         if c.base_action_dim and base_policy is None:
@@ -361,17 +377,18 @@ class DDPGBC:
         actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = torch.zeros((), dtype=q.dtype)
         if n_bc > 0:
+            filter_stack = self._stacks["critic2" if c.filter_critic == "second" else "critic"]
             if c.filter_critic == "second":
                 filter_demo = q_second[-n_bc:, 0]
-                filter_pi = self._stacks["critic2"].output(
-                    torch.cat([x[-n_bc:], pi[-n_bc:]], dim=-1))[:, 0]
+                filter_pi = filter_stack.output(torch.cat([x[-n_bc:], pi[-n_bc:]], dim=-1))[:, 0]
             else:
                 filter_demo, filter_pi = q[-n_bc:], q_pi[-n_bc:]
             margin = self._filter_margin(filter_loss)
-            keep = self.clone_mask(filter_demo, filter_pi, q_filter, margin)  # the Q-filter
-            actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
-                pi[-n_bc:], u[-n_bc:], filter_demo, filter_pi, q_filter, margin)
-            n_pass = keep.sum()
+            keep = self.clone_columns(                                      # the Q-filter
+                lambda xa: filter_stack.output(xa)[:, 0], x[-n_bc:], u[-n_bc:], pi[-n_bc:],
+                filter_demo, filter_pi, q_filter, margin)
+            actor_loss = actor_loss + c.bc_scale * self.cloning_loss(pi[-n_bc:], u[-n_bc:], keep)
+            n_pass = keep.mean(dim=-1).sum()
         stats = torch.stack([q_pi.mean(), critic_loss, actor_loss, n_pass])
         if not actor_step:
             return critic_grads, None, stats
@@ -379,7 +396,7 @@ class DDPGBC:
         grad_own += (2.0 * c.q_weight * c.action_l2 / own.numel()) * own
         if n_bc > 0:
             diff = (pi[-n_bc:] - u[-n_bc:]) * self._cloned_columns(pi.shape[-1], pi.dtype)
-            grad_own[-n_bc:] += (2.0 * c.bc_scale) * keep.unsqueeze(-1) * diff[:, c.base_action_dim:]
+            grad_own[-n_bc:] += (2.0 * c.bc_scale) * (keep * diff)[:, c.base_action_dim:]
         grad_pre = grad_own * (1.0 - own.square())                  # through tanh
         actor_grads, _ = actor.backward(actor_inputs, grad_pre)
         return critic_grads, actor_grads, stats
@@ -423,16 +440,16 @@ class DDPGBC:
         actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = 0.0
         if n_bc > 0:
-            if c.filter_critic == "second":
-                with torch.no_grad():
-                    filter_demo = self.critic2(x[-n_bc:], u[-n_bc:]).squeeze(-1)
-                    filter_pi = self.critic2(x[-n_bc:], pi[-n_bc:]).squeeze(-1)
-            else:
-                filter_demo, filter_pi = q[-n_bc:].detach(), q_pi[-n_bc:].detach()
-            margin = self._filter_margin(filter_loss.detach())
-            actor_loss = actor_loss + c.bc_scale * self.cloning_loss(
-                pi[-n_bc:], u[-n_bc:], filter_demo, filter_pi, q_filter, margin)
-            n_pass = float(self.clone_mask(filter_demo, filter_pi, q_filter, margin).sum())
+            filter_critic = self.critic2 if c.filter_critic == "second" else self.critic
+            with torch.no_grad():
+                filter_demo = filter_critic(x[-n_bc:], u[-n_bc:]).squeeze(-1)
+                filter_pi = filter_critic(x[-n_bc:], pi[-n_bc:]).squeeze(-1)
+                margin = self._filter_margin(filter_loss.detach())
+                keep = self.clone_columns(
+                    lambda xa: filter_critic.body(xa).squeeze(-1), x[-n_bc:], u[-n_bc:],
+                    pi[-n_bc:].detach(), filter_demo, filter_pi, q_filter, margin)
+            actor_loss = actor_loss + c.bc_scale * self.cloning_loss(pi[-n_bc:], u[-n_bc:], keep)
+            n_pass = float(keep.mean(dim=-1).sum())
             self._n_bc_rows += n_bc
         grads = torch.autograd.grad(actor_loss, self.actor_params)
         for p, grad in zip(self.actor_params, grads):
@@ -449,14 +466,11 @@ class DDPGBC:
             self._stats += torch.tensor([float(q_pi.detach().mean()), float(critic_loss),
                                          float(actor_loss), n_pass, 1.0], dtype=torch.float64)
 
-    def cloning_loss(self, pi: torch.Tensor, a_demo: torch.Tensor, q_demo: torch.Tensor,
-                     q_pi: torch.Tensor, q_filter: bool = True,
-                     margin: torch.Tensor | float = 0.0) -> torch.Tensor:
-        """Summed squared cloning error; with the Q-filter only where
-        Q(s, a_demo) > Q(s, pi(s)) - margin."""
-        error = ((pi - a_demo) * self._cloned_columns(pi.shape[-1], pi.dtype)).square().sum(dim=-1)
-        keep = self.clone_mask(q_demo.detach(), q_pi.detach(), q_filter, margin)
-        return (error * keep).sum()
+    def cloning_loss(self, pi: torch.Tensor, a_demo: torch.Tensor,
+                     keep: torch.Tensor) -> torch.Tensor:
+        """Summed squared cloning error over the entries the Q-filter passed (``keep``, per row
+        and action entry, from :meth:`clone_columns`)."""
+        return (keep * (pi - a_demo).square()).sum()
 
     def _cloned_columns(self, action_dim: int, dtype: torch.dtype) -> torch.Tensor:
         """1 on the action entries the cloning term covers (the first ``cloned_dims``, or all)."""
@@ -467,11 +481,34 @@ class DDPGBC:
 
     def clone_mask(self, q_demo: torch.Tensor, q_pi: torch.Tensor, q_filter: bool = True,
                    margin: torch.Tensor | float = 0.0) -> torch.Tensor:
-        """The Q-filter: 1 where Q(s, a_demo) > Q(s, pi(s)) - margin; all ones without the filter
-        (in the config, or ``q_filter=False`` for this call)."""
+        """The Q-filter per row: 1 where Q(s, a_demo) > Q(s, pi(s)) - margin; all ones without
+        the filter (in the config, or ``q_filter=False`` for this call)."""
         if self.cfg.q_filter and q_filter:
             return (q_demo > q_pi - margin).to(q_demo.dtype)
         return torch.ones_like(q_demo)
+
+    def clone_columns(self, q_of, x: torch.Tensor, a_demo: torch.Tensor, pi: torch.Tensor,
+                      q_demo: torch.Tensor, q_pi: torch.Tensor, q_filter: bool = True,
+                      margin: torch.Tensor | float = 0.0) -> torch.Tensor:
+        """(rows, action entries): 1 where an entry of a demonstration's action is cloned. The
+        filter's decision per row (``filter_scope="action"``) or per part (``"parts"``: the pose
+        part judged with pi's stiffness, the stiffness part with pi's pose; ``q_of`` evaluates
+        the filter's critic on [x, a] rows), times the entries the cloning term covers."""
+        c = self.cfg
+        columns = self._cloned_columns(a_demo.shape[-1], a_demo.dtype)
+        split = a_demo.shape[-1] - c.stiffness_dims
+        if c.filter_scope == "action" or c.stiffness_dims == 0 or not (c.q_filter and q_filter):
+            return self.clone_mask(q_demo, q_pi, q_filter, margin).unsqueeze(-1) * columns
+        demo_pose = torch.cat([a_demo[:, :split], pi[:, split:]], dim=-1)
+        demo_stiffness = torch.cat([pi[:, :split], a_demo[:, split:]], dim=-1)
+        q_parts = q_of(torch.cat([torch.cat([x, demo_pose], dim=-1),
+                                  torch.cat([x, demo_stiffness], dim=-1)]))
+        n = a_demo.shape[0]
+        keep_pose = self.clone_mask(q_parts[:n], q_pi, q_filter, margin)
+        keep_stiffness = self.clone_mask(q_parts[n:], q_pi, q_filter, margin)
+        keep = torch.cat([keep_pose.unsqueeze(-1).expand(n, split),
+                          keep_stiffness.unsqueeze(-1).expand(n, c.stiffness_dims)], dim=-1)
+        return keep * columns
 
     def _filter_margin(self, filter_loss: torch.Tensor) -> torch.Tensor | float:
         """The Q-filter's tolerance: the root of its critic's mean squared TD error on this batch

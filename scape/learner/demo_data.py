@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from scape.demos import DemoSet, augment_to_stiffness, load_demos, save_demos
+from scape.demos import DemoSet, augment_to_stiffness, load_demos, replay_on_ladder, save_demos
 from scape.demos.schema import DEMO_SEED
 
 
@@ -31,8 +31,12 @@ def load_for_training(path: str | os.PathLike, augment: bool,
                       required_env_kwargs: dict[str, Any] | None = None,
                       env_defaults: dict[str, Any] | None = None,
                       held_stiffness: float | None = None,
-                      env_version: int | None = None) -> dict:
-    """Read demonstrations; with ``augment``, turn position-control ones into stiffness-control ones.
+                      env_version: int | None = None, episodes: int | None = None,
+                      rungs: int = 1) -> dict:
+    """Read demonstrations (the first ``episodes`` of the file, when given); with ``augment``,
+    turn position-control ones into stiffness-control ones: the paper's augmentation with
+    ``rungs`` = 1, else each replayed on a ladder of ``rungs`` held stiffnesses
+    (``scape.demos.stiffness_ladder``; ``episodes * rungs`` episodes).
 
     ``required_env_kwargs`` (the task's ``demo_env_kwargs`` and the run's env options): refuse
     demonstrations recorded with another value of one of these env kwargs, or of an env option
@@ -66,8 +70,14 @@ def load_for_training(path: str | os.PathLike, augment: bool,
         made = "by the paper's augmentation" if recorded_held is None else f"at k = {recorded_held:g} k_max"
         raise DemoError(f"demonstrations {path} were recorded {made}, not at k = {held_stiffness:g} "
                         "k_max (--demo-stiffness); pass --demos with another file (made there when absent)")
+    if episodes is not None:
+        if len(demos) < episodes:
+            raise DemoError(f"demonstrations {path} hold {len(demos)} episodes, the run clones "
+                            f"{episodes} (--n-demos): record more (scape-demos --n {episodes}) "
+                            "or give fewer")
+        demos = demos.first(episodes)
     if augment and demos.metadata.get("control") == "position":
-        demos = augment_to_stiffness(demos)  # the paper's augmentation
+        demos = augment_to_stiffness(demos) if rungs == 1 else replay_on_ladder(demos, rungs)
     return as_buffer_arrays(demos)
 
 

@@ -30,7 +30,8 @@ import numpy as np
 import torch
 
 from scape.demos.schema import PAPER_DEMOS, recording_suffix
-from scape.learner.ddpg_bc import ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS, AgentConfig
+from scape.learner.ddpg_bc import (ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS,
+                                   FILTER_SCOPES, AgentConfig)
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
@@ -40,7 +41,7 @@ from scape.learner.presets import METHODS, Method, Stage
 from scape.learner.regulator import RULES, ImitationRegulator
 from scape.learner.rollout import mean_metrics, reward_info_shapes
 from scape.learner.workers import Workers, worker_rngs
-from scape.tasks import DEFAULT_TASK, Task, UnknownTaskError, get_task
+from scape.tasks import DEFAULT_TASK, UnknownTaskError, get_task
 
 CHECKPOINT_FORMAT = "scape-learner-checkpoint-1"
 # Where self-imitation draws its cloning rows from once the regulator has switched: the whole
@@ -96,6 +97,8 @@ class TrainConfig:
     filter_margin: str = "none"     # the Q-filter's tolerance: none | td-error
     save_every: int = 0             # > 0: also keep policy_epochE.pt every this many epochs
     policy_average: float = 0.0     # > 0: policy.pt averages the actor over this end fraction of a stage
+    demo_rungs: int = 1             # > 1: position demos replayed on a ladder of this many stiffnesses
+    filter_scope: str = "action"    # the Q-filter decides per action | per part (pose, stiffness)
 
     @property
     def demo_batch(self) -> int:
@@ -121,6 +124,8 @@ class TrainConfig:
         values = {k: v for k, v in d.items() if k in names}
         values.setdefault("matmul_dtype", "float32")   # runs stored before the option had float32
         values.setdefault("regulator", "latest")       # ... and before the Wilson rule, 'latest'
+        values.setdefault("demo_rungs", 1)             # ... and before the ladder, the paper's
+        values.setdefault("filter_scope", "action")    # ... and before per-part filtering
         return cls(**values)
 
     def check(self) -> None:
@@ -135,7 +140,8 @@ class TrainConfig:
                  ("--workers", self.workers, 1, "at least 1"),
                  ("--regulator-episodes", self.regulator_episodes, 1, "at least 1"),
                  ("--pretrain-steps", self.pretrain_steps, 0, "0 (none) or more"),
-                 ("--save-every", self.save_every, 0, "0 (none) or more"))
+                 ("--save-every", self.save_every, 0, "0 (none) or more"),
+                 ("--demo-rungs", self.demo_rungs, 1, "at least 1"))
         for option, value, lowest, what in rules:
             if value < lowest:
                 raise TrainError(f"{option} must be {what}, got {value}")
@@ -161,6 +167,9 @@ class TrainConfig:
         if self.filter_margin not in FILTER_MARGINS:
             raise TrainError(f"--q-filter-margin must be one of {', '.join(FILTER_MARGINS)}, "
                              f"got '{self.filter_margin}'")
+        if self.filter_scope not in FILTER_SCOPES:
+            raise TrainError(f"--q-filter-scope must be one of {', '.join(FILTER_SCOPES)}, "
+                             f"got '{self.filter_scope}'")
 
 
 def check_method_options(cfg: TrainConfig, method: Method) -> None:
@@ -181,6 +190,15 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.filter_margin != "none" and not filtered:
         raise TrainError(f"--q-filter-margin applies to methods with the Q-filter, not "
                          f"'{method.name}'")
+    if cfg.filter_scope != "action" and not filtered:
+        raise TrainError(f"--q-filter-scope applies to methods with the Q-filter, not "
+                         f"'{method.name}'")
+    if cfg.demo_rungs > 1 and not any(s.demos == "augmented" for s in stages):
+        raise TrainError(f"--demo-rungs replays position-control demonstrations in stiffness "
+                         f"control; method '{method.name}' does not clone them")
+    if cfg.demo_stiffness > 0 and cfg.demo_rungs > 1:
+        raise TrainError("--demo-stiffness records the script at one held stiffness; the ladder "
+                         "(--demo-rungs) replays position-control demonstrations: give one of them")
     if cfg.n_demos != PAPER_DEMOS and not any(s.uses_demos for s in stages):
         raise TrainError(f"--n-demos applies to methods that clone demonstrations; method "
                          f"'{method.name}' has none")
@@ -193,22 +211,7 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
                          f"(method '{method.name}', --regulator {cfg.regulator})")
 
 
-def task_train_defaults(task: Task, method: Method, given: dict | None = None) -> dict:
-    """The task's own scape-train defaults (``Task.train_defaults``) that apply to ``method`` and
-    to the options the user ``given`` (TrainConfig fields): each is kept where
-    :func:`check_method_options` accepts it beside them (a demo stiffness only for methods that
-    clone stiffness-control demonstrations, no "regulator never" beside a self-imitation option,
-    ...). Where the given options are refused anyway, a default is kept where it fits the method
-    alone, so that the error named is the user's option, not a default's."""
-    given = {k: v for k, v in (given or {}).items() if k not in ("env", "method")}
-    refused = not _method_options_fit(TrainConfig(**given), method)
-    beside = {} if refused else given
-    return {name: value for name, value in task.train_defaults.items()
-            if name not in given
-            and _method_options_fit(TrainConfig(**{**beside, name: value}), method)}
-
-
-def _method_options_fit(cfg: TrainConfig, method: Method) -> bool:
+def method_options_fit(cfg: TrainConfig, method: Method) -> bool:
     try:
         check_method_options(cfg, method)
     except TrainError:
@@ -266,7 +269,7 @@ class Trainer:
         self.cfg = config
         self.progress = progress
         try:
-            self.spec: Task = get_task(config.env)
+            self.spec = get_task(config.env)
         except UnknownTaskError as error:
             raise TrainError(str(error)) from None
         if config.method not in METHODS:
@@ -404,7 +407,8 @@ class Trainer:
                            compile=cfg.compile and base is None, workers=cfg.workers,
                            cloning_rows=cfg.demo_batch,
                            algorithm=cfg.algorithm, filter_critic=cfg.filter_critic,
-                           filter_margin=cfg.filter_margin,
+                           filter_margin=cfg.filter_margin, filter_scope=cfg.filter_scope,
+                           stiffness_dims=2 if stage.control == "stiffness" else 0,
                            cloned_dims=0 if cfg.clone_stiffness or stage.control != "stiffness"
                            else action_dim - 2)
         self.agent = DDPGBC(acfg, base_policy=base)
@@ -421,7 +425,7 @@ class Trainer:
                                                 cfg.buffer_size, self.info_shapes)
         if stage.uses_demos:
             self.demo_buffer = EpisodeBuffer(self.T, obs_dim, goal_dim, action_dim,
-                                             cfg.n_demos * self.T, self.info_shapes)
+                                             self._demo_episodes() * self.T, self.info_shapes)
             if load_demos:
                 self._load_demos(obs_dim, action_dim)
 
@@ -441,6 +445,15 @@ class Trainer:
         if s.get("policy_average"):
             self.average.load_state_dict(s["policy_average"])
         torch.set_rng_state(s["torch_rng"])
+
+    def _replays_on_ladder(self) -> bool:
+        """Whether this stage's demonstrations are position-control ones replayed on the ladder."""
+        return (self.stage.demos == "augmented" and self.cfg.demo_stiffness == 0
+                and self.cfg.demo_rungs > 1)
+
+    def _demo_episodes(self) -> int:
+        """Episodes the demo buffer holds: every demonstration once per rung of the ladder."""
+        return self.cfg.n_demos * (self.cfg.demo_rungs if self._replays_on_ladder() else 1)
 
     def _demo_path(self) -> Path:
         """--demos, else ``demos/<env>_position.npz`` for the paper's demonstrations, with the
@@ -465,12 +478,17 @@ class Trainer:
                 make_demo_file(self.spec, cfg.n_demos, path, cfg.env_kwargs, held)
             except DemoError as error:
                 raise TrainError(str(error)) from None
+        laddered = self._replays_on_ladder()
+        if laddered:
+            self._say(f"replaying {cfg.n_demos} demonstrations on a ladder of {cfg.demo_rungs} "
+                      "held stiffnesses")
         try:
             demos = load_for_training(
                 path, augment=self.stage.demos == "augmented",
                 required_env_kwargs={**self.spec.demo_env_kwargs, **cfg.env_kwargs},
                 env_defaults=effective_env_kwargs(self.spec, {}), held_stiffness=held,
-                env_version=getattr(self.env.unwrapped, "env_version", None))
+                env_version=getattr(self.env.unwrapped, "env_version", None),
+                episodes=cfg.n_demos, rungs=cfg.demo_rungs if laddered else 1)
         except DemoError as error:
             raise TrainError(str(error)) from None
         if demos["observation"].shape[-1] != obs_dim or demos["action"].shape[-1] != action_dim:
@@ -487,13 +505,9 @@ class Trainer:
                              "the reward needs; remake them")
         demos["info"] = {k: demos["info"][k].reshape(demos["action"].shape[:2] + shape)
                          for k, shape in self.info_shapes.items()}
-        n = self.cfg.n_demos
-        if len(demos["observation"]) < n:
-            raise TrainError(f"demonstrations {path} hold {len(demos['observation'])} episodes, "
-                             f"the run clones {n} (--n-demos): record more (scape-demos --n {n}) "
-                             "or give fewer")
-        sel = {k: demos[k][:n] for k in ("observation", "achieved_goal", "desired_goal", "action")}
-        sel["info"] = {k: v[:n] for k, v in demos["info"].items()}
+        sel = {k: demos[k] for k in ("observation", "achieved_goal", "desired_goal", "action")}
+        sel["info"] = demos["info"]
+        n = len(sel["observation"])
         self.demo_buffer.store_many(sel)
         for j in range(n):                                            # normalisers see the demos
             self._update_normalizers({k: sel[k][j] for k in ("observation", "achieved_goal",

@@ -5,11 +5,14 @@ import os
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from scape.sweep.progress import ProgressBoard
-from scape.sweep.trials import TRAIN_LOG, SweepError, Trial, demo_file, trial_command, trial_state
+from scape.sweep.trials import (TRAIN_LOG, SweepError, Trial, demo_file, demo_options,
+                                trial_command, trial_state)
 
 
 @dataclass(frozen=True)
@@ -23,16 +26,20 @@ class SweepOptions:
     num_cpus: int | None = None    # CPUs of the embedded cluster (None: all of this machine)
     loopback_only: bool = False    # refuse to run if Ray listens on a non-loopback address
     poll_s: float = 2.0
+    # each trial's TrainConfig fields as its new scape-train resolves them (the CLI's parse of
+    # the options and the library's defaults): what decides its demonstrations
+    trial_configs: Mapping[Trial, dict[str, Any]] = field(default_factory=dict)
 
 
-def _make_demos(trials: list[Trial], folder: Path, train_options: tuple[str, ...]) -> None:
+def _make_demos(trials: list[Trial], folder: Path,
+                configs: Mapping[Trial, dict[str, Any]]) -> None:
     """The demonstration file of each trial that needs one, recorded with the trial's env options
     and demo stiffness, as its scape-train would make it; trials that agree share one file."""
     from scape.learner.demo_data import DemoError, make_demo_file
     from scape.tasks import get_task
 
     for trial in trials:
-        env_kwargs, held, n = trial_demo_options(trial, train_options)
+        env_kwargs, held, n = demo_options(configs.get(trial, {}))
         path = demo_file(folder, trial.env, trial.variant, held, n)
         if not path.exists():
             print(f"making {n} demonstrations of {trial.env} into {path}", flush=True)
@@ -41,37 +48,6 @@ def _make_demos(trials: list[Trial], folder: Path, train_options: tuple[str, ...
                 make_demo_file(get_task(trial.env), n, path, env_kwargs, held)
             except DemoError as error:
                 raise SweepError(str(error)) from None
-
-
-def trial_train_config(trial: Trial, train_options: tuple[str, ...] = ()):
-    """The TrainConfig fields a new trial's scape-train resolves from its options (the sweep's
-    pass-through ones, then its variant's) and the task's own defaults: what decides its
-    demonstrations and which method options it uses."""
-    from scape.cli.train import _parser as train_parser
-    from scape.cli.train import _given, _task_defaults
-    from scape.tasks import get_task
-    from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
-
-    args, _ = train_parser().parse_known_args([*train_options, *trial.variant.options])
-    args.env, args.method, args.seed = trial.env, trial.method, trial.seed
-    try:
-        args.env_kwargs = parse_env_kwargs(get_task(trial.env), args.env_kwargs or [])
-    except EnvOptionError as error:
-        where = f"--variants {trial.variant.name}: " if trial.variant.name else ""
-        raise SweepError(f"{where}{error}") from None
-    given = _given(args)
-    return {**_task_defaults(given, args.paper), **given}
-
-
-def trial_demo_options(trial: Trial, train_options: tuple[str, ...] = ()
-                       ) -> tuple[dict, float | None, int]:
-    """(env options, held demo stiffness or None, number of episodes) of the trial's
-    demonstrations."""
-    from scape.demos.schema import PAPER_DEMOS
-
-    fields = trial_train_config(trial, train_options)
-    return (fields.get("env_kwargs", {}), fields.get("demo_stiffness") or None,
-            fields.get("n_demos", PAPER_DEMOS))
 
 
 def _activity(trial: Trial, out: Path, started: float, current: str) -> str:
@@ -132,9 +108,10 @@ def run_sweep(trials: list[Trial], opts: SweepOptions) -> int:
             print("ray: every listening socket is on loopback", flush=True)
         _make_demos([t for t in todo if states[t].state == "new"
                      and any(s.uses_demos for s in METHODS[t.method].stages)], opts.demos,
-                    tuple(opts.train_options))
+                    opts.trial_configs)
         refs = {cluster.submit(trial_command(t, out, opts.demos, opts.workers,
-                                             list(opts.train_options), opts.eval_episodes),
+                                             list(opts.train_options), opts.eval_episodes,
+                                             opts.trial_configs.get(t, {})),
                                cpus): t for t in todo}
         return _wait(refs, activity, board, out, started, opts.poll_s)
     finally:

@@ -178,16 +178,24 @@ def trial_state(run: Path) -> TrialState:
                       str(result.overall) if result is not None and current else "")
 
 
-def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_options: list[str],
-                  eval_episodes: int) -> TrialCommand:
-    """``scape-train`` (new or ``--resume``) and ``scape-eval`` for ``trial``, absolute paths."""
-    from scape.sweep.run import trial_demo_options
+def demo_options(config: dict) -> tuple[dict, float | None, int]:
+    """(env options, held demo stiffness or None, number of episodes) of the demonstrations of
+    a trial whose resolved TrainConfig fields are ``config``."""
+    from scape.demos.schema import PAPER_DEMOS
 
+    return (config.get("env_kwargs", {}), config.get("demo_stiffness") or None,
+            config.get("n_demos", PAPER_DEMOS))
+
+
+def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_options: list[str],
+                  eval_episodes: int, config: dict | None = None) -> TrialCommand:
+    """``scape-train`` (new or ``--resume``) and ``scape-eval`` for ``trial``, absolute paths;
+    ``config``: the trial's resolved TrainConfig fields (``SweepOptions.trial_configs``)."""
     run = trial.run_dir(out).resolve()
     if (run / "checkpoint.pt").is_file():
         train = ["-m", "scape.cli.train", "--out", str(run), "--resume"]
     else:
-        _, held, n = trial_demo_options(trial, tuple(train_options))
+        _, held, n = demo_options(config or {})
         demos_path = demo_file(demos, trial.env, trial.variant, held, n).resolve()
         train = ["-m", "scape.cli.train", "--env", trial.env, "--method", trial.method,
                  "--seed", str(trial.seed), "--out", str(run), "--demos", str(demos_path),

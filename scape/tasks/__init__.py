@@ -47,10 +47,6 @@ class Task:
     description: str = ""
     # Env kwargs a demonstration file must have been recorded with (else it is refused).
     demo_env_kwargs: dict[str, Any] = field(default_factory=dict)
-    # scape-train defaults of this task where they differ from the paper's method (TrainConfig
-    # fields, e.g. {"demo_stiffness": 0.4}), chosen by a measured screen (the task's docs say
-    # which and why); applied where the method admits them, never with scape-train --paper.
-    train_defaults: dict[str, Any] = field(default_factory=dict)
 
 
 TASKS: dict[str, Task] = {}
