@@ -49,6 +49,9 @@ class EvalResult:
     mean_k: float
     env_steps: int | None = None  # the run's env steps when it was evaluated (None: not recorded)
     broken: Rate | None = None    # share of episodes with an unsafe step (None: not recorded)
+    k_free: float = float("nan")     # mean k / k_max in free motion (NaN: not recorded)
+    k_contact: float = float("nan")  # ... and in contact (scape.learner.rollout.CONTACT_SHARE)
+    traces: tuple = ()               # per-step {"k": k / k_max, "contact": 0/1} of some episodes
 
 
 def is_run_dir(path: Path) -> bool:
@@ -88,6 +91,10 @@ def method_label(train: dict) -> str:
     uncertain = demos.get("uncertainties")
     if any(uncertain.values()) if isinstance(uncertain, dict) else bool(uncertain):
         notes.append("demos with uncertainties")
+    if int(train.get("demo_rungs") or 1) > 1:
+        notes.append(f"demos replayed at {int(train['demo_rungs'])} stiffnesses")
+    if train.get("filter_scope", "action") != "action":
+        notes.append(f"Q-filter per {'part' if train['filter_scope'] == 'parts' else train['filter_scope']}")
     if train.get("clone_stiffness", True) is False:
         notes.append("no stiffness cloning")
     if train.get("regulator") == "never":
@@ -170,7 +177,9 @@ def eval_to_json(result: dict, env_steps: int | None = None) -> dict:
             "task": rate("task"), "safety": rate("safety"), "overall": rate("overall"),
             **({"broken": rate("broken")} if "broken" in result else {}),
             "mean_force_true": result["mean_force_true"], "mean_force_est": result["mean_force_est"],
-            "mean_k": result["mean_k"], "env_steps": env_steps}
+            "mean_k": result["mean_k"], "env_steps": env_steps,
+            **{name: result[name] for name in ("k_free", "k_contact", "contact_share", "traces")
+               if name in result}}
 
 
 _RATE = re.compile(r"^\s*(task|safety|overall)\s+success\s+([\d.]+)\s+95% CI \[([\d.]+), ([\d.]+)\]")
@@ -194,6 +203,11 @@ def _parse_eval_text(text: str) -> EvalResult | None:
     return EvalResult(episodes, rates["task"], rates["safety"], rates["overall"], force, k)
 
 
+def _float(value) -> float:
+    """A stored number; NaN for one not stored (JSON null, absent)."""
+    return float("nan") if value is None else float(value)
+
+
 def read_eval(run: Path) -> EvalResult | None:
     """The run's final evaluation: eval.json, else the printed text of an older evaluation
     (eval100.txt); None when the run has not been evaluated (or the file is unreadable)."""
@@ -205,7 +219,8 @@ def read_eval(run: Path) -> EvalResult | None:
                     ("task", "safety", "overall", "broken") if n in d}
             return EvalResult(int(d["episodes"]), rate["task"], rate["safety"], rate["overall"],
                               float(d["mean_force_true"]), float(d["mean_k"]), d.get("env_steps"),
-                              rate.get("broken"))
+                              rate.get("broken"), _float(d.get("k_free")),
+                              _float(d.get("k_contact")), tuple(d.get("traces") or ()))
         except (ValueError, KeyError, TypeError):
             return None
     legacy = run / LEGACY_EVAL_TEXT

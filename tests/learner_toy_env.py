@@ -17,12 +17,14 @@ from scape.demos import DemoSet
 from scape.tasks import Task, register_task
 
 T_TOY = 15
+TOY_ID = "tests/PointPush-v0"
 GOAL_TOL = 0.1
 FORCE_LIMIT = 0.8
 
 
 class PointPushEnv(gymnasium.Env):
     metadata = {"render_modes": []}
+    k_lim_floor = 0.04
 
     def __init__(self, control: str = "stiffness", force_penalty: bool = True,
                  uncertainties: bool = True):
@@ -52,7 +54,7 @@ class PointPushEnv(gymnasium.Env):
         self.x = float(r.uniform(-0.8, 0.8))
         self.goal = float(np.clip(self.x + r.choice([-1, 1]) * r.uniform(0.3, 0.7), -0.9, 0.9))
         self.k = self.k_lim = 1.0
-        return self._obs(), {}
+        return self._obs(), {"k": self.k, "k_lim": self.k_lim, "k_max": 1.0}
 
     def compute_reward(self, achieved_goal, desired_goal, info):
         d = np.abs(np.asarray(achieved_goal)[..., 0] - np.asarray(desired_goal)[..., 0])
@@ -113,11 +115,12 @@ def record_toy_demos(n: int, seed: int, uncertainties: bool = False) -> DemoSet:
     return DemoSet(
         obs=stack("obs"), achieved_goal=stack("ag"), desired_goal=stack("g"), actions=stack("u"),
         rewards=stack("r"), info={k: stack(k) for k in keys}, episode_seed=np.asarray(seeds),
-        metadata={"env": "toy", "control": "position", "seed": seed, "attempts": len(seeds)})
+        metadata={"env": "toy", "env_id": TOY_ID, "control": "position", "seed": seed,
+                  "attempts": len(seeds), "uncertainties": uncertainties})
 
 
 def register_toy() -> Task:
-    task = Task(name="toy", gym_id="tests/PointPush-v0", version="v0", sr_ref=0.65, k_max=1.0,
+    task = Task(name="toy", gym_id=TOY_ID, version="v0", sr_ref=0.65, k_max=1.0,
                 steps=10 * T_TOY, make=make_toy, record_demos=record_toy_demos)
-    register_task(task, entry_point=None, max_episode_steps=T_TOY)
+    register_task(task, entry_point="learner_toy_env:PointPushEnv", max_episode_steps=T_TOY)
     return task

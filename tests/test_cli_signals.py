@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from scape.demos import load_demos
-from scape.tasks import TASKS
+from scape.demos.schema import PAPER_DEMOS
 
 
 def _default_signals() -> None:
@@ -68,8 +68,7 @@ def test_train_stopped_in_its_first_seconds_leaves_nothing_or_a_resumable_run(tm
         assert f"scape-train --out {run} --resume" in line
     else:
         assert "nothing to resume" in line and not run.exists()
-    made = TASKS["block"].train_defaults["n_demos"]
-    assert not demos.exists() or len(load_demos(demos)) == made      # never half-written
+    assert not demos.exists() or len(load_demos(demos)) == PAPER_DEMOS   # never half-written
 
 
 @pytest.mark.parametrize("delay,signum", [(1.0, signal.SIGTERM), (2.0, signal.SIGINT)])

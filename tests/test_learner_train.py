@@ -15,6 +15,7 @@ from learner_toy_env import register_toy
 from scape.cli import evaluate as eval_cli
 from scape.cli import plot as plot_cli
 from scape.cli import train as train_cli
+from scape.learner.configuration import resolve_train_config
 from scape.learner.trainer import METRIC_COLUMNS, TrainConfig, Trainer
 
 register_toy()
@@ -87,8 +88,9 @@ def test_resume_continues_exactly(tmp_path, algorithm):
     assert train_cli.main(args + ["--epochs", "3", "--out", str(straight)]) == 0
     # simulate a run killed after epoch 2: keep the epoch-2 state of a fresh run
     killed = tmp_path / "killed"
-    cfg = TrainConfig(env="toy", method="scape", epochs=2, cycles=3, batches=5, test_episodes=2,
-                      demos=str(demos), threads=1, algorithm=algorithm)
+    cfg = TrainConfig(**resolve_train_config(dict(
+        env="toy", method="scape", epochs=2, cycles=3, batches=5, test_episodes=2,
+        demos=str(demos), threads=1, algorithm=algorithm)))       # scape-train's defaults
     Trainer(killed, cfg, progress=False).train()
     conf = json.loads((killed / "config.json").read_text())
     conf["train"]["epochs"] = 3
@@ -310,7 +312,8 @@ def test_restore_gives_the_run_as_its_checkpoint_left_it(tmp_path):
 def test_n_demos_sets_the_demonstrations_cloned_and_refuses_a_smaller_file(tmp_path, capsys):
     """--n-demos N: the run makes and clones N demonstration episodes (its own default file,
     never the 25-episode one), keeps N in config.json, and refuses a --demos file with fewer
-    episodes in one line instead of cloning what the file has."""
+    episodes in one line instead of cloning what the file has. On the stiffness ladder (the
+    default) each of the N is replayed at every rung: the buffer holds N x rungs episodes."""
     from scape.cli.train import main
 
     out, demos = tmp_path / "run", tmp_path / "d.npz"
@@ -319,8 +322,12 @@ def test_n_demos_sets_the_demonstrations_cloned_and_refuses_a_smaller_file(tmp_p
     assert np.load(demos)["obs"].shape[0] == 3
     assert json.loads((out / "config.json").read_text())["train"]["n_demos"] == 3
     trainer = Trainer.restore(out)
-    assert trainer.demo_buffer.size == 3
+    assert trainer.cfg.demo_rungs == 5 and trainer.demo_buffer.size == 3 * 5
     capsys.readouterr()
+    paper = tmp_path / "paper"
+    assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "3", "--demo-rungs", "1",
+                         "--demos", str(demos), "--out", str(paper)]) == 0
+    assert Trainer.restore(paper).demo_buffer.size == 3
     assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "4",
                          "--demos", str(demos), "--out", str(tmp_path / "more")]) == 2
     err = capsys.readouterr().err.strip()
@@ -414,8 +421,9 @@ def test_policy_average_exports_the_mean_of_the_last_actors_and_survives_resume(
                 raise Killed
 
     killed = tmp_path / "killed"
-    cfg = TrainConfig(env="toy", method="scape", epochs=4, cycles=3, batches=5, test_episodes=2,
-                      demos=str(demos), threads=1, policy_average=0.5, save_every=1)
+    cfg = TrainConfig(**resolve_train_config(dict(
+        env="toy", method="scape", epochs=4, cycles=3, batches=5, test_episodes=2,
+        demos=str(demos), threads=1, policy_average=0.5, save_every=1)))
     with pytest.raises(Killed):
         KilledAfterEpoch3(killed, cfg, progress=False).train()
     assert train_cli.main(["--out", str(killed), "--resume", "--no-progress"]) == 0

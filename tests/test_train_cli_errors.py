@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -94,48 +95,58 @@ def test_demos_of_another_goal_layout_are_refused(tmp_path, capsys):
     assert "recorded with goal_includes_force=True, this env has goal_includes_force=False" in err
 
 
-def test_a_tasks_own_defaults_apply_where_the_method_admits_them(monkeypatch):
-    """Task.train_defaults fill what the user did not give, only where the method admits them
-    (no demo stiffness for position control), and --paper turns them all off."""
-    import dataclasses
-
-    from scape.cli.train import _task_defaults
-    from scape.tasks import TASKS
-
-    block = TASKS["block"]
-    monkeypatch.setitem(TASKS, "block", dataclasses.replace(
-        block, train_defaults={"demo_stiffness": 0.4, "regulator": "never"}))
-    assert _task_defaults({"env": "block"}, paper=False) == {"demo_stiffness": 0.4, "regulator": "never"}
-    assert _task_defaults({"env": "block", "method": "position"}, paper=False) == {"regulator": "never"}
-    assert _task_defaults({"env": "block", "regulator": "latest"}, paper=False) == {"demo_stiffness": 0.4}
-    assert _task_defaults({"env": "block"}, paper=True) == {}
-    assert _task_defaults({"env": "nufingers"}, paper=False) == {}
+TOOLKIT = {"demo_rungs": 5, "filter_scope": "parts", "algorithm": "td3", "regulator": "never",
+           "policy_average": 0.4}
+LEARNER = {k: TOOLKIT[k] for k in ("algorithm", "regulator", "policy_average")}
 
 
-@pytest.mark.parametrize("env,filter_defaults,export", [
-    ("block", {}, {"policy_average": 0.4}), ("chip", {"filter_margin": "td-error"}, {})])
-def test_block_and_chip_train_with_the_screens_configuration(env, filter_defaults, export):
-    """docs/tasks.md: 100 demonstrations (methods that clone them) at a held 0.4 k_max, TD3, no
-    regulator switch (Chip: and the Q-filter's TD-error margin, for the methods with the filter;
-    Block: the exported policy averaged over the last 40 % of the epochs, for every method);
-    position control beside it gets the same learner and number of demonstrations (no stiffness
-    to hold); --paper is the paper's method."""
-    from scape.cli.train import _task_defaults
+@pytest.mark.parametrize("env", ["nufingers", "block", "chip", "nufingers-stiff"])
+def test_every_task_trains_the_one_default_method(env):
+    """The defaults are the library's, the same for every task, kept where the method admits
+    them: no ladder for position control or RL from scratch, no Q-filter option without the
+    filter; --paper is the paper's method (TrainConfig's own defaults)."""
+    from scape.learner.configuration import resolve_train_config
 
-    learner = {"algorithm": "td3", "regulator": "never", **export}
-    demo_defaults = {"n_demos": 100}
-    held = {"demo_stiffness": 0.4, **demo_defaults}
-    assert _task_defaults({"env": env}, paper=False) == {**held, **learner, **filter_defaults}
-    assert _task_defaults({"env": env, "method": "position"}, paper=False) == {
-        **demo_defaults, **learner, **filter_defaults}
-    assert _task_defaults({"env": env, "method": "il"}, paper=False) == {**held, **learner}
-    assert _task_defaults({"env": env, "method": "rl"}, paper=False) == learner
-    assert _task_defaults({"env": env, "algorithm": "ddpg", "regulator": "wilson"},
-                          paper=False) == {**held, **filter_defaults, **export}
-    assert _task_defaults({"env": env}, paper=True) == {}
-    # a default yields to a given option it cannot stand beside: self-imitation needs a switch
-    assert _task_defaults({"env": env, "self_imitation": "successful"}, paper=False) == {
-        **held, "algorithm": "td3", **filter_defaults, **export}
+    def defaults(**given):
+        return {k: v for k, v in resolve_train_config({"env": env, **given}, given.pop("paper", False)).items()
+                if k not in ("env", "method", "paper")}
+
+    assert defaults() == TOOLKIT
+    assert defaults(method="position") == {"filter_scope": "parts", **LEARNER}
+    assert defaults(method="il") == {"demo_rungs": 5, **LEARNER}
+    assert defaults(method="rl") == LEARNER
+    assert defaults(paper=True) == {}
+    # a default yields to a given option it cannot stand beside
+    assert defaults(self_imitation="successful") == {
+        **{k: v for k, v in TOOLKIT.items() if k != "regulator"}, "self_imitation": "successful"}
+    assert defaults(demo_stiffness=0.4) == {
+        **{k: v for k, v in TOOLKIT.items() if k != "demo_rungs"}, "demo_stiffness": 0.4}
+
+
+def test_task_folders_hold_no_learner_options_and_import_no_other_task():
+    """A task supplies facts only; nothing outside scape/cli imports scape/cli (but the package's
+    own __init__, which installs the commands' signal rules before its heavy imports)."""
+    import ast
+    from dataclasses import fields
+
+    import scape
+    from scape.learner.trainer import TrainConfig
+    from scape.tasks import TASK_PACKAGES, Task
+
+    assert not {f.name for f in fields(Task)} & {f.name for f in fields(TrainConfig)} - {"steps"}
+    root = Path(scape.__file__).parent
+    for path in root.rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+                    and node.module} | {alias.name for node in ast.walk(tree)
+                                        if isinstance(node, ast.Import) for alias in node.names}
+        part = path.relative_to(root).parts
+        if part[0] != "cli" and part != ("__init__.py",):
+            assert not any(m == "scape.cli" or m.startswith("scape.cli.") for m in imported), path
+        if part[0] == "tasks" and len(part) > 2:
+            others = {f"scape.tasks.{t}" for t in TASK_PACKAGES if t != part[1]}
+            assert not any(m in others or m.startswith(tuple(o + "." for o in others))
+                           for m in imported), path
 
 
 def test_pretraining_without_demonstrations_is_refused(tmp_path, capsys):

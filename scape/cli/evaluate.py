@@ -21,6 +21,9 @@ from scape.cli import arguments
 from scape.cli.signals import command, write_atomic
 
 
+TRACED_EPISODES = 20   # episodes whose per-step k / k_max and contact --json keeps
+
+
 class EvalError(Exception):
     pass
 
@@ -93,7 +96,8 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
         for i in range(episodes):
             if recorder is not None:
                 recorder.recording = i < video_episodes
-            rows.append(run_episode(recorder or env, act, T, seed + i)[1])
+            rows.append(run_episode(recorder or env, act, T, seed + i,
+                                    trace=i < TRACED_EPISODES)[1])
             if recorder is not None and i + 1 == min(video_episodes, episodes):
                 written = write_video(video, recorder.frames, render_fps(env))
                 video_info = {"path": str(written), "frames": len(recorder.frames),
@@ -153,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
     rate, (lo, hi) = res["broken"]
     print(f"  object broken in {rate:6.3f} of the episodes   95% CI [{lo:.3f}, {hi:.3f}]")
     print(f"  mean ground-truth force {res['mean_force_true']:.4g}, mean k {res['mean_k']:.3g}")
+    print(f"  k / k_max in free motion {res['k_free']:.3g}, in contact {res['k_contact']:.3g} "
+          f"({res['contact_share']:.0%} of the steps in contact)")
     if res["video"]:
         v = res["video"]
         print(f"  video {v['path']}: {v['episodes']} episode(s), {v['frames']} frames")

@@ -5,7 +5,9 @@
 Runs are grouped by method (from their config.json); each group is drawn as the mean over its runs
 (seeds) with the min-max spread shaded. Figures: success.png (evaluation task / safety / overall
 success), exploration.png (the same during noisy exploration), force.png (estimated and ground-truth
-force), stiffness.png (k and k_lim), q.png (mean Q), all over env steps.
+force), stiffness.png (k and k_lim), q.png (mean Q), all over env steps; and, for runs evaluated
+by ``scape-eval --json`` (eval.json), stiffness_contact.png: k / k_max over the steps of traced
+evaluation episodes, the steps in contact with the object marked, one panel a method.
 """
 from __future__ import annotations
 
@@ -88,7 +90,44 @@ def plot(runs: list[Path], out: Path) -> list[Path]:
         _save_atomic(fig, path)
         plt.close(fig)
         written.append(path)
-    return written
+    contact = _stiffness_contact_figure(runs, out / "stiffness_contact.png")
+    return written + ([contact] if contact else [])
+
+
+def _stiffness_contact_figure(runs: list[Path], path: Path) -> Path | None:
+    """k / k_max over the steps of the final evaluation's traced episodes (eval.json), free
+    motion as lines, contact steps as dots; None when no run has traces."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from scape.run_dir import read_eval
+
+    groups: dict[str, list] = {}
+    for run in runs:
+        result = read_eval(run)
+        if result is not None and result.traces:
+            groups.setdefault(_read_run(run)[0], []).extend(result.traces)
+    if not groups:
+        return None
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.6 * len(groups), 3.4), squeeze=False)
+    for ax, (label, traces) in zip(axes[0], groups.items()):
+        for trace in traces:
+            k, touching = np.asarray(trace["k"]), np.asarray(trace["contact"], bool)
+            steps = np.arange(1, len(k) + 1)
+            ax.plot(steps, k, color="tab:blue", alpha=0.25, linewidth=0.8)
+            ax.plot(steps[touching], k[touching], ".", color="tab:red", markersize=2.5)
+        ax.plot([], [], color="tab:blue", label="k / k_max")
+        ax.plot([], [], ".", color="tab:red", label="in contact")
+        ax.set_title(f"{label}\n{len(traces)} episodes", fontsize=8)
+        ax.set_xlabel("step of the episode")
+        ax.set_ylabel("k / k_max")
+        ax.set_ylim(-0.03, 1.03)
+        ax.grid(alpha=0.3)
+    fig.suptitle("stiffness in the final evaluation")
+    _legend_below(fig, axes[0][:1])
+    _save_atomic(fig, path)
+    plt.close(fig)
+    return path
 
 
 def _legend_below(fig, axes) -> None:

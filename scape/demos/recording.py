@@ -56,11 +56,12 @@ def recorded_info_keys(env: gym.Env) -> tuple[str, ...]:
     return tuple(getattr(env.unwrapped, "reward_info_keys", ())) + REQUIRED_INFO_KEYS
 
 
-def record_episode(env: gym.Env, seed: int, script: DemoScript, horizon: int
-                   ) -> tuple[dict[str, np.ndarray], bool]:
+def record_episode(env: gym.Env, seed: int, script: DemoScript, horizon: int,
+                   keys: tuple[str, ...] | None = None) -> tuple[dict[str, np.ndarray], bool]:
     """Runs the script for ``horizon`` steps from ``env.reset(seed=seed)``; returns the episode
-    arrays (named as in the file) and whether it ended at the goal."""
-    keys = recorded_info_keys(env)
+    arrays (named as in the file) and whether it ended at the goal. ``keys``: the info entries
+    kept (default :func:`recorded_info_keys`)."""
+    keys = recorded_info_keys(env) if keys is None else keys
     act = script.start()
     obs, info = env.reset(seed=seed)
     observations, achieved, desired = [obs["observation"]], [obs["achieved_goal"]], [obs["desired_goal"]]

@@ -10,7 +10,7 @@ safety and success. The critic and the Q-filter then choose the stiffness per st
 
 The ladder is the same for every task in units of k_max: ``rungs`` values geometric from 1 (the
 top rung: the paper's augmentation, replayed) down to the task's k_lim floor (the controller's
-``k_lim_min / k_max``, 1/25 for every task here): 1, 0.447, 0.2, 0.089, 0.04 with 5 rungs.
+``k_lim_min / k_max``, the env's ``k_lim_floor``; 1/25 for every task here): 1, 0.447, 0.2, 0.089, 0.04 with 5 rungs.
 k starts at k_max after a reset and is driven to the rung at the command's own rate
 (:class:`scape.demos.recording.HeldStiffness`), as a stiffness-control episode would be.
 """
@@ -59,16 +59,19 @@ def replay_on_ladder(demos: DemoSet, rungs: int = DEFAULT_RUNGS) -> DemoSet:
         raise ValueError(f"only position-control demos can be replayed on the ladder "
                          f"(metadata control = {control!r})")
     meta = demos.metadata
-    env = gym.make(meta["env_id"], **dict(meta.get("env_kwargs") or {}), control="stiffness",
-                   uncertainties=meta.get("uncertainties", False))
+    if "env_id" not in meta:
+        raise ValueError("these demonstrations do not name their env (metadata env_id)")
+    kwargs = {**dict(meta.get("env_kwargs") or {}), "control": "stiffness",
+              "uncertainties": meta.get("uncertainties", False)}   # as recorded
+    env = gym.make(meta["env_id"], **kwargs)
     try:
-        core = env.unwrapped
-        ladder = stiffness_ladder(core.controller.k_lim_min / core.k_max, rungs)
+        ladder = stiffness_ladder(env.unwrapped.k_lim_floor, rungs)
         episodes, successes = [], []
         for stiffness in ladder:
             for seed, actions in zip(demos.episode_seed, demos.actions):
                 script = HeldStiffness(ActionReplay(actions), stiffness)
-                episode, success = record_episode(env, int(seed), script, demos.horizon)
+                episode, success = record_episode(env, int(seed), script, demos.horizon,
+                                                  keys=tuple(demos.info))
                 episodes.append(episode)
                 successes.append(success)
     finally:

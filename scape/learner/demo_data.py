@@ -32,11 +32,12 @@ def load_for_training(path: str | os.PathLike, augment: bool,
                       env_defaults: dict[str, Any] | None = None,
                       held_stiffness: float | None = None,
                       env_version: int | None = None, episodes: int | None = None,
-                      rungs: int = 1) -> dict:
+                      rungs: int = 1, dims: tuple[int, int] | None = None) -> dict:
     """Read demonstrations (the first ``episodes`` of the file, when given); with ``augment``,
     turn position-control ones into stiffness-control ones: the paper's augmentation with
     ``rungs`` = 1, else each replayed on a ladder of ``rungs`` held stiffnesses
-    (``scape.demos.stiffness_ladder``; ``episodes * rungs`` episodes).
+    (``scape.demos.stiffness_ladder``; ``episodes * rungs`` episodes). ``dims``: the (obs, action)
+    dimensions the run needs, checked before any replay.
 
     ``required_env_kwargs`` (the task's ``demo_env_kwargs`` and the run's env options): refuse
     demonstrations recorded with another value of one of these env kwargs, or of an env option
@@ -70,13 +71,20 @@ def load_for_training(path: str | os.PathLike, augment: bool,
         made = "by the paper's augmentation" if recorded_held is None else f"at k = {recorded_held:g} k_max"
         raise DemoError(f"demonstrations {path} were recorded {made}, not at k = {held_stiffness:g} "
                         "k_max (--demo-stiffness); pass --demos with another file (made there when absent)")
+    augmenting = augment and demos.metadata.get("control") == "position"
+    if dims is not None:
+        grown = 2 if augmenting else 0   # the augmentation appends [k, k_lim] and [a_k, a_klim]
+        have = (demos.obs.shape[-1] + grown, demos.actions.shape[-1] + grown)
+        if have != tuple(dims):
+            raise DemoError(f"demonstrations {path} have obs/action dims {have[0]}/{have[1]}, the "
+                            f"env needs {dims[0]}/{dims[1]}: wrong env or control mode")
     if episodes is not None:
         if len(demos) < episodes:
             raise DemoError(f"demonstrations {path} hold {len(demos)} episodes, the run clones "
                             f"{episodes} (--n-demos): record more (scape-demos --n {episodes}) "
                             "or give fewer")
         demos = demos.first(episodes)
-    if augment and demos.metadata.get("control") == "position":
+    if augmenting:
         demos = augment_to_stiffness(demos) if rungs == 1 else replay_on_ladder(demos, rungs)
     return as_buffer_arrays(demos)
 

@@ -5,6 +5,10 @@
                     fragility threshold)
 - overall success = ``is_success`` at the last step **and** ``is_safe`` at every step
 
+The stiffness a policy holds is reported apart in free motion and in contact: a step is in
+contact when the ground-truth force on the object (``info["force_true"]``) exceeds
+``CONTACT_SHARE`` of the env's fragility threshold; k is in units of k_max.
+
 Every episode runs the full T steps (the env never terminates; the time limit truncates) and all T
 transitions are stored (the reference code drops the last one; keeping it loses nothing because
 targets bootstrap without a terminal mask).
@@ -15,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+CONTACT_SHARE = 0.01   # in contact: ground-truth force above 1 % of the fragility threshold
 _SKIP_INFO = {"TimeLimit.truncated", "episode", "terminal_observation", "final_observation",
               "final_info"}
 
@@ -70,12 +75,35 @@ def _mean_abs(values: list) -> float:
     return float(np.mean(np.abs(np.asarray(values, np.float64))))
 
 
+def contact_force(env) -> float:
+    """The ground-truth force above which a step of ``env`` counts as in contact (N)."""
+    threshold = getattr(env.unwrapped, "fragility_threshold", None)
+    return CONTACT_SHARE * float(threshold) if threshold is not None else 0.0
+
+
+def _stiffness_phases(k: list, k_max: list, force_true: list, contact: float, trace: bool) -> dict:
+    """Mean k / k_max in free motion and in contact, the share of steps in contact, and with
+    ``trace`` the per-step k / k_max and contact flags."""
+    if not k or len(k_max) != len(k) or len(force_true) != len(k):
+        return {"k_free": float("nan"), "k_contact": float("nan"), "contact_share": float("nan")}
+    share = np.concatenate(k) / np.concatenate(k_max)
+    touching = np.array([np.abs(f).max() for f in force_true]) > contact   # per step
+    out = {"k_free": float(share[~touching].mean()) if (~touching).any() else float("nan"),
+           "k_contact": float(share[touching].mean()) if touching.any() else float("nan"),
+           "contact_share": float(touching.mean())}
+    if trace:
+        out["trace"] = {"k": share.round(4).tolist(), "contact": touching.astype(int).tolist()}
+    return out
+
+
 def run_episode(env, policy: Callable[[np.ndarray, np.ndarray], np.ndarray], T: int,
-                seed: int | None = None, keys: dict | None = None) -> tuple[dict, dict]:
+                seed: int | None = None, keys: dict | None = None,
+                trace: bool = False) -> tuple[dict, dict]:
     """One episode with ``policy(observation, desired_goal) -> action``.
 
     Returns (episode arrays for the buffer, metrics). ``keys`` are the info entries to record
-    (name -> shape); by default those of the first step.
+    (name -> shape); by default those of the first step. With ``trace`` the metrics hold the
+    per-step k / k_max and contact flags (``metrics["trace"]``).
     """
     obs, _ = env.reset(seed=seed)
     o = [np.asarray(obs["observation"], np.float32)]
@@ -84,7 +112,7 @@ def run_episode(env, policy: Callable[[np.ndarray, np.ndarray], np.ndarray], T: 
     infos: dict[str, list] = {}
     success = False
     safe_steps = 0
-    force_est, force_true, k, k_lim = [], [], [], []
+    force_est, force_true, k, k_lim, k_max = [], [], [], [], []
     for t in range(T):
         goal = np.asarray(obs["desired_goal"], np.float32)
         action = np.asarray(policy(o[-1], goal), np.float32)
@@ -100,7 +128,7 @@ def run_episode(env, policy: Callable[[np.ndarray, np.ndarray], np.ndarray], T: 
         success = bool(info.get("is_success", False))
         safe_steps += bool(info.get("is_safe", True))
         for name, store in (("force_est", force_est), ("force_true", force_true), ("k", k),
-                            ("k_lim", k_lim)):
+                            ("k_lim", k_lim), ("k_max", k_max)):
             if name in info:
                 store.append(np.asarray(info[name], np.float64).ravel())
         if (terminated or truncated) and t < T - 1:
@@ -113,12 +141,13 @@ def run_episode(env, policy: Callable[[np.ndarray, np.ndarray], np.ndarray], T: 
                "overall_success": float(success and safe_steps == T),
                "mean_force_est": _mean_abs(force_est), "mean_force_true": _mean_abs(force_true),
                "mean_k": float(np.mean(k)) if k else float("nan"),
-               "mean_k_lim": float(np.mean(k_lim)) if k_lim else float("nan")}
+               "mean_k_lim": float(np.mean(k_lim)) if k_lim else float("nan"),
+               **_stiffness_phases(k, k_max, force_true, contact_force(env), trace)}
     return episode, metrics
 
 
 def mean_metrics(rows: list[dict], prefix: str = "") -> dict:
-    keys = rows[0].keys() if rows else []
+    keys = [key for key in (rows[0] if rows else {}) if key != "trace"]
     out = {}
     for key in keys:
         vals = np.asarray([r[key] for r in rows], np.float64)
@@ -143,7 +172,15 @@ def evaluation_summary(rows: list[dict], T: int) -> dict:
             "broken": (broken / episodes, wilson_interval(broken, episodes)),
             "mean_force_true": float(np.nanmean([r["mean_force_true"] for r in rows])),
             "mean_force_est": float(np.nanmean([r["mean_force_est"] for r in rows])),
-            "mean_k": float(np.nanmean([r["mean_k"] for r in rows]))}
+            "mean_k": float(np.nanmean([r["mean_k"] for r in rows])),
+            **{name: _nanmean([r.get(name, float("nan")) for r in rows])
+               for name in ("k_free", "k_contact", "contact_share")},
+            "traces": [r["trace"] for r in rows if "trace" in r]}
+
+
+def _nanmean(values: list[float]) -> float:
+    array = np.asarray(values, np.float64)
+    return float(np.nanmean(array)) if np.isfinite(array).any() else float("nan")
 
 
 def wilson_interval(successes: float, n: int, z: float = 1.959963984540054) -> tuple[float, float]:

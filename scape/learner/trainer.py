@@ -488,14 +488,10 @@ class Trainer:
                 required_env_kwargs={**self.spec.demo_env_kwargs, **cfg.env_kwargs},
                 env_defaults=effective_env_kwargs(self.spec, {}), held_stiffness=held,
                 env_version=getattr(self.env.unwrapped, "env_version", None),
-                episodes=cfg.n_demos, rungs=cfg.demo_rungs if laddered else 1)
+                episodes=cfg.n_demos, rungs=cfg.demo_rungs if laddered else 1,
+                dims=(obs_dim, action_dim))
         except DemoError as error:
             raise TrainError(str(error)) from None
-        if demos["observation"].shape[-1] != obs_dim or demos["action"].shape[-1] != action_dim:
-            raise TrainError(
-                f"demonstrations {path} have obs/action dims {demos['observation'].shape[-1]}/"
-                f"{demos['action'].shape[-1]}, the env needs {obs_dim}/{action_dim}: wrong env or "
-                "control mode")
         if demos["action"].shape[1] != self.T:
             raise TrainError(f"demonstrations {path} have {demos['action'].shape[1]} steps per "
                              f"episode, the env {self.T}")

@@ -11,6 +11,7 @@ epoch and "-" for the final evaluation. The columns:
 | task / safety / overall (N ep.) | the final evaluation (eval.json or eval100.txt), rate [Wilson 95 %] |
 | broken (N ep.) | the final evaluation: share of episodes with an unsafe step, rate [Wilson 95 %] |
 | F_true N, k (N ep.) | the final evaluation: mean ground-truth force, mean k |
+| k/k_max free, contact (N ep.) | the final evaluation: mean k / k_max in free motion and in contact (ground-truth force above 1 % of the fragility threshold) |
 | last epoch overall | metrics.csv: the last epoch's evaluation |
 | overall, last 5 epochs | mean of the last 5 epochs' evaluations |
 | first overall >= X | env steps at the first epoch whose evaluation reached X (default 0.9) |
@@ -73,6 +74,10 @@ def _num(value: float) -> str:
     return f"{value:.0f}" if abs(value) >= 100 else f"{value:.3g}"
 
 
+def _share(value: float) -> str:
+    return f"{value:.2f}" if value is not None and math.isfinite(value) else "-"
+
+
 def _first_reaching(s: RunSummary, threshold: float) -> str:
     for steps, overall in zip(s.metrics["env_steps"], s.metrics["eval_overall_success"]):
         if overall >= threshold:
@@ -111,7 +116,8 @@ def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
     header = ["method", "env options", "seed", "env steps", "wall s", f"task ({n_eval} ep.)",
               f"safety ({n_eval} ep.)", f"overall ({n_eval} ep.)", f"broken ({n_eval} ep.)",
               f"F_true N ({n_eval} ep.)",
-              f"k ({n_eval} ep.)", f"last epoch overall ({n_test} ep.)",
+              f"k ({n_eval} ep.)", f"k/k_max free ({n_eval} ep.)",
+              f"k/k_max contact ({n_eval} ep.)", f"last epoch overall ({n_test} ep.)",
               f"overall, last {LAST_EPOCHS} epochs", f"first overall >= {threshold:g} (env steps)",
               "min exploration safety", f"min exploration safety (epochs {SETTLED_FROM_EPOCH}+)",
               "F_est N", "F_true N", "k", "regulator"]
@@ -121,7 +127,8 @@ def table(summaries: list[RunSummary], threshold: float = 0.9) -> str:
         last5 = [v for v in m["eval_overall_success"][-LAST_EPOCHS:] if math.isfinite(v)]
         cells = [s.method, s.env_options or "-", str(s.seed), f"{m['env_steps'][-1]:.0f}", f"{m['wall_time_s'][-1]:.0f}",
                  *((str(r.task), str(r.safety), str(r.overall), str(r.broken or "-"),
-                    _num(r.mean_force_true), _num(r.mean_k)) if r else ("-",) * 6),
+                    _num(r.mean_force_true), _num(r.mean_k), _share(r.k_free),
+                    _share(r.k_contact)) if r else ("-",) * 8),
                  f"{m['eval_overall_success'][-1]:.2f}",
                  f"{sum(last5) / len(last5):.2f}" if last5 else "-",
                  _first_reaching(s, threshold),

@@ -163,6 +163,11 @@ class TaskEnv(gym.Env):
         self.stiffness_command = _core.StiffnessCommand(k_max=self.controller.k_max,
                                                         k_lim_min=self.controller.k_lim_min)
 
+    @property
+    def k_lim_floor(self) -> float:
+        """The lowest k_lim in units of k_max (the controller's k_lim_min / k_max)."""
+        return float(self.controller.k_lim_min / self.controller.k_max)
+
     def _stiffness_action(self, action: np.ndarray | list[float]) -> tuple[float, float]:
         """(k, k_lim) after this action: its last two entries through the task's C++
         ``StiffnessCommand`` in stiffness control, k = k_lim = k_max in position control."""
