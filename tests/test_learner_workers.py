@@ -121,7 +121,7 @@ def test_workers_collect_the_same_episodes_on_any_number_of_threads():
     for (a, ma), (b, mb) in zip(one, three):
         np.testing.assert_array_equal(a["action"], b["action"])
         np.testing.assert_array_equal(a["observation"], b["observation"])
-        assert ma == mb
+        np.testing.assert_equal(ma, mb)   # NaN (e.g. no step in free motion) equals NaN
 
 
 # -- training with workers ----------------------------------------------------------------------

@@ -79,13 +79,15 @@ def test_report_writes_table_plots_and_page_section(runs, tmp_path):
     assert rows[0][7] == str(scape_eval.broken)
     assert rows[1][6] == str(read_eval(runs / "toy" / "rl_s0").overall)
     assert rows[1][7] == "-"                                           # older text: not recorded
-    assert rows[2][4:10] == ["-"] * 6                                  # not evaluated
+    assert rows[2][4:12] == ["-"] * 8                                  # not evaluated
     metrics = read_metrics(runs / "toy" / "rl_s2")
     assert rows[2][2] == metrics[-1]["env_steps"]
-    assert rows[2][13] == f"{min(float(r['explore_safety_success']) for r in metrics):.2f}"
-    assert rows[2][18] == metrics[-1]["regulator_source"]
-    for name in ("success.png", "exploration.png", "force.png", "stiffness.png", "q.png"):
+    assert rows[2][15] == f"{min(float(r['explore_safety_success']) for r in metrics):.2f}"
+    assert rows[2][20] == metrics[-1]["regulator_source"]
+    for name in ("success.png", "exploration.png", "force.png", "stiffness.png", "q.png",
+                 "stiffness_contact.png"):                      # from scape_s1's eval.json traces
         assert (out / name).read_bytes()[:4] == b"\x89PNG"
+    assert len(scape_eval.traces) == 20 and set(scape_eval.traces[0]) == {"k", "contact"}
     text = page.read_text()
     assert "old table" not in text and table in text and text.endswith("prose stays\n")
     assert text.startswith("# Results\n\n<!-- scape-report: toy -->\n| method |")

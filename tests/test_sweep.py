@@ -121,21 +121,26 @@ def test_trial_state_new_partial_done(tmp_path):
 
 
 def test_a_variant_has_its_run_directory_its_options_and_its_demonstrations(tmp_path):
+    from scape.cli.sweep import trial_config
     from scape.sweep.trials import grid, parse_variant
+
+    def command_of(trial, options):
+        return trial_command(trial, tmp_path, tmp_path / "demos", 1, options, 5,
+                             trial_config(trial, tuple(options)))
 
     held = parse_variant("held:--demo-stiffness 0.4 --regulator never")
     trials = grid(["toy"], ["scape", "rl"], [0], [parse_variant("paper:"), held])
     assert [t.name for t in trials] == ["toy/paper/scape_s0", "toy/paper/rl_s0",
                                         "toy/held/scape_s0", "toy/held/rl_s0"]
-    command = trial_command(trials[2], tmp_path, tmp_path / "demos", 1, ["--cycles", "2"], 5)
+    command = command_of(trials[2], ["--cycles", "2"])
     assert command.run_dir == str((tmp_path / "toy" / "held" / "scape_s0").resolve())
     train = command.train
     assert train[train.index("--demos") + 1] == str((tmp_path / "demos" / "toy_held_k0.4.npz").resolve())
     assert train[train.index("--cycles"):train.index("--cycles") + 6] == [
         "--cycles", "2", "--demo-stiffness", "0.4", "--regulator", "never"]
-    paper = trial_command(trials[0], tmp_path, tmp_path / "demos", 1, [], 5).train
+    paper = command_of(trials[0], []).train
     assert paper[paper.index("--demos") + 1].endswith("toy_paper.npz")
-    more = trial_command(trials[0], tmp_path, tmp_path / "demos", 1, ["--n-demos", "50"], 5).train
+    more = command_of(trials[0], ["--n-demos", "50"]).train
     assert more[more.index("--demos") + 1].endswith("toy_paper_n50.npz")   # never the 25-file
 
 
@@ -269,4 +274,4 @@ def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback
     from scape.cli import report as report_cli
     assert report_cli.main([str(out), "--out", str(tmp_path / "report"), "--no-plots"]) == 0
     table = (tmp_path / "report" / "table.md").read_text().splitlines()
-    assert len(table) == 4 and all(line.startswith("| position | ") for line in table[2:])
+    assert len(table) == 4 and all(line.startswith("| position") for line in table[2:])

@@ -112,7 +112,7 @@ def test_every_task_trains_the_one_default_method(env):
                 if k not in ("env", "method", "paper")}
 
     assert defaults() == TOOLKIT
-    assert defaults(method="position") == {"filter_scope": "parts", **LEARNER}
+    assert defaults(method="position") == LEARNER
     assert defaults(method="il") == {"demo_rungs": 5, **LEARNER}
     assert defaults(method="rl") == LEARNER
     assert defaults(paper=True) == {}

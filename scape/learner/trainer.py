@@ -190,9 +190,9 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.filter_margin != "none" and not filtered:
         raise TrainError(f"--q-filter-margin applies to methods with the Q-filter, not "
                          f"'{method.name}'")
-    if cfg.filter_scope != "action" and not filtered:
-        raise TrainError(f"--q-filter-scope applies to methods with the Q-filter, not "
-                         f"'{method.name}'")
+    if cfg.filter_scope != "action" and not any(s.q_filter for s in cloning_stiffness):
+        raise TrainError(f"--q-filter-scope parts applies to methods that Q-filter stiffness-"
+                         f"control demonstrations, not '{method.name}'")
     if cfg.demo_rungs > 1 and not any(s.demos == "augmented" for s in stages):
         raise TrainError(f"--demo-rungs replays position-control demonstrations in stiffness "
                          f"control; method '{method.name}' does not clone them")
