@@ -4,25 +4,33 @@ A run directory holds ``config.json`` (the run's ``TrainConfig`` under ``"train"
 ``metrics.csv`` (one row per epoch), ``checkpoint.pt``, ``policy.pt`` and, once evaluated, the final
 evaluation: ``eval.json`` (machine-readable, ``scape-eval --json``) beside ``eval.txt`` (what
 ``scape-eval`` printed). Runs evaluated before ``--json`` existed keep only the printed text as
-``eval100.txt``; it is parsed as well. ``scape-plot``, ``scape-report`` and ``scape-sweep`` read
-runs only through this module.
+``eval100.txt``; it is parsed as well. ``scape-plot``, ``scape-report``, ``scape-sweep``,
+``scape-eval --json`` and ``scape-train --resume`` read runs only through this module, which reads
+each file through ``scape.input_files``: a file that is not what its name says is a RunDirError.
 """
 from __future__ import annotations
 
-import csv
-import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
+
+from scape.input_files import (InputFileError, check_format, read_csv_rows, read_json_object,
+                               read_text, require_keys)
 
 EVAL_JSON = "eval.json"
 EVAL_TEXT = "eval.txt"
 LEGACY_EVAL_TEXT = "eval100.txt"
 EVAL_FORMAT = "scape-eval-1"
+CONFIG_JSON = "config.json"
+METRICS_CSV = "metrics.csv"
+# The columns every metrics.csv of scape-train has had; the others may be missing in older runs.
+METRICS_REQUIRED = ("epoch", "env_steps", "eval_overall_success")
+_RATES = ("task", "safety", "overall")
 
 
-class RunDirError(Exception):
-    """A folder that is not (or not yet) a readable run directory: one-line message."""
+class RunDirError(InputFileError):
+    """A folder that is not (or not yet) a readable run directory, or one of its files that is
+    not what its name says: one-line message."""
 
 
 @dataclass(frozen=True)
@@ -123,25 +131,41 @@ def _demo_metadata(path: str | None) -> dict:
 
 def read_config(run: Path) -> dict:
     """The run's ``TrainConfig`` as stored (the ``"train"`` part of config.json)."""
-    path = run / "config.json"
+    path = run / CONFIG_JSON
     if not path.is_file():
         raise RunDirError(f"{run} has no config.json (is it a scape-train run directory?)")
+    what = "a scape-train config.json"
     try:
-        train = json.loads(path.read_text())["train"]
+        stored = read_json_object(path, what)
+        require_keys(path, stored, ("train",), what)
+        train = stored["train"]
         if not isinstance(train, dict):
-            raise TypeError
-    except (ValueError, KeyError, TypeError):
-        raise RunDirError(f"{path} is damaged (no 'train' configuration)") from None
+            raise RunDirError(f"{path} is not {what} ('train' is not an object)")
+        require_keys(path, train, ("env", "method", "seed"), what)
+    except RunDirError:
+        raise
+    except InputFileError as error:
+        raise RunDirError(str(error)) from None
     return train
 
 
 def read_metrics(run: Path) -> list[dict[str, str]]:
-    """The rows of metrics.csv as written (strings); empty when training has not finished an epoch."""
-    path = run / "metrics.csv"
-    if not path.is_file():
+    """The rows of metrics.csv as written (strings); empty when training has not finished an
+    epoch (no metrics.csv yet)."""
+    path = run / METRICS_CSV
+    if not path.exists():
         return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    try:
+        rows = read_csv_rows(path, "a scape-train metrics.csv", METRICS_REQUIRED)
+    except InputFileError as error:
+        raise RunDirError(str(error)) from None
+    for i, row in enumerate(rows):
+        try:
+            int(row["epoch"]), int(row["env_steps"])
+        except ValueError:
+            raise RunDirError(f"{path} line {i + 2} is damaged (epoch {row['epoch']!r}, env_steps "
+                              f"{row['env_steps']!r} are not whole numbers)") from None
+    return rows
 
 
 def metric_columns(rows: list[dict[str, str]]) -> dict[str, list[float]]:
@@ -194,21 +218,41 @@ def _parse_eval_text(text: str) -> EvalResult | None:
     return EvalResult(episodes, rates["task"], rates["safety"], rates["overall"], force, k)
 
 
+def read_eval_json(path: Path) -> EvalResult:
+    """A ``scape-eval --json`` file."""
+    what = "a scape-eval --json file"
+    try:
+        d = read_json_object(path, what)
+        require_keys(path, d, ("format",), what)
+        check_format(path, d["format"], EVAL_FORMAT, what)
+        require_keys(path, d, ("episodes", "mean_force_true", "mean_k", *_RATES), what)
+        rate = {n: Rate(float(d[n]["rate"]), float(d[n]["low"]), float(d[n]["high"]))
+                for n in (*_RATES, "broken") if n in d}
+        env_steps = d.get("env_steps")
+        return EvalResult(int(d["episodes"]), rate["task"], rate["safety"], rate["overall"],
+                          float(d["mean_force_true"]), float(d["mean_k"]),
+                          None if env_steps is None else int(env_steps), rate.get("broken"))
+    except InputFileError as error:
+        raise RunDirError(str(error)) from None
+    except (ValueError, KeyError, TypeError):
+        raise RunDirError(f"{path} is damaged (a rate or count of {what} is missing or not a "
+                          "number)") from None
+
+
 def read_eval(run: Path) -> EvalResult | None:
     """The run's final evaluation: eval.json, else the printed text of an older evaluation
-    (eval100.txt); None when the run has not been evaluated (or the file is unreadable)."""
+    (eval100.txt); None when the run has not been evaluated."""
     path = run / EVAL_JSON
-    if path.is_file():
-        try:
-            d = json.loads(path.read_text())
-            rate = {n: Rate(d[n]["rate"], d[n]["low"], d[n]["high"]) for n in
-                    ("task", "safety", "overall", "broken") if n in d}
-            return EvalResult(int(d["episodes"]), rate["task"], rate["safety"], rate["overall"],
-                              float(d["mean_force_true"]), float(d["mean_k"]), d.get("env_steps"),
-                              rate.get("broken"))
-        except (ValueError, KeyError, TypeError):
-            return None
+    if path.exists():
+        return read_eval_json(path)
     legacy = run / LEGACY_EVAL_TEXT
-    if legacy.is_file():
-        return _parse_eval_text(legacy.read_text())
+    if legacy.exists():
+        try:
+            result = _parse_eval_text(read_text(legacy, "the text scape-eval prints"))
+        except InputFileError as error:
+            raise RunDirError(str(error)) from None
+        if result is None:
+            raise RunDirError(f"{legacy} is not the text scape-eval prints (no task, safety and "
+                              "overall success lines)")
+        return result
     return None

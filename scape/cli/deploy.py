@@ -224,7 +224,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from scape import _core
     from scape.can.bus_log import BusLogger
-    from scape.can.motor_config import MotorConfigError, backend_config, load_motor_config
+    from scape.can.motor_config import MotorConfigError, backend_config
+    from scape.input_files import read_motor_map
     from scape.tasks.nufingers.robot import nufingers_controller_config
 
     try:
@@ -232,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     except arguments.UsageError as error:
         return arguments.fail("scape-deploy", error)
     try:
-        config = load_motor_config(args.motors)
+        config = read_motor_map(args.motors)
         policy = load_policy(args.policy)
     except (MotorConfigError, ValueError) as error:
         print(f"scape-deploy: {error}", file=sys.stderr)

@@ -91,11 +91,12 @@ def check_modes(args: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from scape.can.emulator import EmulatedNuFingers, Fault, RobotDynamics
-    from scape.can.motor_config import ACTUATOR_NAMES, MotorConfigError, load_motor_config
+    from scape.can.motor_config import ACTUATOR_NAMES, MotorConfigError
+    from scape.input_files import read_motor_map
 
     try:
         check_modes(args)
-        config = load_motor_config(args.motors)
+        config = read_motor_map(args.motors)
         faults = [Fault.parse(f, ACTUATOR_NAMES) for f in args.fault]
     except (MotorConfigError, ValueError) as error:
         print(f"scape-emulate: {error}", file=sys.stderr)

@@ -33,7 +33,7 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
     ``video_episodes`` of them are rendered into that file (``result["video"]``: path, frames)."""
     import torch
 
-    from scape.learner.export import PolicyLoadError, load_policy
+    from scape.input_files import InputFileError, read_policy
     from scape.learner.rollout import evaluation_summary, run_episode
     from scape.learner.trainer import _episode_length
     from scape.tasks import UnknownTaskError, get_task
@@ -41,8 +41,8 @@ def evaluate(policy_path: str, env_name: str | None, episodes: int, seed: int = 
 
     path = Path(policy_path)
     try:
-        policy, meta = load_policy(path)
-    except PolicyLoadError as error:
+        policy, meta = read_policy(path, env_name)
+    except InputFileError as error:
         raise EvalError(str(error)) from None
     if env_name is None:
         env_name = str(meta.get("env"))
@@ -137,6 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.video is not None and args.video_episodes > args.episodes:
             raise EvalError(f"--video-episodes = {args.video_episodes} is more than --episodes = "
                             f"{args.episodes}")
+        env_steps = _run_env_steps(Path(args.policy).parent) if args.json is not None else None
         import torch
         torch.set_num_threads(args.threads)
         res = evaluate(args.policy, args.env, args.episodes, args.seed, video=args.video,
@@ -157,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
         v = res["video"]
         print(f"  video {v['path']}: {v['episodes']} episode(s), {v['frames']} frames")
     if args.json is not None:
-        _write_json(Path(args.json), res, Path(args.policy).parent)
+        _write_json(Path(args.json), res, env_steps)
     return 0
 
 
@@ -188,14 +189,24 @@ def _check_outputs(args: argparse.Namespace) -> None:
         raise arguments.UsageError("--json and --video name the same file")
 
 
-def _write_json(path: Path, res: dict, run: Path) -> None:
-    """The result as JSON, written atomically; with the env steps of the run the policy is in."""
+def _run_env_steps(run: Path) -> int | None:
+    """The env steps of the run a policy lies in (its metrics.csv), for --json; None outside a
+    run. Read before any episode: a damaged metrics.csv is refused then."""
+    from scape.run_dir import RunDirError, read_metrics
+
+    try:
+        rows = read_metrics(run)
+    except RunDirError as error:
+        raise EvalError(f"{error} (read for --json: the run's env steps)") from None
+    return int(rows[-1]["env_steps"]) if rows else None
+
+
+def _write_json(path: Path, res: dict, env_steps: int | None) -> None:
+    """The result as JSON, written atomically, with the env steps of the run the policy is in."""
     import json
 
-    from scape.run_dir import eval_to_json, read_metrics
+    from scape.run_dir import eval_to_json
 
-    rows = read_metrics(run)
-    env_steps = int(rows[-1]["env_steps"]) if rows else None
     write_atomic(path, json.dumps(eval_to_json(res, env_steps), indent=2) + "\n")
 
 

@@ -21,17 +21,18 @@ class PlotError(Exception):
 
 
 def _read_run(run: Path) -> tuple[str, dict]:
-    from scape.run_dir import RunDirError, method_label, metric_columns, read_config, read_metrics
+    from scape.run_dir import (CONFIG_JSON, METRICS_CSV, RunDirError, method_label,
+                               metric_columns, read_config, read_metrics)
 
-    if not (run / "metrics.csv").is_file():
+    if not (run / METRICS_CSV).is_file():
         raise PlotError(f"{run} has no metrics.csv (is it a scape-train run directory?)")
-    rows = read_metrics(run)
-    if not rows:
-        raise PlotError(f"{run / 'metrics.csv'} has no rows yet")
     try:
-        label = method_label(read_config(run))
-    except (RunDirError, KeyError):
-        label = run.name
+        rows = read_metrics(run)
+        label = method_label(read_config(run)) if (run / CONFIG_JSON).exists() else run.name
+    except RunDirError as error:
+        raise PlotError(str(error)) from None
+    if not rows:
+        raise PlotError(f"{run / METRICS_CSV} has no rows yet")
     return label, metric_columns(rows)
 
 

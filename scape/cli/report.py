@@ -26,18 +26,26 @@ class ReportError(Exception):
     pass
 
 
-def _markers(name: str) -> tuple[str, str]:
-    return f"<!-- scape-report: {name} -->", f"<!-- /scape-report: {name} -->"
-
-
 def replace_section(document: str, name: str, text: str) -> str:
     """``document`` with the text between NAME's markers replaced by ``text``."""
-    begin, end = _markers(name)
+    from scape.input_files import marker_lines
+
+    begin, end = marker_lines(name)
     if document.count(begin) != 1 or document.count(end) != 1:
         raise ReportError(f"needs exactly one line '{begin}' and one '{end}'")
     head, rest = document.split(begin, 1)
     _, tail = rest.split(end, 1)
     return f"{head}{begin}\n{text}{end}{tail}"
+
+
+def _read_page(into: Path, names: list[str]) -> str:
+    """The --into page, refused (before anything is written) unless it has each name's markers."""
+    from scape.input_files import InputFileError, read_marked_page
+
+    try:
+        return read_marked_page(into, names)
+    except InputFileError as error:
+        raise ReportError(str(error)) from None
 
 
 def markdown_page(text: str) -> Path:
@@ -63,14 +71,14 @@ def transfer_report(paths: list[Path], out: Path, into: Path | None = None,
     if text is None:
         raise ReportError("no run directory with a transfer.json (scape-transfer --json "
                           "RUN/transfer.json) in " + " ".join(str(p) for p in paths))
+    page = None
+    if into is not None:
+        page = replace_section(_read_page(into, [name or "transfer"]), name or "transfer", text)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(out / "transfer.md", text)
     written = [out / "transfer.md"]
     if into is not None:
-        try:
-            write_atomic(into, replace_section(into.read_text(), name or "transfer", text))
-        except ReportError as error:
-            raise ReportError(f"{into} {error}") from None
+        write_atomic(into, page)
         written.append(into)
     return written
 
@@ -94,19 +102,19 @@ def report(paths: list[Path], out: Path, plots: bool = True, threshold: float = 
     if into is not None and name is not None and len(by_env) > 1:
         raise ReportError(f"--name {name} names one table, the runs are of {len(by_env)} envs: "
                           f"{', '.join(sorted(by_env))}")
-    document = into.read_text() if into is not None else None
+    document = None
+    if into is not None:   # every section checked before anything is written
+        document = _read_page(into, [name or env for env in sorted(by_env)])
+    tables = {env: table(runs, threshold) for env, runs in sorted(by_env.items())}
+    for env, text in tables.items():
+        if document is not None:
+            document = replace_section(document, name or env, text)
     written = []
     for env, runs in sorted(by_env.items()):
         folder = out if len(by_env) == 1 else out / env
         folder.mkdir(parents=True, exist_ok=True)
-        text = table(runs, threshold)
-        write_atomic(folder / "table.md", text)
+        write_atomic(folder / "table.md", tables[env])
         written.append(folder / "table.md")
-        if document is not None:
-            try:
-                document = replace_section(document, name or env, text)
-            except ReportError as error:
-                raise ReportError(f"{into} {error}") from None
         if plots:
             try:
                 written += plot([s.run for s in runs], folder)

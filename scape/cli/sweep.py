@@ -122,6 +122,30 @@ def _check_variants(trials: list, train_options: list[str]) -> None:
             raise SweepError(f"{trial.name}{where}: {error}") from None
 
 
+def _check_demo_files(trials: list, states: dict, folder: Path, configs: dict) -> None:
+    """The demonstration files that new trials will clone and that exist already in ``folder``,
+    read as their scape-train will read them, before Ray starts."""
+    from scape.input_files import InputFileError, read_demos
+    from scape.learner.presets import METHODS
+    from scape.sweep.trials import SweepError, demo_file, demo_options
+    from scape.tasks import get_task
+
+    checked = set()
+    for trial in trials:
+        if states[trial].state != "new" or not any(s.uses_demos
+                                                   for s in METHODS[trial.method].stages):
+            continue
+        env_kwargs, held, n = demo_options(configs.get(trial, {}))
+        path = demo_file(folder, trial.env, trial.variant, held, n)
+        if path in checked or not path.exists():
+            continue
+        try:
+            read_demos(path, get_task(trial.env), env_kwargs, held, n)
+        except InputFileError as error:
+            raise SweepError(f"trial {trial.name}: {error}") from None
+        checked.add(path)
+
+
 def _train_options(args: argparse.Namespace, extra: list[str]) -> list[str]:
     """The scape-train options of every new trial, checked against scape-train's parser."""
     from scape.cli.train import _parser as train_parser
@@ -196,19 +220,22 @@ def main(argv: list[str] | None = None) -> int:
         if args.netns:   # first: before anything starts a process
             _into_loopback_namespace(argv + (["--", *extra] if extra else []))
         from scape.sweep.run import SweepOptions, run_sweep
-        from scape.sweep.trials import grid, parse_variant
+        from scape.sweep.trials import check_trial_dirs, grid, parse_variant
 
         train_options = tuple(_train_options(args, extra))
         variants = [parse_variant(v) for v in args.variants] if args.variants else None
         trials = grid(args.envs, args.methods, args.seeds, variants)
         _check_variants(trials, list(train_options))
         out = Path(args.out).resolve()
+        states = check_trial_dirs(trials, out)
         demos = Path(args.demos).resolve() if args.demos else out / "demos"
+        configs = {t: trial_config(t, train_options) for t in trials}
+        _check_demo_files(trials, states, demos, configs)
         opts = SweepOptions(out=out, demos=demos,
                             workers=args.workers, train_options=train_options,
                             eval_episodes=args.eval_episodes, address=args.address,
                             num_cpus=args.cpus, loopback_only=args.netns,
-                            trial_configs={t: trial_config(t, train_options) for t in trials})
+                            trial_configs=configs)
         out.mkdir(parents=True, exist_ok=True)
         from scape.sweep.run import request_stop
 

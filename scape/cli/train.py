@@ -13,7 +13,6 @@ configuration stored in the run directory.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from dataclasses import asdict
@@ -176,11 +175,21 @@ def _given(args: argparse.Namespace) -> dict:
 
 
 def _resumed_config(out: Path, args: argparse.Namespace):
+    """The stored run's configuration, its config.json and checkpoint read (and refused when
+    damaged) before any work; the options given must agree with it."""
+    from scape.input_files import read_checkpoint
     from scape.learner.trainer import TrainConfig, TrainError
+    from scape.run_dir import CONFIG_JSON, read_config
 
-    if not (out / "config.json").is_file():
+    if not (out / CONFIG_JSON).is_file():
         raise TrainError(f"{out} holds no run to resume (no config.json)")
-    cfg = TrainConfig.of_run(out)
+    try:
+        cfg = TrainConfig.from_dict(read_config(out))
+    except TypeError:
+        raise TrainError(f"{out / CONFIG_JSON} is damaged (its 'train' configuration has fields "
+                         "of the wrong kind); start a new run") from None
+    if (out / "checkpoint.pt").exists():
+        read_checkpoint(out / "checkpoint.pt")
     stored = asdict(cfg)
     for field, value in _given(args).items():
         if field == "matmul_dtype" and value == "auto":
@@ -192,6 +201,25 @@ def _resumed_config(out: Path, args: argparse.Namespace):
     return cfg
 
 
+def _check_demo_file(cfg) -> None:
+    """A new run's --demos file, when it exists and the method clones demonstrations: read and
+    checked (``scape.input_files.read_demos``) before the run directory, the envs or the networks
+    are made."""
+    from scape.input_files import read_demos
+    from scape.learner.presets import METHODS
+    from scape.tasks import UnknownTaskError, get_task
+
+    if not cfg.demos or not Path(cfg.demos).exists() or cfg.method not in METHODS:
+        return
+    if not any(stage.uses_demos for stage in METHODS[cfg.method].stages):
+        return
+    try:
+        task = get_task(cfg.env)
+    except UnknownTaskError:
+        return                        # the Trainer names the known tasks
+    read_demos(cfg.demos, task, cfg.env_kwargs, cfg.demo_stiffness or None, cfg.n_demos)
+
+
 def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:
     """Replace ``args.env_kwargs`` (KEY=VALUE items) by the env's typed options; the error line,
     or ''. With --resume the env is the stored run's."""
@@ -199,9 +227,11 @@ def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:
     from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
 
     if args.resume and args.env is None and args.out:
+        from scape.run_dir import RunDirError, read_config
+
         try:
-            env = json.loads((Path(args.out) / "config.json").read_text())["train"]["env"]
-        except (OSError, ValueError, KeyError, TypeError):
+            env = str(read_config(Path(args.out))["env"])
+        except RunDirError:
             pass   # _resumed_config says what is wrong with the run
     try:
         args.env_kwargs = parse_env_kwargs(get_task(env), args.env_kwargs)
@@ -247,6 +277,7 @@ def _discard_unstarted_run(out: Path, ancestor: Path) -> bool:
 @command("scape-train")
 def main(argv: list[str] | None = None) -> int:
     passive_openmp()
+    from scape.input_files import InputFileError
     from scape.learner.configuration import resolve_train_config
     from scape.learner.trainer import TrainConfig, Trainer, TrainError
 
@@ -274,9 +305,10 @@ def main(argv: list[str] | None = None) -> int:
             cfg = TrainConfig(**resolve_train_config(given, args.paper),
                               compile=not args.no_compile)
             cfg.check()
+            _check_demo_file(cfg)
         trainer = Trainer(out, cfg, progress=not args.no_progress, resume=args.resume)
         row = trainer.train()
-    except TrainError as error:
+    except (TrainError, InputFileError) as error:
         if new_run:
             _discard_unstarted_run(out, ancestor)
         return arguments.fail("scape-train", error)

@@ -281,12 +281,13 @@ def open_robot(args, config):
 @command("scape-transfer")
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from scape.can.motor_config import MotorConfigError, load_motor_config
+    from scape.can.motor_config import MotorConfigError
+    from scape.input_files import read_motor_map
     from scape.deploy.policies import load_policy
     from scape.tasks.nufingers.env import NuFingersEnv
 
     try:
-        config = load_motor_config(args.motors)
+        config = read_motor_map(args.motors)
         rate, ranges = check_args(args, config)
         policy = load_policy(args.policy)
         robot = open_robot(args, config)

@@ -51,16 +51,17 @@ class ScriptedPolicy:
 
 
 class TorchPolicy:
-    """An exported policy (``policy.pt``), loaded by ``scape.learner.export.load_policy`` (the loader
-    scape-eval uses too: every bad file is a PolicyLoadError, a ValueError with a one-line message)."""
+    """An exported policy (``policy.pt``), read by ``scape.input_files.read_policy`` (the reader
+    scape-eval uses too: every bad file is an InputFileError, a ValueError with a one-line
+    message)."""
 
     def __init__(self, path: Path):
         import torch
 
-        from scape.learner.export import load_policy as load_exported
+        from scape.input_files import read_policy
 
         self.torch = torch
-        self.module, self.metadata = load_exported(path)
+        self.module, self.metadata = read_policy(path)
 
     def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         t = self.torch

@@ -3,25 +3,35 @@ directories: ``RUN/transfer.json`` (the loopback bus, with the simulation beside
 exists, ``RUN/transfer_vcan.json`` (over vcan in the HIL VM)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from scape.input_files import InputFileError, read_json_object, require_keys
 from scape.report.tables import method_order
 from scape.run_dir import RunDirError, read_config
 
 LOOPBACK, VCAN = "transfer.json", "transfer_vcan.json"
 COLUMNS = ("method", "env", "seed", "sim overall", "robot overall (loopback)", "robot / sim",
            "robot task", "robot safe", "peak force mean / max (N)", "faults", "vcan overall")
+# What the table reads of a summary (scape.cli.transfer.summarise).
+SUMMARY_KEYS = ("episodes", "overall_success", "task_success", "safe", "force_peak_mean",
+                "force_peak_max", "faults")
 
 
 def _read(path: Path) -> dict | None:
-    if not path.is_file():
+    """The ``summary`` of a ``scape-transfer --json`` file; None when there is none."""
+    if not path.exists():
         return None
+    what = "a scape-transfer --json file"
     try:
-        data = json.loads(path.read_text())
-        return data["summary"]
-    except (ValueError, KeyError, TypeError):
-        raise RunDirError(f"{path} is not a scape-transfer --json file") from None
+        data = read_json_object(path, what)
+        require_keys(path, data, ("summary",), what)
+        summary = data["summary"]
+        if not isinstance(summary, dict) or not isinstance(summary.get("robot"), dict):
+            raise InputFileError(f"{path} is not {what} (no robot summary)")
+        require_keys(path, summary["robot"], SUMMARY_KEYS, what)
+    except InputFileError as error:
+        raise RunDirError(str(error)) from None
+    return summary
 
 
 def _rate(summary: dict, key: str) -> str:

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
+from scape.run_dir import RunDirError
 from scape.sweep.trials import Trial, TrialState, trial_state
 
 
@@ -35,12 +36,16 @@ class ProgressBoard:
         self.stream = stream if stream is not None else sys.stdout
         self.tty = self.stream.isatty()
         self.shown: dict[Trial, str] = {}
+        self.states: dict[Trial, TrialState] = {}   # the last state read of each trial
         self.drawn = 0
 
     def lines(self, activity: dict[Trial, str]) -> list[str]:
         lines = []
         for t in self.trials:
-            state = trial_state(t.run_dir(self.out))
+            try:
+                state = self.states[t] = trial_state(t.run_dir(self.out))
+            except RunDirError:     # a file its trainer is rewriting at this moment
+                state = self.states.get(t, TrialState("partial"))
             act = activity[t]
             if act == "training" and state.epochs and state.epoch >= state.epochs:
                 act = "evaluating"

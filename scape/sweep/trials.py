@@ -24,7 +24,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from scape.run_dir import EVAL_JSON, EVAL_TEXT, RunDirError, read_config, read_eval, read_metrics
+from scape.run_dir import EVAL_JSON, EVAL_TEXT, read_config, read_eval, read_metrics
 
 TRAIN_LOG = "train.log"
 # Options of scape-train that the sweep sets itself; refused among the pass-through options.
@@ -155,13 +155,11 @@ def total_epochs(config: dict) -> int | None:
 
 
 def trial_state(run: Path) -> TrialState:
-    """The state of the run directory ``run`` (see the module docstring)."""
+    """The state of the run directory ``run`` (see the module docstring); RunDirError (one line)
+    for a run directory whose files are damaged or foreign."""
     if not (run / "checkpoint.pt").is_file():
         return TrialState("new")
-    try:
-        epochs = total_epochs(read_config(run))
-    except RunDirError:
-        epochs = None
+    epochs = total_epochs(read_config(run))
     rows = read_metrics(run)
     last = rows[-1] if rows else {}
     epoch = int(last.get("epoch", 0) or 0)
@@ -176,6 +174,23 @@ def trial_state(run: Path) -> TrialState:
     state = "done" if trained and current else "partial"
     return TrialState(state, epoch, epochs, env_steps, overall,
                       str(result.overall) if result is not None and current else "")
+
+
+def check_trial_dirs(trials: list[Trial], out: Path) -> dict[Trial, TrialState]:
+    """Every trial's run directory read as the sweep will read it, and the checkpoint a trial
+    resumes from: a damaged or foreign file is a SweepError naming it, before Ray starts."""
+    from scape.input_files import InputFileError, read_checkpoint
+
+    states = {}
+    for trial in trials:
+        run = trial.run_dir(out)
+        try:
+            states[trial] = trial_state(run)
+            if states[trial].state == "partial":
+                read_checkpoint(run / "checkpoint.pt")
+        except InputFileError as error:
+            raise SweepError(f"trial {trial.name}: {error}") from None
+    return states
 
 
 def demo_options(config: dict) -> tuple[dict, float | None, int]:
