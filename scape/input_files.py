@@ -16,6 +16,8 @@ import csv
 import io
 import json
 import os
+import pickle
+import zipfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -134,30 +136,84 @@ def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return state
 
 
-def read_policy(path: str | os.PathLike, task: str | None = None) -> tuple[Any, dict[str, Any]]:
-    """An exported policy (``policy.pt``): (the TorchScript module, its metadata). With ``task``
-    (a task name), a policy of another task is refused; a policy of a registered task made for
-    another version of it is refused."""
-    from scape.learner.export import PolicyLoadError, load_policy
+class _Stub:
+    """Any class a TorchScript archive's pickle names: its state is kept, nothing is imported."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.state: Any = None
+
+    def __setstate__(self, state: Any) -> None:
+        self.state = state
+
+
+class _StateUnpickler(pickle.Unpickler):
+    """Reads the objects of a TorchScript ``data.pkl`` as stubs and its tensors as None: the
+    module's plain attributes (its ``metadata_json``) without torch and without running code."""
+
+    def find_class(self, module: str, name: str) -> type:
+        return _Stub
+
+    def persistent_load(self, pid: Any) -> None:
+        return None
+
+
+POLICY = "a policy.pt written by scape-train"
+
+
+def read_policy_metadata(path: str | os.PathLike, task: str | None = None) -> dict[str, Any]:
+    """The metadata of an exported policy (``policy.pt``) read without loading torch, so that a
+    bad policy costs a command no more than its ``--help``. With ``task`` (a task name), a policy
+    of another task is refused; a policy of a registered task made for another version of it is
+    refused."""
     from scape.tasks import TASKS, register_envs
 
     path = Path(path)
     if _size(path) == 0:
-        raise InputFileError(f"{path} is empty (expected a policy.pt written by scape-train)")
+        raise InputFileError(f"{path} is empty, not a TorchScript file (expected {POLICY})")
     try:
-        module, meta = load_policy(path)
-    except PolicyLoadError as error:
-        raise InputFileError(str(error)) from None
-    require_keys(path, meta, ("env", "env_id", "obs_dim", "action_dim"),
-                 "a SCAPE policy (its metadata lacks them)")
+        with zipfile.ZipFile(path) as archive:
+            pickled = [n for n in archive.namelist() if n.endswith("/data.pkl")]
+            if len(pickled) != 1:
+                raise InputFileError(f"{path} is a zip archive but not a TorchScript file "
+                                     f"(expected {POLICY})")
+            top = _StateUnpickler(io.BytesIO(archive.read(pickled[0]))).load()
+    except InputFileError:
+        raise
+    except Exception:  # noqa: BLE001 - zip and pickle errors of a foreign or truncated file
+        raise InputFileError(f"{path} is not a TorchScript file (expected {POLICY}; truncated or "
+                             "another kind of file)") from None
+    state = top.state if isinstance(top, _Stub) else None
+    try:
+        meta = json.loads(state["metadata_json"])
+    except (TypeError, KeyError, ValueError):
+        raise InputFileError(f"{path} is TorchScript but not a SCAPE policy (no JSON "
+                             f"metadata_json; expected {POLICY})") from None
+    if not isinstance(meta, dict):
+        raise InputFileError(f"{path}: its metadata_json is not a JSON object ({POLICY})")
+    require_keys(path, meta, ("obs_dim", "action_dim"), "a SCAPE policy (its metadata lacks them)")
+    if "env" not in meta and "env_id" not in meta:
+        raise InputFileError(f"{path} is not a SCAPE policy (its metadata names no env)")
     register_envs()
-    if task is not None and meta["env"] != task:
-        raise InputFileError(f"{path} is a policy for env '{meta['env']}', not '{task}'")
-    known = TASKS.get(str(meta["env"]))
+    if task is not None and meta.get("env") != task:
+        raise InputFileError(f"{path} is a policy for env '{meta.get('env', meta.get('env_id'))}'"
+                             f", not '{task}'")
+    known = TASKS.get(str(meta.get("env")))
     if known is not None and "env_version" in meta and meta["env_version"] != known.version:
         raise InputFileError(f"{path} is a policy for version {meta['env_version']!r} of env "
                              f"'{known.name}', this toolkit has {known.version!r}; train it again")
-    return module, meta
+    return meta
+
+
+def read_policy(path: str | os.PathLike, task: str | None = None) -> tuple[Any, dict[str, Any]]:
+    """An exported policy: (the TorchScript module, its metadata), checked as
+    ``read_policy_metadata`` checks it, then loaded by ``scape.learner.export.load_policy``."""
+    from scape.learner.export import PolicyLoadError, load_policy
+
+    read_policy_metadata(path, task)
+    try:
+        return load_policy(path)
+    except PolicyLoadError as error:
+        raise InputFileError(str(error)) from None
 
 
 def _env_version(task: Any) -> Any:

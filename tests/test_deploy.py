@@ -149,7 +149,7 @@ def test_torchscript_without_metadata_is_refused_in_one_line(tmp_path, capsys):
 
 
 def test_scape_eval_and_scape_deploy_share_the_policy_loader(tmp_path, capsys):
-    """The same file gets the same message from both (one loader: scape.learner.export.load_policy)."""
+    """The same file gets the same message from both (one reader: scape.input_files.read_policy)."""
     from scape.cli.evaluate import main as eval_main
 
     path = tmp_path / "policy.pt"

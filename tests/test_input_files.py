@@ -197,6 +197,21 @@ def _bad_versions(name: str) -> dict[str, Callable[[bytes], bytes]]:
 CASES = [(prog, name, bad, argv) for prog, name, argv in COMMANDS for bad in _bad_versions(name)]
 
 
+class _Worked(BaseException):
+    """Raised where a command starts working: no command catches it."""
+
+
+def _forbid_work(monkeypatch) -> None:
+    """A refusal comes before the work: no trainer (its run directory), no env from Gymnasium,
+    no Ray cluster."""
+    def work(*args, **kwargs):
+        raise _Worked("the command started working before it read its files")
+
+    monkeypatch.setattr("scape.learner.trainer.Trainer.__init__", work)
+    monkeypatch.setattr("gymnasium.make", work)
+    monkeypatch.setattr("scape.sweep.cluster.connect", work)
+
+
 def _snapshot(root: Path) -> dict:
     return {p: p.read_bytes() if p.is_file() else None for p in root.rglob("*")}
 
@@ -211,6 +226,7 @@ def test_a_bad_file_is_one_line_naming_it_and_nothing_is_written(prog, name, bad
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(_bad_versions(name)[bad]((good / where).read_bytes()))
     monkeypatch.chdir(tmp_path)
+    _forbid_work(monkeypatch)
     before = _snapshot(tmp_path)
     main = importlib.import_module(f"scape.cli.{MODULES[prog]}").main
     with contextlib.redirect_stdout(io.StringIO()):
@@ -304,3 +320,16 @@ def test_the_input_checkers_keep_their_names():
 
     assert {arguments.input_file.__name__, arguments.input_dir.__name__, arguments.policy.__name__,
             markdown_page.__name__, demo_file.__name__} == set(INPUT_TYPES)
+
+
+def test_a_policy_is_checked_without_loading_torch(good):
+    """scape-eval, -deploy and -transfer refuse a bad policy before torch loads (the cost of
+    their --help): its metadata is read from the archive alone."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from scape.input_files import read_policy_metadata; "
+            f"meta = read_policy_metadata({str(good / RUN / 'policy.pt')!r}); "
+            "assert meta['env'] == 'toy', meta; assert 'torch' not in sys.modules")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr

@@ -60,7 +60,7 @@ def test_demo_file_of_another_task_is_refused(tmp_path, capsys):
     demos = save_demos(tmp_path / "block.npz", record_demos(n=1, seed=0))
     err = _error(capsys, ["--env", "nufingers", "--epochs", "1", "--out", str(tmp_path / "run"),
                           "--demos", str(demos), "--no-compile", "--no-progress"])
-    assert "obs/action dims" in err
+    assert "holds demonstrations of scape/Block-v0, not of env 'nufingers'" in err
     assert np.load(demos)["obs"].shape[0] == 1   # the file is left alone
 
 

@@ -137,6 +137,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.video is not None and args.video_episodes > args.episodes:
             raise EvalError(f"--video-episodes = {args.video_episodes} is more than --episodes = "
                             f"{args.episodes}")
+        _check_policy(args.policy, args.env)
         env_steps = _run_env_steps(Path(args.policy).parent) if args.json is not None else None
         import torch
         torch.set_num_threads(args.threads)
@@ -187,6 +188,16 @@ def _check_outputs(args: argparse.Namespace) -> None:
         arguments.refuse_existing(option, path, args.force)
     if args.json is not None and args.video is not None and args.json.resolve() == args.video.resolve():
         raise arguments.UsageError("--json and --video name the same file")
+
+
+def _check_policy(path: str, env: str | None) -> None:
+    """The policy file, before torch loads: a bad one costs what --help costs."""
+    from scape.input_files import InputFileError, read_policy_metadata
+
+    try:
+        read_policy_metadata(path, env)
+    except InputFileError as error:
+        raise EvalError(str(error)) from None
 
 
 def _run_env_steps(run: Path) -> int | None:

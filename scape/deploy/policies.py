@@ -72,12 +72,14 @@ class TorchPolicy:
 
 
 def load_policy(spec: str):
+    """A scripted policy, or a policy file made for the robot (checked before torch loads)."""
+    from scape.input_files import read_policy_metadata
+
     if spec.startswith("scripted:"):
         return ScriptedPolicy(spec.split(":", 1)[1])
-    policy = TorchPolicy(Path(spec))
-    meta = policy.metadata
+    meta = read_policy_metadata(spec)
     env_id = meta.get("env_id") or meta.get("env")
     if env_id not in ROBOT_ENV_IDS + ("nufingers", "NuFingers-v0"):
         raise ValueError(f"policy {spec}: trained for {env_id!r}, not for the robot "
                          f"({', '.join(ROBOT_ENV_IDS)})")
-    return policy
+    return TorchPolicy(Path(spec))
