@@ -52,15 +52,15 @@ FIGURES = {
 
 
 def plot(runs: list[Path], out: Path) -> list[Path]:
+    groups: dict[str, list[dict]] = {}
+    for run in runs:            # every run read (and a bad one refused) before matplotlib loads
+        label, cols = _read_run(run)
+        groups.setdefault(label, []).append(cols)
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    groups: dict[str, list[dict]] = {}
-    for run in runs:
-        label, cols = _read_run(run)
-        groups.setdefault(label, []).append(cols)
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for name, (title, series, ylabel) in FIGURES.items():

@@ -222,12 +222,12 @@ def main(argv: list[str] | None = None) -> int:
         from scape.sweep.run import SweepOptions, run_sweep
         from scape.sweep.trials import check_trial_dirs, grid, parse_variant
 
-        train_options = tuple(_train_options(args, extra))
         variants = [parse_variant(v) for v in args.variants] if args.variants else None
         trials = grid(args.envs, args.methods, args.seeds, variants)
-        _check_variants(trials, list(train_options))
         out = Path(args.out).resolve()
-        states = check_trial_dirs(trials, out)
+        states = check_trial_dirs(trials, out)     # the run directories' files, then the options
+        train_options = tuple(_train_options(args, extra))
+        _check_variants(trials, list(train_options))
         demos = Path(args.demos).resolve() if args.demos else out / "demos"
         configs = {t: trial_config(t, train_options) for t in trials}
         _check_demo_files(trials, states, demos, configs)
