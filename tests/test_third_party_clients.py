@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import scape  # noqa: F401
-from scape.tasks import get_task
+from scape.tasks import get_task, task_names
 
 sb3 = pytest.importorskip("stable_baselines3")
 TASK_NAMES = ["nufingers", "block", "chip"]
@@ -67,15 +67,36 @@ def test_what_step_returns_is_the_callers_own(name):
         assert not any(np.shares_memory(a, getattr(data, f)) for f in ("qpos", "xpos", "site_xpos"))
 
 
-def test_sb3_her_defaults_work_with_the_force_in_the_goal():
-    """Block's authors' goal layout (``goal_includes_force=True``): the reward is a function of
-    (achieved, desired) alone, so SB3's HerReplayBuffer trains with its default settings, and
-    the reward it recomputes is the one step() returned."""
-    env = get_task("block").make("stiffness", goal_includes_force=True)
-    model = _model(env)
+def _default_her_model(algorithm: str, env):
+    """SB3's DDPG or SAC with HerReplayBuffer at its default settings (no replay_buffer_kwargs)."""
+    import stable_baselines3
+    from stable_baselines3 import HerReplayBuffer
+
+    return getattr(stable_baselines3, algorithm)(
+        "MultiInputPolicy", env, learning_starts=100, batch_size=32, buffer_size=10_000,
+        replay_buffer_class=HerReplayBuffer, policy_kwargs=dict(net_arch=[32, 32]), seed=0,
+        device="cpu", verbose=0)
+
+
+@pytest.mark.parametrize("algorithm", ["DDPG", "SAC"])
+@pytest.mark.parametrize("name", task_names())
+def test_sb3_her_defaults_work_with_the_force_in_the_goal(name, algorithm):
+    """Every env's force-in-goal layout (``goal_includes_force=True``, Block's as the authors'):
+    the reward is a function of (achieved, desired) alone, so SB3's HerReplayBuffer trains with
+    its default settings (it keeps no info), and the reward it recomputes is the one step()
+    returned, also for goals HER relabels."""
+    env = get_task(name).make("stiffness", goal_includes_force=True)
+    model = _default_her_model(algorithm, env)
     model.learn(total_timesteps=200)
     obs, _ = env.reset(seed=3)
-    obs, reward, _, _, _ = env.step(env.action_space.sample())
-    assert obs["achieved_goal"].shape == obs["desired_goal"].shape == (5,)
+    rewards, goals = [], []
+    for _ in range(5):
+        obs, reward, _, _, _ = env.step(env.action_space.sample())
+        rewards.append(reward)
+        goals.append(obs["achieved_goal"])
+    assert obs["achieved_goal"].shape == obs["desired_goal"].shape
+    assert obs["achieved_goal"].shape[0] > 1              # the force is in the goal
     recomputed = env.unwrapped.compute_reward(obs["achieved_goal"], obs["desired_goal"], {})
     assert recomputed == pytest.approx(reward)
+    relabelled = env.unwrapped.compute_reward(np.stack(goals[:-1]), np.stack(goals[1:]), {})
+    assert relabelled.shape == (4,) and np.all(np.isfinite(relabelled))

@@ -103,6 +103,19 @@ def nufingers_reward(
     return r_task + r_safety
 
 
+def goal_nufingers_reward(achieved_goal: np.ndarray, desired_goal: np.ndarray,
+                          success_threshold: float, force_weight: float,
+                          motion_weight: float) -> np.ndarray:
+    """:func:`nufingers_reward` with the force and the motion inside the goal
+    (``goal_includes_force``): goal = [phi, F_l, F_r, dq (4)], desired [phi_goal, 0, ..., 0];
+    the safety term is the distance of the achieved force and motion from the desired ones, so
+    with the desired zeros it is the env's own reward, and HER may relabel every entry."""
+    ag, g = np.asarray(achieved_goal), np.asarray(desired_goal)
+    r_task = -(np.abs(ag[..., 0] - g[..., 0]) >= success_threshold).astype(np.float64)
+    return (r_task - force_weight * np.linalg.norm(ag[..., 1:3] - g[..., 1:3], axis=-1)
+            - motion_weight * np.linalg.norm(ag[..., 3:7] - g[..., 3:7], axis=-1))
+
+
 class NuFingersEnv(TaskEnv):
     """Goal-conditioned NuFingers object rotation, stiffness or position control.
 
@@ -123,6 +136,12 @@ class NuFingersEnv(TaskEnv):
         physics_timestep: MuJoCo timestep (s); physics_steps_per_control: physics steps per
             controller cycle; policy_dt: seconds per env step. Defaults 0.002 / 1 / 0.2 (controller
             at 500 Hz, 100 cycles per step); the authors' setting is 0.01 / 1 / 0.2 (20 steps).
+        goal_includes_force: False (paper): the goal is the object angle and the penalty reads
+            the force estimate and the joint motion from ``info``. True (the layout of Block's
+            and Chip's option of that name): achieved goal = [phi, F_l, F_r, dq], desired goal =
+            [phi_goal, 0, ..., 0], the same reward computed from the goals alone, so that a
+            replay buffer that stores no info (Stable-Baselines3's ``HerReplayBuffer`` with its
+            defaults) trains the env.
         render_mode: None or ``"rgb_array"``.
     """
 
@@ -150,9 +169,13 @@ class NuFingersEnv(TaskEnv):
         policy_dt: float = 0.2,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (480, 640),
+        goal_includes_force: bool = False,
     ) -> None:
         super().__init__()
         self._init_task(control, uncertainties, render_mode)
+        self.goal_includes_force = bool(goal_includes_force)
+        if self.goal_includes_force:
+            self.goal_labels = ("phi", "F_l", "F_r", "dq_L1", "dq_L2", "dq_R1", "dq_R2")
         self.domain_randomisation = bool(domain_randomisation)
         self.randomisation_ranges = randomisation_ranges
         self.success_threshold = require_positive("success_threshold", success_threshold)
@@ -223,7 +246,7 @@ class NuFingersEnv(TaskEnv):
         n_action = 4 if self.stiffness else 2
         self.action_labels = ("a_l", "a_theta", "a_k", "a_klim")[:n_action]
         self.observation_labels = STIFFNESS_LABELS if self.stiffness else POSITION_LABELS
-        self._init_spaces(observation_size(self.stiffness), 1, n_action)
+        self._init_spaces(observation_size(self.stiffness), len(self.goal_labels), n_action)
 
         self.goal = 0.0
         self.object_parameters: ObjectParameters = self._editor.read()
@@ -326,6 +349,10 @@ class NuFingersEnv(TaskEnv):
         return nufingers_reward(achieved_goal, desired_goal, force_est, joint_motion,
                                 self.success_threshold, self.force_weight, self.motion_weight)
 
+    def _goal_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return goal_nufingers_reward(achieved_goal, desired_goal, self.success_threshold,
+                                     self.force_weight, self.motion_weight)
+
     # ---------------------------------------------------------------------------- internals
     @property
     def object_angle(self) -> float:
@@ -348,6 +375,9 @@ class NuFingersEnv(TaskEnv):
             "achieved_goal": np.array([phi]),
             "desired_goal": np.array([self.goal]),
         }
+        if self.goal_includes_force:
+            obs["achieved_goal"] = np.concatenate([[phi], force[0::2], motion])
+            obs["desired_goal"] = np.concatenate([[self.goal], np.zeros(6)])
         force_true = simulation.force_true
         force_peak = max(simulation.force_true_peak, force_true)
         info = {
