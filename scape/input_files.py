@@ -219,18 +219,9 @@ def read_policy(path: str | os.PathLike, task: str | None = None) -> tuple[Any, 
 def _env_version(task: Any) -> Any:
     """The ``env_version`` of a task's env class (written into its demonstration files), without
     building the env; None where the task registers no class."""
-    import gymnasium
+    from scape.tasks.env_options import env_class
 
-    try:
-        entry = gymnasium.spec(task.gym_id).entry_point
-    except gymnasium.error.Error:
-        return None
-    if not isinstance(entry, str) or ":" not in entry:
-        return getattr(entry, "env_version", None)
-    import importlib
-
-    module, name = entry.split(":", 1)
-    return getattr(getattr(importlib.import_module(module), name, None), "env_version", None)
+    return getattr(env_class(task), "env_version", None)
 
 
 def read_demos(path: str | os.PathLike, task: Any, env_kwargs: dict[str, Any] | None = None,
