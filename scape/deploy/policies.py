@@ -51,16 +51,17 @@ class ScriptedPolicy:
 
 
 class TorchPolicy:
-    """An exported policy (``policy.pt``), loaded by ``scape.learner.export.load_policy`` (the loader
-    scape-eval uses too: every bad file is a PolicyLoadError, a ValueError with a one-line message)."""
+    """An exported policy (``policy.pt``), read by ``scape.input_files.read_policy`` (the reader
+    scape-eval uses too: every bad file is an InputFileError, a ValueError with a one-line
+    message)."""
 
     def __init__(self, path: Path):
         import torch
 
-        from scape.learner.export import load_policy as load_exported
+        from scape.input_files import read_policy
 
         self.torch = torch
-        self.module, self.metadata = load_exported(path)
+        self.module, self.metadata = read_policy(path)
 
     def __call__(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         t = self.torch
@@ -71,12 +72,14 @@ class TorchPolicy:
 
 
 def load_policy(spec: str):
+    """A scripted policy, or a policy file made for the robot (checked before torch loads)."""
+    from scape.input_files import read_policy_metadata
+
     if spec.startswith("scripted:"):
         return ScriptedPolicy(spec.split(":", 1)[1])
-    policy = TorchPolicy(Path(spec))
-    meta = policy.metadata
+    meta = read_policy_metadata(spec)
     env_id = meta.get("env_id") or meta.get("env")
     if env_id not in ROBOT_ENV_IDS + ("nufingers", "NuFingers-v0"):
         raise ValueError(f"policy {spec}: trained for {env_id!r}, not for the robot "
                          f"({', '.join(ROBOT_ENV_IDS)})")
-    return policy
+    return TorchPolicy(Path(spec))
