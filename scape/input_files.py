@@ -224,6 +224,19 @@ def _env_version(task: Any) -> Any:
     return getattr(env_class(task), "env_version", None)
 
 
+def _same_env_class(recorded: str, wanted: str) -> bool:
+    """Whether two Gymnasium ids make the same env class (the NuFingers tasks share one, told
+    apart by their env options, which ``load_for_training`` checks)."""
+    import gymnasium
+
+    if recorded == wanted:
+        return True
+    try:
+        return gymnasium.spec(recorded).entry_point == gymnasium.spec(wanted).entry_point
+    except gymnasium.error.Error:
+        return False
+
+
 def read_demos(path: str | os.PathLike, task: Any, env_kwargs: dict[str, Any] | None = None,
                held_stiffness: float | None = None, episodes: int | None = None) -> dict:
     """A demonstration file (``.npz`` of ``scape.demos``) for ``task`` (a ``scape.tasks.Task``):
@@ -249,7 +262,7 @@ def read_demos(path: str | os.PathLike, task: Any, env_kwargs: dict[str, Any] | 
     if not isinstance(meta, dict):
         raise InputFileError(f"{path} is not {what} (its metadata is not a JSON object)")
     check_format(path, meta.get("format_version"), FORMAT_VERSION, what)
-    if meta.get("env_id", task.gym_id) != task.gym_id:
+    if not _same_env_class(meta.get("env_id", task.gym_id), task.gym_id):
         raise InputFileError(f"{path} holds demonstrations of {meta['env_id']}, not of env "
                              f"'{task.name}' ({task.gym_id})")
     try:

@@ -333,3 +333,19 @@ def test_a_policy_is_checked_without_loading_torch(good):
             "assert meta['env'] == 'toy', meta; assert 'torch' not in sys.modules")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_a_task_sharing_its_env_class_reads_its_own_demonstrations(tmp_path):
+    """nufingers-stiff records through NuFingers' env id with its transmission: accepted for
+    that task, refused (by the transmission, not the id) for nufingers, refused for another env."""
+    from scape.demos import save_demos
+    from scape.input_files import InputFileError, read_demos
+    from scape.tasks import get_task
+
+    stiff = get_task("nufingers-stiff")
+    path = save_demos(tmp_path / "stiff.npz", stiff.record_demos(1, 0))
+    assert len(read_demos(path, stiff, {}, None, 1)["observation"]) == 1
+    with pytest.raises(InputFileError, match="transmission='stiff_servo'"):
+        read_demos(path, get_task("nufingers"), {}, None, 1)
+    with pytest.raises(InputFileError, match="holds demonstrations of scape/NuFingers-v0"):
+        read_demos(path, get_task("block"), {}, None, 1)

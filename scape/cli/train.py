@@ -202,14 +202,16 @@ def _resumed_config(out: Path, args: argparse.Namespace):
 
 
 def _check_demo_file(cfg) -> None:
-    """A new run's --demos file, when it exists and the method clones demonstrations: read and
+    """A new run's demonstration file (--demos or the default one), when it exists and the method clones demonstrations: read and
     checked (``scape.input_files.read_demos``) before the run directory, the envs or the networks
     are made."""
     from scape.input_files import read_demos
     from scape.learner.presets import METHODS
+    from scape.learner.trainer import demo_path
     from scape.tasks import UnknownTaskError, get_task
 
-    if not cfg.demos or not Path(cfg.demos).exists() or cfg.method not in METHODS:
+    path = demo_path(cfg)             # --demos, or the default file a run of this cfg clones
+    if not path.exists() or cfg.method not in METHODS:
         return
     if not any(stage.uses_demos for stage in METHODS[cfg.method].stages):
         return
@@ -217,7 +219,7 @@ def _check_demo_file(cfg) -> None:
         task = get_task(cfg.env)
     except UnknownTaskError:
         return                        # the Trainer names the known tasks
-    read_demos(cfg.demos, task, cfg.env_kwargs, cfg.demo_stiffness or None, cfg.n_demos)
+    read_demos(path, task, cfg.env_kwargs, cfg.demo_stiffness or None, cfg.n_demos)
 
 
 def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:

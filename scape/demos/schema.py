@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -154,7 +155,8 @@ def read_demo_metadata(path: str | Path) -> dict[str, Any]:
     try:
         with np.load(path, allow_pickle=False) as data:
             return json.loads(str(data["metadata"]))
-    except (OSError, ValueError, EOFError, KeyError, AttributeError, TypeError) as error:
+    except (OSError, ValueError, EOFError, KeyError, AttributeError, TypeError,
+            zipfile.BadZipFile) as error:
         raise ValueError(f"{path} is not a SCAPE demonstration file (an .npz written by "
                          f"scape-demos): {type(error).__name__}") from None
 
@@ -164,7 +166,7 @@ def load_demos(path: str | Path) -> DemoSet:
     path = Path(path)
     try:
         data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError) as error:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as error:
         raise ValueError(f"{path} is not a SCAPE demonstration file (an .npz written by "
                          f"scape-demos): {type(error).__name__}") from None
     if not isinstance(data, np.lib.npyio.NpzFile):

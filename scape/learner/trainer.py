@@ -211,6 +211,18 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
                          f"(method '{method.name}', --regulator {cfg.regulator})")
 
 
+def demo_path(cfg: TrainConfig) -> Path:
+    """The run's demonstration file: --demos, else ``demos/<env>_position.npz`` for the paper's
+    demonstrations, with the run's demo stiffness, number of demonstrations and env options in
+    the name where they change what is recorded (``demos/block_position_k0.4_n100.npz``), so runs
+    of another configuration never share it."""
+    if cfg.demos:
+        return Path(cfg.demos)
+    recorded = recording_suffix(cfg.demo_stiffness, cfg.n_demos)
+    options = "".join(f"_{k}-{str(v).lower()}" for k, v in sorted(cfg.env_kwargs.items()))
+    return Path("demos") / f"{cfg.env}_position{recorded}{options}.npz"
+
+
 def method_options_fit(cfg: TrainConfig, method: Method) -> bool:
     try:
         check_method_options(cfg, method)
@@ -456,15 +468,7 @@ class Trainer:
         return self.cfg.n_demos * (self.cfg.demo_rungs if self._replays_on_ladder() else 1)
 
     def _demo_path(self) -> Path:
-        """--demos, else ``demos/<env>_position.npz`` for the paper's demonstrations, with the
-        run's demo stiffness, number of demonstrations and env options in the name where they
-        change what is recorded (``demos/block_position_k0.4_n100.npz``), so runs of another
-        configuration never share it."""
-        if self.cfg.demos:
-            return Path(self.cfg.demos)
-        recorded = recording_suffix(self.cfg.demo_stiffness, self.cfg.n_demos)
-        options = "".join(f"_{k}-{str(v).lower()}" for k, v in sorted(self.cfg.env_kwargs.items()))
-        return Path("demos") / f"{self.spec.name}_position{recorded}{options}.npz"
+        return demo_path(self.cfg)
 
     def _load_demos(self, obs_dim: int, action_dim: int) -> None:
         from scape.tasks.env_options import effective_env_kwargs
