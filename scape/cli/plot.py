@@ -98,6 +98,8 @@ def plot(runs: list[Path], out: Path) -> list[Path]:
 def _stiffness_contact_figure(runs: list[Path], path: Path) -> Path | None:
     """k / k_max over the steps of the final evaluation's traced episodes (eval.json), free
     motion as lines, contact steps as dots; None when no run has traces."""
+    import textwrap
+
     import matplotlib.pyplot as plt
     import numpy as np
 
@@ -119,7 +121,7 @@ def _stiffness_contact_figure(runs: list[Path], path: Path) -> Path | None:
             ax.plot(steps[touching], k[touching], ".", color="tab:red", markersize=2.5)
         ax.plot([], [], color="tab:blue", label="k / k_max")
         ax.plot([], [], ".", color="tab:red", label="in contact")
-        ax.set_title(f"{label}\n{len(traces)} episodes", fontsize=8)
+        ax.set_title("\n".join(textwrap.wrap(label, 60)) + f"\n{len(traces)} episodes", fontsize=7)
         ax.set_xlabel("step of the episode")
         ax.set_ylabel("k / k_max")
         ax.set_ylim(-0.03, 1.03)
