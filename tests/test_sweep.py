@@ -216,6 +216,25 @@ def _finish(proc: subprocess.Popen, timeout: float = 240) -> tuple[int, str]:
     return proc.returncode, out
 
 
+@pytest.mark.parametrize("delay", [1.0, 2.0, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0, 7.0])
+def test_ctrl_c_while_ray_starts_is_one_line_and_130(tmp_path, loopback_sweep, delay):
+    """Ctrl-C at times spread over Ray's start-up, from the sweep's first line (printed before
+    Ray loads) to its trials running: exit 130 and one line, never a crash. (On the 2-core
+    machine, busy, a KeyboardInterrupt raised inside ray.init crashed the interpreter with
+    SIGSEGV in 5 of 8 tries 4.0-4.8 s after that line.)"""
+    proc = loopback_sweep(TINY[:4] + ["--epochs", "400"] + TINY[6:] + ["--seeds", "0",
+                                                                     "--out", str(tmp_path)]
+                          + TINY_TRAIN, tmp_path)
+    first = proc.stdout.readline()
+    assert first.startswith("sweep: "), first + proc.communicate()[0][-3000:]
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    rc, log = _finish(proc)
+    said = [line for line in log.splitlines() if "interrupted" in line]
+    assert rc == 130 and "Traceback" not in log and "Segmentation" not in log, log[-3000:]
+    assert len(said) == 1, log[-3000:]
+
+
 def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback_sweep):
     """CI's sweep: 2 trials through Ray on loopback; one done, one interrupted then resumed."""
     pytest.importorskip("scape.tasks.nufingers.env")

@@ -18,6 +18,8 @@ import os
 import signal
 import socket
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 from scape.sweep.trials import SweepError
@@ -46,6 +48,23 @@ def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
                          f"({error.strerror or error})") from None
 
 
+@contextmanager
+def _ctrl_c_held() -> Iterator[list[int]]:
+    """Ctrl-C (SIGINT) noted instead of raised while Ray starts: a KeyboardInterrupt raised inside
+    ``ray.init``, once its core worker has begun to start, can crash the interpreter. The list
+    holds the signal if one came; the caller acts on it once Ray has started."""
+    held: list[int] = []
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is signal.SIG_IGN):
+        yield held
+        return
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    try:
+        yield held
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def connect(address: str | None, num_cpus: int | None = None) -> ClusterInfo:
     if address is not None:
         _check_reachable(address)
@@ -54,11 +73,12 @@ def connect(address: str | None, num_cpus: int | None = None) -> ClusterInfo:
 
     sigterm = signal.getsignal(signal.SIGTERM)   # ray.init replaces it with a bare sys.exit
     try:
-        if address is None:
-            ray.init(address="local", num_cpus=num_cpus, include_dashboard=False,
-                     logging_level=logging.WARNING, log_to_driver=False)
-        else:
-            ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
+        with _ctrl_c_held() as held:
+            if address is None:
+                ray.init(address="local", num_cpus=num_cpus, include_dashboard=False,
+                         logging_level=logging.WARNING, log_to_driver=False)
+            else:
+                ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
     except (ConnectionError, RuntimeError, ValueError, TimeoutError) as error:
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise SweepError(f"cannot {'start' if address is None else 'join'} a Ray cluster"
@@ -66,6 +86,10 @@ def connect(address: str | None, num_cpus: int | None = None) -> ClusterInfo:
     finally:
         if threading.current_thread() is threading.main_thread() and sigterm is not None:
             signal.signal(signal.SIGTERM, sigterm)
+    if held:                       # Ctrl-C while Ray started: stop it, then deliver the signal
+        shutdown()
+        signal.raise_signal(held[0])
+        raise KeyboardInterrupt    # where the restored handler does not raise
     nodes = [n for n in ray.nodes() if n.get("Alive")]
     cpus = [int(n.get("Resources", {}).get("CPU", 0)) for n in nodes]
     return ClusterInfo(address or "local", sorted({str(n["NodeManagerAddress"]) for n in nodes}),
