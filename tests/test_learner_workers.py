@@ -176,7 +176,8 @@ def test_bad_worker_counts_are_refused(tmp_path, capsys, value):
 def test_resume_with_other_workers_is_refused(tmp_path, capsys):
     run = tmp_path / "run"
     run.mkdir()
-    (run / "config.json").write_text(json.dumps({"train": {"env": "toy", "workers": 2}}))
+    from dataclasses import asdict
+    (run / "config.json").write_text(json.dumps({"train": asdict(TrainConfig(env="toy", workers=2))}))
     assert train_cli.main(["--out", str(run), "--resume", "--workers", "4"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--workers 4 differs from the run" in err
