@@ -202,9 +202,9 @@ def _resumed_config(out: Path, args: argparse.Namespace):
 
 
 def _check_demo_file(cfg) -> None:
-    """A new run's demonstration file (--demos or the default one), when it exists and the method clones demonstrations: read and
-    checked (``scape.input_files.read_demos``) before the run directory, the envs or the networks
-    are made."""
+    """A new run's demonstration file (--demos or the default one), when it exists and the
+    method clones demonstrations: read and checked (``scape.input_files.read_demos``) before the
+    run directory, the envs or the networks are made."""
     from scape.input_files import read_demos
     from scape.learner.presets import METHODS
     from scape.learner.trainer import demo_path
