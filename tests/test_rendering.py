@@ -173,7 +173,10 @@ def chip_policy_file(tmp_path_factory):
 
     torch.manual_seed(0)
     agent = DDPGBC(AgentConfig(obs_dim=16, goal_dim=6, action_dim=5, T=50))
-    meta = {"env": "chip", "env_id": "scape/Chip-v0", "env_version": "v0", "control": "stiffness",
+    from scape.tasks import get_task
+
+    meta = {"env": "chip", "env_id": "scape/Chip-v0", "env_version": get_task("chip").version,
+            "control": "stiffness",
             "method": "scape", "obs_dim": 16, "goal_dim": 6, "action_dim": 5, "k_max": 50.0}
     path = tmp_path_factory.mktemp("chip_policy") / "policy.pt"
     export_policy(agent, meta, path)
