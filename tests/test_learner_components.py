@@ -193,7 +193,7 @@ def test_a_larger_batch_weighs_the_cloning_as_averaged_workers_do():
 
 @pytest.mark.parametrize("cloned_dims,filter_margin,filter_scope", [
     (0, "none", "action"), (1, "none", "action"), (0, "td-error", "action"), (0, "none", "parts"),
-    (1, "td-error", "parts")])
+    (1, "td-error", "parts"), (0, "td-error-pose", "parts")])
 def test_explicit_backward_equals_autograd(cloned_dims, filter_margin, filter_scope):
     a = _agent(cloned_dims=cloned_dims, filter_margin=filter_margin, filter_scope=filter_scope)
     b = _agent(cloned_dims=cloned_dims, filter_margin=filter_margin, filter_scope=filter_scope)
@@ -311,6 +311,23 @@ def test_the_filter_per_part_clones_a_good_pose_beside_a_bad_stiffness():
     assert parts.tolist() == [[1.0, 0.0]]
     assert _agent(filter_scope="parts").clone_columns(q_of, x, demo, pi, q_demo, q_pi,
                                                       q_filter=False).tolist() == [[1.0, 1.0]]
+
+
+def test_the_pose_margin_leaves_the_stiffness_to_the_plain_comparison():
+    """td-error-pose: the margin widens the pose part's decision only. Q as above, pi = [0, 0]
+    (-2), the demo [-0.5, 0.2]: its pose beside pi's stiffness -3.25, its stiffness beside pi's
+    pose -2.44; a margin of 2 passes both, the plain comparison neither."""
+    def q_of(xa):
+        return -(xa[:, -2] - 1.0).square() - (xa[:, -1] + 1.0).square()
+
+    x, demo, pi = torch.zeros(1, 4), torch.tensor([[-0.5, 0.2]]), torch.zeros(1, 2)
+    q_demo, q_pi = q_of(torch.cat([x, demo], -1)), q_of(torch.cat([x, pi], -1))
+    both = _agent(filter_scope="parts", filter_margin="td-error")
+    pose = _agent(filter_scope="parts", filter_margin="td-error-pose")
+    assert both.clone_columns(q_of, x, demo, pi, q_demo, q_pi, margin=2.0).tolist() == [[1.0, 1.0]]
+    assert pose.clone_columns(q_of, x, demo, pi, q_demo, q_pi, margin=2.0).tolist() == [[1.0, 0.0]]
+    with pytest.raises(ValueError, match="needs filter_scope 'parts'"):
+        _agent(filter_margin="td-error-pose")
 
 
 def test_td3_actor_steps_every_second_update_and_both_critics_every_update():

@@ -114,7 +114,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--q-filter-margin", default=None, choices=list(FILTER_MARGINS),
                    help="the Q-filter's tolerance (default none, the paper's: clone where "
                         "Q(s, a_demo) > Q(s, pi(s)); td-error: where Q(s, a_demo) > Q(s, pi(s)) - "
-                        "sqrt(the critic's mean squared TD error on the batch); docs/learner.md)")
+                        "sqrt(the critic's mean squared TD error on the batch); td-error-pose: "
+                        "that margin for the pose part's decision only, with --q-filter-scope "
+                        "parts; docs/learner.md)")
     p.add_argument("--demo-rungs", type=arguments.count(1), default=None, metavar="N",
                    help=f"each position-control demonstration replayed in stiffness control at N "
                         f"held stiffnesses, geometric from k_max down to the k_lim floor (default "

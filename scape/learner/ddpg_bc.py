@@ -44,6 +44,8 @@ entries where Q(s, [pi_pose(s), a_stiff]) > Q(s, pi(s)) - margin. One decision f
 clones a demonstration's motion only together with its stiffness: from demonstrations replayed at
 several stiffnesses, a good motion at a crushing stiffness is refused whole, and a safe stiffness
 during a poor motion too. Without stiffness entries (position control) the parts are the action.
+``filter_margin="td-error-pose"`` (with ``"parts"``) gives the TD-error margin to the pose part's
+decision only; the stiffness part keeps the plain comparison.
 """
 from __future__ import annotations
 
@@ -93,7 +95,7 @@ class AgentConfig:
     target_noise_clip: float = 0.5  # ... clipped to +-this
     policy_delay: int = 2          # td3: the actor steps every policy_delay-th update
     filter_critic: str = "first"   # td3: the critic the Q-filter asks: first | second
-    filter_margin: str = "none"    # none | td-error: the Q-filter's tolerance (module docstring)
+    filter_margin: str = "none"    # none | td-error | td-error-pose: the Q-filter's tolerance (module docstring)
     filter_scope: str = "action"   # action | parts: one Q-filter decision per action, or per part
     stiffness_dims: int = 0        # the action's last entries that are the stiffness part
 
@@ -124,7 +126,7 @@ class AgentConfig:
 
 ALGORITHMS = ("ddpg", "td3")
 FILTER_CRITICS = ("first", "second")
-FILTER_MARGINS = ("none", "td-error")
+FILTER_MARGINS = ("none", "td-error", "td-error-pose")
 FILTER_SCOPES = ("action", "parts")
 
 
@@ -169,6 +171,8 @@ class DDPGBC:
         if c.filter_scope not in FILTER_SCOPES:
             raise ValueError(f"filter_scope must be one of {', '.join(FILTER_SCOPES)}, "
                              f"got '{c.filter_scope}'")
+        if c.filter_margin == "td-error-pose" and c.filter_scope != "parts":
+            raise ValueError("filter_margin 'td-error-pose' needs filter_scope 'parts'")
         if not 0 <= c.stiffness_dims < c.action_dim:
             raise ValueError(f"stiffness_dims must be in [0, {c.action_dim}), got {c.stiffness_dims}")
         n_in = c.obs_dim + c.goal_dim
@@ -505,7 +509,8 @@ class DDPGBC:
                                   torch.cat([x, demo_stiffness], dim=-1)]))
         n = a_demo.shape[0]
         keep_pose = self.clone_mask(q_parts[:n], q_pi, q_filter, margin)
-        keep_stiffness = self.clone_mask(q_parts[n:], q_pi, q_filter, margin)
+        stiffness_margin = 0.0 if c.filter_margin == "td-error-pose" else margin
+        keep_stiffness = self.clone_mask(q_parts[n:], q_pi, q_filter, stiffness_margin)
         keep = torch.cat([keep_pose.unsqueeze(-1).expand(n, split),
                           keep_stiffness.unsqueeze(-1).expand(n, c.stiffness_dims)], dim=-1)
         return keep * columns
@@ -513,7 +518,7 @@ class DDPGBC:
     def _filter_margin(self, filter_loss: torch.Tensor) -> torch.Tensor | float:
         """The Q-filter's tolerance: the root of its critic's mean squared TD error on this batch
         with ``filter_margin="td-error"``, else 0."""
-        return filter_loss.sqrt() if self.cfg.filter_margin == "td-error" else 0.0
+        return filter_loss.sqrt() if self.cfg.filter_margin != "none" else 0.0
 
     def _targets(self) -> list[nn.Module]:
         return [net for net in (self.actor_target, self.critic_target, self.critic2_target)

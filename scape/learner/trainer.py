@@ -196,6 +196,9 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.demo_rungs > 1 and not any(s.demos == "augmented" for s in stages):
         raise TrainError(f"--demo-rungs replays position-control demonstrations in stiffness "
                          f"control; method '{method.name}' does not clone them")
+    if cfg.filter_margin == "td-error-pose" and cfg.filter_scope != "parts":
+        raise TrainError("--q-filter-margin td-error-pose gives the margin to the pose part's "
+                         "decision: add --q-filter-scope parts")
     if cfg.demo_stiffness > 0 and cfg.demo_rungs > 1:
         raise TrainError("--demo-stiffness records the script at one held stiffness; the ladder "
                          "(--demo-rungs) replays position-control demonstrations: give one of them")
