@@ -322,7 +322,7 @@ def test_the_input_checkers_keep_their_names():
             markdown_page.__name__, demo_file.__name__} == set(INPUT_TYPES)
 
 
-def test_a_policy_is_checked_without_loading_torch(good):
+def test_a_policy_is_checked_without_loading_torch(good, tmp_path):
     """scape-eval, -deploy and -transfer refuse a bad policy before torch loads (the cost of
     their --help): its metadata is read from the archive alone."""
     import subprocess
@@ -331,7 +331,9 @@ def test_a_policy_is_checked_without_loading_torch(good):
     code = ("import sys; from scape.input_files import read_policy_metadata; "
             f"meta = read_policy_metadata({str(good / RUN / 'policy.pt')!r}); "
             "assert meta['env'] == 'toy', meta; assert 'torch' not in sys.modules")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    # from a neutral folder: in a source checkout "-c" would import the uncompiled package
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=tmp_path)
     assert done.returncode == 0, done.stderr
 
 

@@ -128,7 +128,7 @@ def test_corrupt_inputs_exit_2(tmp_path, capsys):
     capsys.readouterr()
     (run / "checkpoint.pt").write_bytes(b"not a checkpoint")
     assert train_cli.main(["--out", str(run), "--resume", "--no-progress"]) == 2
-    assert "unreadable" in capsys.readouterr().err
+    assert "is not a scape-train checkpoint" in capsys.readouterr().err
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"garbage")
     assert train_cli.main(SMALL + ["--out", str(tmp_path / "r2"), "--demos", str(bad)]) == 2

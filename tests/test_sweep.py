@@ -230,9 +230,11 @@ def test_ctrl_c_while_ray_starts_is_one_line_and_130(tmp_path, loopback_sweep, d
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     rc, log = _finish(proc)
-    said = [line for line in log.splitlines() if "interrupted" in line]
+    # the sweep's own line (stderr), beside the trials' progress lines (stdout)
+    said = [line for line in log.splitlines()
+            if line.startswith(("scape-sweep:", "sweep interrupted"))]
     assert rc == 130 and "Traceback" not in log and "Segmentation" not in log, log[-3000:]
-    assert len(said) == 1, log[-3000:]
+    assert len(said) == 1 and "interrupted" in said[0], log[-3000:]
 
 
 def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback_sweep):
