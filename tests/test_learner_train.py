@@ -132,7 +132,7 @@ def test_corrupt_inputs_exit_2(tmp_path, capsys):
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"garbage")
     assert train_cli.main(SMALL + ["--out", str(tmp_path / "r2"), "--demos", str(bad)]) == 2
-    assert "cannot read" in capsys.readouterr().err
+    assert "is not a SCAPE demonstration file" in capsys.readouterr().err
     assert eval_cli.main(["--policy", str(tmp_path / "missing.pt"), "--env", "toy"]) == 2
     assert eval_cli.main(["--policy", str(bad), "--env", "toy"]) == 2
     assert eval_cli.main(["--policy", str(run / "policy.pt"), "--env", "nufingers"]) == 2
