@@ -79,7 +79,8 @@ def _default_her_model(algorithm: str, env):
 
 
 @pytest.mark.parametrize("algorithm", ["DDPG", "SAC"])
-@pytest.mark.parametrize("name", task_names())
+@pytest.mark.parametrize("name", [n for n in task_names()          # every task of scape/tasks,
+                                  if get_task(n).gym_id.startswith("scape/")])  # not a test's
 def test_sb3_her_defaults_work_with_the_force_in_the_goal(name, algorithm):
     """Every env's force-in-goal layout (``goal_includes_force=True``, Block's as the authors'):
     the reward is a function of (achieved, desired) alone, so SB3's HerReplayBuffer trains with
