@@ -150,8 +150,7 @@ def mean_metrics(rows: list[dict], prefix: str = "") -> dict:
     keys = [key for key in (rows[0] if rows else {}) if key != "trace"]
     out = {}
     for key in keys:
-        vals = np.asarray([r[key] for r in rows], np.float64)
-        out[prefix + key] = float(np.nanmean(vals)) if np.isfinite(vals).any() else float("nan")
+        out[prefix + key] = _nanmean([r[key] for r in rows])
     return out
 
 

@@ -463,20 +463,16 @@ class Trainer:
 
     def _replays_on_ladder(self) -> bool:
         """Whether this stage's demonstrations are position-control ones replayed on the ladder."""
-        return (self.stage.demos == "augmented" and self.cfg.demo_stiffness == 0
-                and self.cfg.demo_rungs > 1)
+        return self.stage.demos == "augmented" and self.cfg.demo_rungs > 1   # not with a held k
 
     def _demo_episodes(self) -> int:
         """Episodes the demo buffer holds: every demonstration once per rung of the ladder."""
         return self.cfg.n_demos * (self.cfg.demo_rungs if self._replays_on_ladder() else 1)
 
-    def _demo_path(self) -> Path:
-        return demo_path(self.cfg)
-
     def _load_demos(self, obs_dim: int, action_dim: int) -> None:
         from scape.tasks.env_options import effective_env_kwargs
 
-        path, cfg = self._demo_path(), self.cfg
+        path, cfg = demo_path(self.cfg), self.cfg
         held = cfg.demo_stiffness if cfg.demo_stiffness > 0 else None
         if not path.exists():
             what = "" if held is None else f" at k = {held:g} k_max"
