@@ -94,7 +94,9 @@ def method_label(train: dict) -> str:
         notes.append(str(train["algorithm"]))
     demos = _demo_metadata(train.get("demos"))
     held = float(train.get("demo_stiffness") or 0.0) or float(demos.get("held_stiffness") or 0.0)
-    if held:
+    if train.get("find_demo_stiffness") or "stiffness_search" in demos:
+        notes.append(f"demos at the found k = {held:.3g} k_max" if held else "demos at a found k")
+    elif held:
         notes.append(f"demos at k = {held:g} k_max")
     uncertain = demos.get("uncertainties")
     if any(uncertain.values()) if isinstance(uncertain, dict) else bool(uncertain):

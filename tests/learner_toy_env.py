@@ -9,11 +9,13 @@ a position-control demonstration (k = 1, full pushes) is unsafe, and a stiffness
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from scape.demos import DemoSet
+from scape.demos import DemoSet, record_demos
 from scape.tasks import Task, register_task
 
 T_TOY = 15
@@ -22,9 +24,19 @@ GOAL_TOL = 0.1
 FORCE_LIMIT = 0.8
 
 
+@dataclass(frozen=True)
+class ToyUncertainties:
+    """The toy has no uncertainties to randomise; the flag is kept as the recorder reads it."""
+    on: bool
+
+    def as_dict(self) -> dict[str, bool]:
+        return {"toy": self.on}
+
+
 class PointPushEnv(gymnasium.Env):
     metadata = {"render_modes": []}
     k_lim_floor = 0.04
+    reward_info_keys = ("force_est", "joint_motion")
 
     def __init__(self, control: str = "stiffness", force_penalty: bool = True,
                  uncertainties: bool = True):
@@ -32,7 +44,7 @@ class PointPushEnv(gymnasium.Env):
             raise ValueError(control)
         self.control = control
         self.alpha = 0.1 if force_penalty else 0.0
-        self.uncertainties = uncertainties
+        self.uncertainties = ToyUncertainties(bool(uncertainties))
         self.dt = 0.1
         n_act = 3 if control == "stiffness" else 1
         n_obs = 4 if control == "stiffness" else 2
@@ -81,42 +93,32 @@ class PointPushEnv(gymnasium.Env):
         return obs, reward, False, False, info
 
 
-def make_toy(control: str, force_penalty: bool = True):
-    return gymnasium.wrappers.TimeLimit(PointPushEnv(control, force_penalty), T_TOY)
+def make_toy(control: str, force_penalty: bool = True, **options):
+    return gymnasium.wrappers.TimeLimit(PointPushEnv(control, force_penalty, **options), T_TOY)
 
 
-def record_toy_demos(n: int, seed: int, uncertainties: bool = False) -> DemoSet:
-    """Scripted position-control demos: push at full speed, ignoring the force (like the paper's)."""
-    env = make_toy("position")
-    keys = ("force_est", "joint_motion", "is_safe", "is_success")
-    episodes: list[dict] = []
-    seeds: list[int] = []
-    i = 0
-    while len(episodes) < n:
-        episode_seed = seed * 1000 + i
-        i += 1
-        obs, _ = env.reset(seed=episode_seed)
-        ep = {"obs": [obs["observation"]], "ag": [obs["achieved_goal"]], "g": [obs["desired_goal"]],
-              "u": [], "r": [], **{k: [] for k in keys}}
-        for _ in range(T_TOY):
-            a = np.array([np.clip(15 * obs["observation"][1], -1, 1)])
-            obs, reward, _, _, info = env.step(a)
-            ep["obs"].append(obs["observation"]); ep["ag"].append(obs["achieved_goal"])
-            ep["g"].append(obs["desired_goal"]); ep["u"].append(a); ep["r"].append(reward)
-            for key in keys:
-                ep[key].append(np.asarray(info[key], np.float64))
-        if info["is_success"]:
-            episodes.append(ep)
-            seeds.append(episode_seed)
+@dataclass(frozen=True)
+class ToyPushScript:
+    """Push at full speed towards the goal, ignoring the force (like the paper's scripts), after
+    ``ramp`` steps of a growing push (the approach of the real tasks' scripts, in which a held
+    stiffness settles)."""
+    gain: float = 15.0
+    ramp: int = 3
 
-    def stack(key):
-        return np.stack([np.asarray(ep[key]) for ep in episodes])
+    def start(self):
+        steps = iter(range(1 << 30))
 
-    return DemoSet(
-        obs=stack("obs"), achieved_goal=stack("ag"), desired_goal=stack("g"), actions=stack("u"),
-        rewards=stack("r"), info={k: stack(k) for k in keys}, episode_seed=np.asarray(seeds),
-        metadata={"env": "toy", "env_id": TOY_ID, "control": "position", "seed": seed,
-                  "attempts": len(seeds), "uncertainties": uncertainties})
+        def act(obs, info):
+            scale = min(1.0, next(steps) / self.ramp)
+            return np.array([scale * np.clip(self.gain * obs["observation"][1], -1, 1)])
+        return act
+
+
+def record_toy_demos(n: int, seed: int, uncertainties: bool = False,
+                     held_stiffness: float | None = None, keep_failures: bool = False) -> DemoSet:
+    """Scripted demos through the library's recorder: position control, or held at a stiffness."""
+    return record_demos(TOY_ID, "v0", ToyPushScript(), n=n, seed=seed, uncertainties=uncertainties,
+                        held_stiffness=held_stiffness, keep_failures=keep_failures)
 
 
 def register_toy() -> Task:

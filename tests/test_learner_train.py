@@ -312,22 +312,26 @@ def test_restore_gives_the_run_as_its_checkpoint_left_it(tmp_path):
 def test_n_demos_sets_the_demonstrations_cloned_and_refuses_a_smaller_file(tmp_path, capsys):
     """--n-demos N: the run makes and clones N demonstration episodes (its own default file,
     never the 25-episode one), keeps N in config.json, and refuses a --demos file with fewer
-    episodes in one line instead of cloning what the file has. On the stiffness ladder (the
-    default) each of the N is replayed at every rung: the buffer holds N x rungs episodes."""
+    episodes in one line instead of cloning what the file has. By default the N are the script
+    at the stiffness the ladder's search found (kept in the file); on the ladder (--demo-rungs)
+    each of N position-control ones is replayed at every rung: the buffer holds N x rungs."""
     from scape.cli.train import main
+    from scape.demos import read_demo_metadata, stiffness_ladder
 
     out, demos = tmp_path / "run", tmp_path / "d.npz"
     assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "3",
                          "--demos", str(demos), "--out", str(out)]) == 0
     assert np.load(demos)["obs"].shape[0] == 3
+    meta = read_demo_metadata(demos)
+    assert meta["held_stiffness"] == stiffness_ladder(0.04)[1]        # the toy's stiffest safe rung
+    assert [rung["safe"] for rung in meta["stiffness_search"]] == [0, 3]
     assert json.loads((out / "config.json").read_text())["train"]["n_demos"] == 3
-    trainer = Trainer.restore(out)
-    assert trainer.cfg.demo_rungs == 5 and trainer.demo_buffer.size == 3 * 5
+    assert Trainer.restore(out).demo_buffer.size == 3
     capsys.readouterr()
-    paper = tmp_path / "paper"
-    assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "3", "--demo-rungs", "1",
-                         "--demos", str(demos), "--out", str(paper)]) == 0
-    assert Trainer.restore(paper).demo_buffer.size == 3
+    ladder = tmp_path / "ladder"
+    assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "3", "--demo-rungs", "5",
+                         "--demos", str(tmp_path / "position.npz"), "--out", str(ladder)]) == 0
+    assert Trainer.restore(ladder).demo_buffer.size == 3 * 5
     assert main(SMALL + ["--method", "il", "--epochs", "1", "--n-demos", "4",
                          "--demos", str(demos), "--out", str(tmp_path / "more")]) == 2
     err = capsys.readouterr().err.strip()

@@ -108,8 +108,8 @@ def test_demos_at_a_held_stiffness_hold_k_and_replay(tmp_path):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--stiffness", "0"], "argument --stiffness: must be a finite number in (0, 1]"),
-    (["--stiffness", "1.5"], "argument --stiffness: must be a finite number in (0, 1]"),
+    (["--stiffness", "0"], "argument --stiffness: must be found or a number in (0, 1]"),
+    (["--stiffness", "1.5"], "argument --stiffness: must be found or a number in (0, 1]"),
     (["--stiffness", "0.1", "--augment"], "not allowed with argument"),
 ])
 def test_cli_refuses_a_held_stiffness_out_of_range_or_with_augment(argv, message, tmp_path, capsys):

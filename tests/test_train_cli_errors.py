@@ -73,7 +73,7 @@ def test_demo_file_of_another_task_is_refused(tmp_path, capsys):
     (["--env-kwargs", "force_estimate=measured"], "force_estimate must be one of deflection, commanded"),
     (["--env-kwargs", "kick_axis"], "argument --env-kwargs: expected KEY=VALUE"),
     (["--env-kwargs", "kick_axis=x", "kick_axis=y"], "--env-kwargs kick_axis: given twice"),
-    (["--demo-stiffness", "0"], "argument --demo-stiffness: must be a finite number in (0, 1]"),
+    (["--demo-stiffness", "0"], "argument --demo-stiffness: must be found, paper or a number in (0, 1]"),
     (["--method", "position", "--demo-stiffness", "0.4"], "method 'position' does not clone them"),
     (["--method", "position", "--no-stiffness-cloning"], "not 'position'"),
     (["--regulator", "never", "--self-imitation", "successful"], "needs the imitation regulator"),
@@ -95,16 +95,18 @@ def test_demos_of_another_goal_layout_are_refused(tmp_path, capsys):
     assert "recorded with goal_includes_force=True, this env has goal_includes_force=False" in err
 
 
-TOOLKIT = {"demo_rungs": 5, "filter_scope": "parts", "algorithm": "td3", "regulator": "never",
-           "policy_average": 0.4}
+TOOLKIT = {"find_demo_stiffness": True, "n_demos": 100, "filter_margin": "td-error",
+           "algorithm": "td3", "regulator": "never", "policy_average": 0.4}
 LEARNER = {k: TOOLKIT[k] for k in ("algorithm", "regulator", "policy_average")}
+CLONING = {"n_demos": 100, **LEARNER}
 
 
 @pytest.mark.parametrize("env", ["nufingers", "block", "chip", "nufingers-stiff"])
 def test_every_task_trains_the_one_default_method(env):
     """The defaults are the library's, the same for every task, kept where the method admits
-    them: no ladder for position control or RL from scratch, no Q-filter option without the
-    filter; --paper is the paper's method (TrainConfig's own defaults)."""
+    them: no stiffness search for position control, no demonstrations for RL from scratch, no
+    Q-filter option without the filter; --paper is the paper's method (TrainConfig's own
+    defaults)."""
     from scape.learner.configuration import resolve_train_config
 
     def defaults(**given):
@@ -112,15 +114,30 @@ def test_every_task_trains_the_one_default_method(env):
                 if k not in ("env", "method", "paper")}
 
     assert defaults() == TOOLKIT
-    assert defaults(method="position") == LEARNER
-    assert defaults(method="il") == {"demo_rungs": 5, **LEARNER}
+    assert defaults(method="position") == {**CLONING, "filter_margin": "td-error"}
+    assert defaults(method="il") == {"find_demo_stiffness": True, **CLONING}
     assert defaults(method="rl") == LEARNER
     assert defaults(paper=True) == {}
     # a default yields to a given option it cannot stand beside
     assert defaults(self_imitation="successful") == {
         **{k: v for k, v in TOOLKIT.items() if k != "regulator"}, "self_imitation": "successful"}
-    assert defaults(demo_stiffness=0.4) == {
-        **{k: v for k, v in TOOLKIT.items() if k != "demo_rungs"}, "demo_stiffness": 0.4}
+    without_search = {k: v for k, v in TOOLKIT.items() if k != "find_demo_stiffness"}
+    assert defaults(demo_stiffness=0.4) == {**without_search, "demo_stiffness": 0.4}
+    assert defaults(demo_rungs=5) == {**without_search, "demo_rungs": 5}
+
+
+def test_demo_stiffness_words_set_the_search_or_the_papers_augmentation():
+    """--demo-stiffness found | paper | K: one option, the TrainConfig fields it stands for."""
+    from scape.cli.train import _given, _parser
+
+    def given(*argv):
+        return {k: v for k, v in _given(_parser().parse_args(list(argv))).items()
+                if k in ("find_demo_stiffness", "demo_stiffness")}
+
+    assert given() == {}
+    assert given("--demo-stiffness", "found") == {"find_demo_stiffness": True, "demo_stiffness": 0.0}
+    assert given("--demo-stiffness", "paper") == {"find_demo_stiffness": False, "demo_stiffness": 0.0}
+    assert given("--demo-stiffness", "0.3") == {"find_demo_stiffness": False, "demo_stiffness": 0.3}
 
 
 def test_task_folders_hold_no_learner_options_and_import_no_other_task():

@@ -3,13 +3,16 @@
     scape-demos --env nufingers --n 25 --out demos/nufingers_position.npz [--augment]
     scape-demos --env block --n 25 --out demos/block_position.npz
     scape-demos --env nufingers-stiff --stiffness 0.004 --out demos/nufingers-stiff_k0.004.npz
+    scape-demos --env block --n 100 --stiffness found --out demos/block_position_found_n100.npz
     scape-demos --env block --env-kwargs goal_includes_force=true --out demos/block_goal-force.npz
 
-``--stiffness K`` is a diagnostic beside the paper's augmentation: the same script, recorded in
-stiffness control with k held at K k_max (docs/nufingers_env.md, Demonstrations).
+``--stiffness K`` records the same script in stiffness control with k held at K k_max;
+``--stiffness found`` at the stiffest rung of the ladder at which every episode is safe, the
+default demonstrations of scape-train (docs/learner.md, The default method).
 """
 from __future__ import annotations
 
+import argparse
 import sys
 
 import numpy as np
@@ -17,6 +20,22 @@ import numpy as np
 from scape.cli import arguments
 from scape.cli.signals import command
 from scape.demos.schema import DEMO_SEED, PAPER_DEMOS
+
+
+_fraction = arguments.number(0.0, 1.0, low_open=True)
+
+
+def held_stiffness(text: str) -> str | float:
+    """--stiffness: ``found`` or a fraction K of k_max, 0 < K <= 1."""
+    if text == "found":
+        return text
+    try:
+        return _fraction(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"must be found or a number in (0, 1], got {text!r}") from None
+
+
+held_stiffness.bad = ["", "x", "0", "1.5", "nan"]   # type: ignore[attr-defined]
 
 
 @command("scape-demos")
@@ -38,9 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--augment", action="store_true",
                         help="write the stiffness-control augmentation (k = k_lim = k_max) instead")
-    source.add_argument("--stiffness", type=arguments.number(0.0, 1.0, low_open=True), metavar="K",
+    source.add_argument("--stiffness", type=held_stiffness, metavar="K|found",
                         help="record the script in stiffness control with k held at K k_max, "
-                             "0 < K <= 1 (a diagnostic, not the paper's augmentation)")
+                             "0 < K <= 1, or at the stiffness found by trying the script on the "
+                             "ladder (found: what scape-train's default demonstrations are; "
+                             "docs/learner.md)")
     parser.add_argument("--env-kwargs", nargs="+", type=arguments.key_value, default=[],
                         metavar="KEY=VALUE",
                         help="env options (as scape-train --env-kwargs; a run refuses demos "
@@ -52,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         return arguments.fail("scape-demos", error)
 
     from scape.demos import augment_to_stiffness, save_demos
+    from scape.learner.demo_data import record_task_demos
     from scape.tasks.env_options import EnvOptionError, parse_env_kwargs
 
     task = get_task(args.env)
@@ -60,8 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     except EnvOptionError as error:
         return arguments.fail("scape-demos", error)
     try:
-        demos = task.record_demos(args.n, args.seed, args.uncertainties,
-                                  held_stiffness=args.stiffness, **env_kwargs)
+        demos = record_task_demos(task, args.n, args.seed, env_kwargs, args.stiffness,
+                                  args.uncertainties)
     except (RuntimeError, ValueError) as error:
         print(f"scape-demos: error: {error}", file=sys.stderr)
         return 2
@@ -76,6 +98,11 @@ def main(argv: list[str] | None = None) -> int:
     safe = float(np.mean(demos.info["is_safe"]))
     print(f"wrote {len(demos)} {demos.metadata['control']}-control demos of {task.gym_id} to {path} "
           f"({len(demos)}/{attempts} scripted attempts succeeded; safe steps {safe:.0%})")
+    for rung in demos.metadata.get("stiffness_search", []):
+        print(f"  k = {rung['stiffness']:.3g} k_max: {rung['safe']}/{rung['episodes']} episodes "
+              f"safe, {rung['successes']} at the goal")
+    if "stiffness_search" in demos.metadata:
+        print(f"held stiffness found: {demos.metadata['held_stiffness']:.3g} k_max")
     return 0
 
 

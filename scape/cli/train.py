@@ -3,7 +3,7 @@
     scape-train --env TASK [--method scape] [--seed 0] [--steps N] [--workers 1]
                 [--out runs/...] [--demos demos/ENV_position.npz] [--resume] [--threads 1]
                 [--matmul auto|float32|bfloat16] [--no-compile] [--regulator wilson|latest|never]
-                [--algorithm ddpg|td3] [--env-kwargs KEY=VALUE ...] [--demo-stiffness K]
+                [--algorithm ddpg|td3] [--env-kwargs KEY=VALUE ...] [--demo-stiffness found|paper|K]
                 [--no-stiffness-cloning] [--self-imitation replay|successful] [--n-demos 25]
 
 The run directory gets config.json, metrics.csv, TensorBoard events, checkpoint.pt (every epoch)
@@ -36,6 +36,26 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every",
                 "policy_average": "policy_average", "demo_rungs": "demo_rungs",
                 "q_filter_scope": "filter_scope"}
+
+
+# --demo-stiffness's words beside a number, as TrainConfig fields
+_DEMO_STIFFNESS_WORDS = {"found": {"find_demo_stiffness": True, "demo_stiffness": 0.0},
+                         "paper": {"find_demo_stiffness": False, "demo_stiffness": 0.0}}
+_held_fraction = arguments.number(0.0, 1.0, low_open=True)
+
+
+def demo_stiffness(text: str) -> str | float:
+    """--demo-stiffness: ``found``, ``paper`` or a fraction K of k_max, 0 < K <= 1."""
+    if text in _DEMO_STIFFNESS_WORDS:
+        return text
+    try:
+        return _held_fraction(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"must be found, paper or a number in (0, 1], got "
+                                         f"{text!r}") from None
+
+
+demo_stiffness.bad = ["", "x", "0", "1.5", "nan"]   # type: ignore[attr-defined]
 
 
 def demo_file(text: str) -> str:
@@ -94,11 +114,14 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"cloning source after the regulator's switch (default {d.self_imitation}: "
                         "the whole replay, the paper's; successful: only episodes that ended in "
                         "overall success)")
-    p.add_argument("--demo-stiffness", type=arguments.number(0.0, 1.0, low_open=True),
-                   default=None, metavar="K",
-                   help="demonstrations the run makes are the script in stiffness control at "
-                        "k = K k_max, 0 < K <= 1, instead of the paper's augmentation (k = k_max); "
-                        "a --demos file must have been recorded so (scape-demos --stiffness K)")
+    p.add_argument("--demo-stiffness", type=demo_stiffness, default=None, metavar="found|paper|K",
+                   help="the stiffness of the demonstrations the run makes (default found: the "
+                        "scripted demonstrator at the stiffest of 1, 0.45, 0.2, 0.089, 0.04 k_max "
+                        "(the ladder down to the k_lim floor) at which every one of its episodes "
+                        "is safe; paper: the paper's augmentation "
+                        "of position-control demonstrations, k = k_max, as --paper; K: the script "
+                        "held at k = K k_max, 0 < K <= 1); a --demos file must have been recorded "
+                        "so (scape-demos --stiffness found|K; docs/learner.md)")
     p.add_argument("--no-stiffness-cloning", dest="clone_stiffness", action="store_const",
                    const=False, default=None,
                    help="the cloning term leaves out the stiffness entries (a_k, a_klim) of the "
@@ -112,20 +135,21 @@ def _parser() -> argparse.ArgumentParser:
                         "the one the actor climbs; second: td3's twin, which the actor does not "
                         "climb; docs/learner.md)")
     p.add_argument("--q-filter-margin", default=None, choices=list(FILTER_MARGINS),
-                   help="the Q-filter's tolerance (default none, the paper's: clone where "
+                   help=f"the Q-filter's tolerance (default {t['filter_margin']}; --paper: "
+                        f"{d.filter_margin}, the paper's: clone where "
                         "Q(s, a_demo) > Q(s, pi(s)); td-error: where Q(s, a_demo) > Q(s, pi(s)) - "
                         "sqrt(the critic's mean squared TD error on the batch); td-error-pose: "
                         "that margin for the pose part's decision only, with --q-filter-scope "
                         "parts; docs/learner.md)")
     p.add_argument("--demo-rungs", type=arguments.count(1), default=None, metavar="N",
-                   help=f"each position-control demonstration replayed in stiffness control at N "
-                        f"held stiffnesses, geometric from k_max down to the k_lim floor (default "
-                        f"{t['demo_rungs']}; 1: the paper's augmentation, k = k_max, as --paper; "
+                   help=f"N > 1: each position-control demonstration replayed in stiffness control "
+                        f"at N held stiffnesses, geometric from k_max down to the k_lim floor, "
+                        f"instead of --demo-stiffness (default {d.demo_rungs}: none; "
                         "docs/learner.md)")
     p.add_argument("--q-filter-scope", default=None, choices=list(FILTER_SCOPES),
-                   help=f"what one Q-filter decision covers (default {t['filter_scope']}: the pose "
-                        "part and the stiffness part of a demonstration's action apart; action: "
-                        "the whole action, the paper's and --paper's)")
+                   help=f"what one Q-filter decision covers (default {d.filter_scope}: the whole "
+                        "action, the paper's; parts: the pose part and the stiffness part of a "
+                        "demonstration's action apart)")
     p.add_argument("--batch-size", type=arguments.count(2), default=None, metavar="N",
                    help=f"rows per gradient step and worker, half of them cloning rows where the "
                         f"method clones (default {d.batch_size}, the paper's; the authors' 8 "
@@ -139,15 +163,16 @@ def _parser() -> argparse.ArgumentParser:
                         "critics, target-policy noise, delayed actor steps; docs/learner.md)")
     p.add_argument("--paper", action="store_true",
                    help="the paper's method as written: DDPG, the imitation regulator, the "
-                        "paper's augmentation (k = k_max), one Q-filter decision per action, the "
-                        "last actor exported (default: the toolkit's method, docs/learner.md)")
+                        "paper's augmentation (k = k_max) of its 25 demonstrations, the Q-filter "
+                        "without a margin, the last actor exported (default: the toolkit's method, docs/learner.md)")
     p.add_argument("--out", type=arguments.output_dir, default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
     p.add_argument("--demos", type=demo_file, default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")
     p.add_argument("--n-demos", type=arguments.count(1), default=None, metavar="N",
-                   help=f"demonstration episodes the run clones (default {d.n_demos}, the "
-                        "paper's; on the ladder each is replayed at every rung); the first N of "
-                        "a --demos file, which must hold at least N (scape-demos --n N)")
+                   help=f"demonstration episodes the run clones (default {t['n_demos']}; --paper: "
+                        f"{d.n_demos}, the paper's; on the ladder each is replayed at every rung); "
+                        "the first N of a --demos file, which must hold at least N (scape-demos "
+                        "--n N)")
     p.add_argument("--policy-average", type=arguments.number(0.0, 1.0), default=None, metavar="F",
                    help="policy.pt averages the actor's weights over the last fraction F of each "
                         f"stage's epochs (default {t['policy_average']:g}; --paper 0: the last "
@@ -172,8 +197,20 @@ def _parser() -> argparse.ArgumentParser:
 
 def _given(args: argparse.Namespace) -> dict:
     """The run options the user gave, as TrainConfig fields."""
-    return {field: getattr(args, option) for option, field in _RUN_OPTIONS.items()
-            if getattr(args, option) is not None}
+    given = {field: getattr(args, option) for option, field in _RUN_OPTIONS.items()
+             if getattr(args, option) is not None}
+    held = given.pop("demo_stiffness", None)
+    if held is not None:
+        given.update(_DEMO_STIFFNESS_WORDS.get(held) or {"find_demo_stiffness": False,
+                                                           "demo_stiffness": held})
+    return given
+
+
+def _option_of(field: str) -> str:
+    """The scape-train option that sets a TrainConfig field."""
+    if field == "find_demo_stiffness":
+        return "demo-stiffness"
+    return next(o for o, f in _RUN_OPTIONS.items() if f == field).replace("_", "-")
 
 
 def _resumed_config(out: Path, args: argparse.Namespace):
@@ -197,7 +234,7 @@ def _resumed_config(out: Path, args: argparse.Namespace):
         if field == "matmul_dtype" and value == "auto":
             continue
         if stored[field] != value:
-            option = next(o for o, f in _RUN_OPTIONS.items() if f == field).replace("_", "-")
+            option = _option_of(field)
             raise TrainError(f"--{option} {value} differs from the run in {out} ({stored[field]}); "
                              "--resume continues a run with its stored configuration")
     return cfg
@@ -221,7 +258,7 @@ def _check_demo_file(cfg) -> None:
         task = get_task(cfg.env)
     except UnknownTaskError:
         return                        # the Trainer names the known tasks
-    read_demos(path, task, cfg.env_kwargs, cfg.demo_stiffness or None, cfg.n_demos)
+    read_demos(path, task, cfg.env_kwargs, cfg.demo_recording, cfg.n_demos)
 
 
 def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:

@@ -1,6 +1,7 @@
 """Demonstrations: the ``.npz`` file format, recording a task's scripted position-control
-episodes, the paper's augmentation of them to stiffness control, and their replay on a stiffness
-ladder (the default rule). The scripts themselves belong
+episodes, the paper's augmentation of them to stiffness control, their replay on a stiffness
+ladder, and the search of the ladder for the held stiffness of the default demonstrations
+(``scape.demos.stiffness_search``). The scripts themselves belong
 to the tasks (``scape.tasks.<task>.demos``)."""
 from scape.demos.augmentation import augment_to_stiffness
 from scape.demos.recording import DemoScript, HeldStiffness, record_demos, record_episode

@@ -1,4 +1,4 @@
-"""Stiffness experiences from position-control demonstrations, by replay (the default rule).
+"""Stiffness experiences from position-control demonstrations, by replay (``--demo-rungs N``).
 
 The paper's augmentation labels every position-control pair with k = k_lim = k_max: valid, but it
 shows the learner one stiffness only, the one that breaks a fragile object. This rule shows it a

@@ -3,21 +3,21 @@
 One configuration trains every task: a task supplies facts (its env, demonstrator, k_max, SR_ref,
 budget), never learner or demonstration options. ``TrainConfig``'s own field defaults are the
 paper's method as written (DDPG, the imitation regulator, the last actor exported, the paper's
-augmentation at k = k_max, one Q-filter decision per action); :data:`TOOLKIT_DEFAULTS` are where the
-toolkit's default departs from it (docs/learner.md, "The default method"; what each measured on
+augmentation at k = k_max of 25 demonstrations, the Q-filter without a margin);
+:data:`TOOLKIT_DEFAULTS` are where the toolkit's default departs from it (docs/learner.md, "The default method"; what each measured on
 the three tasks: docs/results.md). ``scape-train --paper`` trains the paper's method.
 """
 from __future__ import annotations
 
 from typing import Any
 
-from scape.demos.stiffness_ladder import DEFAULT_RUNGS
 from scape.learner.presets import Method
 from scape.learner.trainer import TrainConfig, method_options_fit
 
 TOOLKIT_DEFAULTS: dict[str, Any] = {
-    "demo_rungs": DEFAULT_RUNGS,     # position demos replayed on a stiffness ladder
-    "filter_scope": "parts",         # the Q-filter decides the pose and the stiffness apart
+    "find_demo_stiffness": True,     # demos: the script at the stiffness the ladder's search finds
+    "n_demos": 100,                  # demonstration episodes cloned
+    "filter_margin": "td-error",     # the Q-filter tolerates the critic's TD error
     "algorithm": "td3",
     "regulator": "never",            # keep cloning the demonstrations
     "policy_average": 0.4,           # policy.pt: the actor averaged over the last 40 % of epochs

@@ -21,6 +21,7 @@ import numpy as np
 
 from scape.demos import DemoSet, augment_to_stiffness, load_demos, replay_on_ladder, save_demos
 from scape.demos.schema import DEMO_SEED
+from scape.demos.stiffness_search import FOUND, find_held_stiffness
 
 
 class DemoError(ValueError):
@@ -30,7 +31,7 @@ class DemoError(ValueError):
 def load_for_training(path: str | os.PathLike, augment: bool,
                       required_env_kwargs: dict[str, Any] | None = None,
                       env_defaults: dict[str, Any] | None = None,
-                      held_stiffness: float | None = None,
+                      held_stiffness: float | str | None = None,
                       env_version: int | None = None, episodes: int | None = None,
                       rungs: int = 1, dims: tuple[int, int] | None = None) -> dict:
     """Read demonstrations (the first ``episodes`` of the file, when given); with ``augment``,
@@ -42,7 +43,8 @@ def load_for_training(path: str | os.PathLike, augment: bool,
     ``required_env_kwargs`` (the task's ``demo_env_kwargs`` and the run's env options): refuse
     demonstrations recorded with another value of one of these env kwargs, or of an env option
     in ``env_defaults`` (a file without a kwarg was recorded with its default; without a default,
-    with the value required). ``held_stiffness`` K: refuse a file not recorded at k = K k_max.
+    with the value required). ``held_stiffness`` K: refuse a file not recorded at k = K k_max;
+    ``"found"``: one not recorded at a stiffness ``scape.demos.stiffness_search`` found.
     ``env_version``: refuse a file recorded with another version of the env (its goals or rewards
     mean something else there)."""
     path = Path(path)
@@ -67,7 +69,14 @@ def load_for_training(path: str | os.PathLike, augment: bool,
                             f"has {key}={value!r}; pass --demos with a file of this env (made "
                             "there when absent)")
     recorded_held = demos.metadata.get("held_stiffness")
-    if held_stiffness is not None and recorded_held != held_stiffness:
+    if held_stiffness == FOUND:
+        if "stiffness_search" not in demos.metadata:
+            made = ("by the paper's augmentation" if recorded_held is None
+                    else f"at a given k = {recorded_held:g} k_max")
+            raise DemoError(f"demonstrations {path} were recorded {made}, not at a found "
+                            "stiffness (--demo-stiffness found); pass --demos with another file "
+                            "(made there when absent)")
+    elif held_stiffness is not None and recorded_held != held_stiffness:
         made = "by the paper's augmentation" if recorded_held is None else f"at k = {recorded_held:g} k_max"
         raise DemoError(f"demonstrations {path} were recorded {made}, not at k = {held_stiffness:g} "
                         "k_max (--demo-stiffness); pass --demos with another file (made there when absent)")
@@ -103,14 +112,36 @@ def as_buffer_arrays(demos: DemoSet) -> dict:
 
 def make_demo_file(task, n: int, path: str | os.PathLike,
                    env_kwargs: dict[str, Any] | None = None,
-                   held_stiffness: float | None = None, seed: int = DEMO_SEED) -> None:
+                   held_stiffness: float | str | None = None, seed: int = DEMO_SEED) -> None:
     """Record n scripted position-control demonstrations of ``task`` (a ``scape.tasks.Task``) to
-    path, as ``scape-demos --env NAME --n N --out FILE [--env-kwargs ...] [--stiffness K]`` does."""
+    path, as ``scape-demos --env NAME --n N --out FILE [--env-kwargs ...] [--stiffness K|found]``
+    does (:func:`record_task_demos`)."""
     try:
-        extra = dict(env_kwargs or {})
-        if held_stiffness is not None:
-            extra["held_stiffness"] = held_stiffness
-        demos = task.record_demos(n, seed, **extra)
+        demos = record_task_demos(task, n, seed, env_kwargs, held_stiffness)
     except (RuntimeError, ValueError) as error:
         raise DemoError(f"making demonstrations failed: {error}") from None
     save_demos(path, demos)
+
+
+def record_task_demos(task, n: int, seed: int, env_kwargs: dict[str, Any] | None = None,
+                      held_stiffness: float | str | None = None,
+                      uncertainties: bool = False) -> DemoSet:
+    """``task``'s n scripted demonstrations: in position control, or held at k = K k_max, or with
+    ``held_stiffness`` ``"found"`` at the stiffness ``scape.demos.stiffness_search`` finds for
+    these n episodes (the rungs tried in the metadata's ``stiffness_search``). RuntimeError or
+    ValueError (one line) when the script cannot make them."""
+    options = {**(env_kwargs or {}), "uncertainties": uncertainties}
+    search = None
+    if held_stiffness == FOUND:
+        env = task.make("stiffness", **options)
+        try:
+            floor = env.unwrapped.k_lim_floor
+        finally:
+            env.close()
+        held_stiffness, search = find_held_stiffness(
+            lambda k: task.record_demos(n, seed, held_stiffness=k, keep_failures=True, **options),
+            floor)
+    demos = task.record_demos(n, seed, held_stiffness=held_stiffness, **options)
+    if search is not None:
+        demos.metadata["stiffness_search"] = search
+    return demos

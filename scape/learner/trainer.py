@@ -30,6 +30,7 @@ import numpy as np
 import torch
 
 from scape.demos.schema import PAPER_DEMOS, recording_suffix
+from scape.demos.stiffness_search import FOUND
 from scape.learner.ddpg_bc import (ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS,
                                    FILTER_SCOPES, AgentConfig)
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
@@ -99,6 +100,16 @@ class TrainConfig:
     policy_average: float = 0.0     # > 0: policy.pt averages the actor over this end fraction of a stage
     demo_rungs: int = 1             # > 1: position demos replayed on a ladder of this many stiffnesses
     filter_scope: str = "action"    # the Q-filter decides per action | per part (pose, stiffness)
+    find_demo_stiffness: bool = False   # demos made by the run are the script at the stiffness
+                                        # scape.demos.stiffness_search finds
+
+    @property
+    def demo_recording(self) -> float | str | None:
+        """How the run's demonstrations hold their stiffness: ``"found"`` (the search), a given
+        K, or None (position control, the paper's augmentation or the ladder)."""
+        if self.find_demo_stiffness:
+            return FOUND
+        return self.demo_stiffness if self.demo_stiffness > 0 else None
 
     @property
     def demo_batch(self) -> int:
@@ -199,6 +210,12 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.filter_margin == "td-error-pose" and cfg.filter_scope != "parts":
         raise TrainError("--q-filter-margin td-error-pose gives the margin to the pose part's "
                          "decision: add --q-filter-scope parts")
+    if cfg.find_demo_stiffness and not cloning_stiffness:
+        raise TrainError(f"--demo-stiffness found records stiffness-control demonstrations; "
+                         f"method '{method.name}' does not clone them")
+    if cfg.find_demo_stiffness and (cfg.demo_stiffness > 0 or cfg.demo_rungs > 1):
+        raise TrainError("--demo-stiffness found records the script at the stiffness it finds; "
+                         "it does not go with a given stiffness or the ladder (--demo-rungs)")
     if cfg.demo_stiffness > 0 and cfg.demo_rungs > 1:
         raise TrainError("--demo-stiffness records the script at one held stiffness; the ladder "
                          "(--demo-rungs) replays position-control demonstrations: give one of them")
@@ -221,7 +238,7 @@ def demo_path(cfg: TrainConfig) -> Path:
     of another configuration never share it."""
     if cfg.demos:
         return Path(cfg.demos)
-    recorded = recording_suffix(cfg.demo_stiffness, cfg.n_demos)
+    recorded = recording_suffix(cfg.demo_recording, cfg.n_demos)
     options = "".join(f"_{k}-{str(v).lower()}" for k, v in sorted(cfg.env_kwargs.items()))
     return Path("demos") / f"{cfg.env}_position{recorded}{options}.npz"
 
@@ -473,9 +490,10 @@ class Trainer:
         from scape.tasks.env_options import effective_env_kwargs
 
         path, cfg = demo_path(self.cfg), self.cfg
-        held = cfg.demo_stiffness if cfg.demo_stiffness > 0 else None
+        held = cfg.demo_recording
         if not path.exists():
-            what = "" if held is None else f" at k = {held:g} k_max"
+            what = ("" if held is None else " at the stiffness a search of the ladder finds"
+                    if held == FOUND else f" at k = {held:g} k_max")
             self._say(f"making {cfg.n_demos} demonstrations{what} into {path}")
             try:
                 make_demo_file(self.spec, cfg.n_demos, path, cfg.env_kwargs, held)
@@ -495,6 +513,9 @@ class Trainer:
                 dims=(obs_dim, action_dim))
         except DemoError as error:
             raise TrainError(str(error)) from None
+        if held == FOUND:
+            self._say(f"demonstrations at k = {demos['metadata']['held_stiffness']:.3g} k_max: the "
+                      "stiffest rung of the ladder at which every scripted episode is safe")
         if demos["action"].shape[1] != self.T:
             raise TrainError(f"demonstrations {path} have {demos['action'].shape[1]} steps per "
                              f"episode, the env {self.T}")

@@ -84,10 +84,11 @@ class TrialCommand:
 
 
 def demo_file(folder: Path, env: str, variant: Variant = Variant(),
-              held_stiffness: float | None = None, n: int | None = None) -> Path:
+              held_stiffness: float | str | None = None, n: int | None = None) -> Path:
     """The sweep's demonstration file of ``env`` under ``variant`` (shared by its trials, made
     once): ``<env>_position.npz``, or ``<env>_<variant>.npz`` (a variant's env options change
-    what is recorded), with ``_k<K>`` for demonstrations at a held stiffness K and ``_n<N>`` for
+    what is recorded), with ``_k<K>`` for demonstrations at a held stiffness K (``_found``: at the
+    stiffness the search finds) and ``_n<N>`` for
     N episodes other than the paper's number."""
     from scape.demos.schema import PAPER_DEMOS, recording_suffix
 
@@ -193,13 +194,14 @@ def check_trial_dirs(trials: list[Trial], out: Path) -> dict[Trial, TrialState]:
     return states
 
 
-def demo_options(config: dict) -> tuple[dict, float | None, int]:
-    """(env options, held demo stiffness or None, number of episodes) of the demonstrations of
-    a trial whose resolved TrainConfig fields are ``config``."""
+def demo_options(config: dict) -> tuple[dict, float | str | None, int]:
+    """(env options, held demo stiffness: K, ``"found"`` or None, number of episodes) of the
+    demonstrations of a trial whose resolved TrainConfig fields are ``config``."""
     from scape.demos.schema import PAPER_DEMOS
+    from scape.demos.stiffness_search import FOUND
 
-    return (config.get("env_kwargs", {}), config.get("demo_stiffness") or None,
-            config.get("n_demos", PAPER_DEMOS))
+    held = FOUND if config.get("find_demo_stiffness") else config.get("demo_stiffness") or None
+    return config.get("env_kwargs", {}), held, config.get("n_demos", PAPER_DEMOS)
 
 
 def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_options: list[str],
