@@ -242,8 +242,8 @@ def read_demos(path: str | os.PathLike, task: Any, env_kwargs: dict[str, Any] | 
     """A demonstration file (``.npz`` of ``scape.demos``) for ``task`` (a ``scape.tasks.Task``):
     refused when it is not one, was written by another version of the format or of the env,
     was recorded for another task or with other env options (``env_kwargs``: the run's), at
-    another held stiffness (``"found"``: not at a found one), or holds fewer than ``episodes``. Returns the demonstrations as the
-    learner's buffer lays them out (``scape.learner.demo_data.load_for_training``)."""
+    another held stiffness (``"found"``: not at a found one), or holds fewer than ``episodes``.
+    Returns the demonstrations as the learner's buffer lays them out (``scape.learner.demo_data.load_for_training``)."""
     from scape.demos.schema import FORMAT_VERSION, read_demo_metadata
     from scape.learner.demo_data import DemoError, load_for_training
     from scape.tasks.env_options import effective_env_kwargs

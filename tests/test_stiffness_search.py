@@ -66,6 +66,9 @@ def test_block_demonstrations_at_the_found_stiffness_are_those_held_there(tmp_pa
     path = save_demos(tmp_path / "held.npz", held)
     with pytest.raises(DemoError, match="not at a found stiffness"):
         load_for_training(path, augment=True, held_stiffness="found")
+    position = save_demos(tmp_path / "position.npz", record_task_demos(block, 1, 0))
+    with pytest.raises(DemoError, match="are position-control ones.*--demo-stiffness paper"):
+        load_for_training(position, augment=True, held_stiffness="found")
     loaded = load_for_training(save_demos(tmp_path / "found.npz", found), augment=True,
                                held_stiffness="found")
     assert loaded["metadata"]["stiffness_search"] == search

@@ -118,10 +118,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="the stiffness of the demonstrations the run makes (default found: the "
                         "scripted demonstrator at the stiffest of 1, 0.45, 0.2, 0.089, 0.04 k_max "
                         "(the ladder down to the k_lim floor) at which every one of its episodes "
-                        "is safe; paper: the paper's augmentation "
-                        "of position-control demonstrations, k = k_max, as --paper; K: the script "
-                        "held at k = K k_max, 0 < K <= 1); a --demos file must have been recorded "
-                        "so (scape-demos --stiffness found|K; docs/learner.md)")
+                        "is safe; paper: the paper's augmentation of position-control "
+                        "demonstrations, k = k_max, as --paper; K: the script held at k = K k_max, "
+                        "0 < K <= 1); a --demos file must have been recorded so (scape-demos "
+                        "--stiffness found|K; docs/learner.md)")
     p.add_argument("--no-stiffness-cloning", dest="clone_stiffness", action="store_const",
                    const=False, default=None,
                    help="the cloning term leaves out the stiffness entries (a_k, a_klim) of the "
@@ -164,7 +164,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--paper", action="store_true",
                    help="the paper's method as written: DDPG, the imitation regulator, the "
                         "paper's augmentation (k = k_max) of its 25 demonstrations, the Q-filter "
-                        "without a margin, the last actor exported (default: the toolkit's method, docs/learner.md)")
+                        "without a margin, the last actor exported (default: the toolkit's "
+                        "method, docs/learner.md)")
     p.add_argument("--out", type=arguments.output_dir, default=None, help="run directory (default runs/ENV_METHOD_sSEED)")
     p.add_argument("--demos", type=demo_file, default=None, help="demonstration file (made there when absent; "
                    "default demos/ENV_position.npz)")

@@ -4,8 +4,8 @@ One configuration trains every task: a task supplies facts (its env, demonstrato
 budget), never learner or demonstration options. ``TrainConfig``'s own field defaults are the
 paper's method as written (DDPG, the imitation regulator, the last actor exported, the paper's
 augmentation at k = k_max of 25 demonstrations, the Q-filter without a margin);
-:data:`TOOLKIT_DEFAULTS` are where the toolkit's default departs from it (docs/learner.md, "The default method"; what each measured on
-the three tasks: docs/results.md). ``scape-train --paper`` trains the paper's method.
+:data:`TOOLKIT_DEFAULTS` are where the toolkit's default departs from it (docs/learner.md, "The
+default method"; what each measured on the three tasks: docs/results.md). ``scape-train --paper`` trains the paper's method.
 """
 from __future__ import annotations
 

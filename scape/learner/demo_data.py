@@ -69,13 +69,16 @@ def load_for_training(path: str | os.PathLike, augment: bool,
                             f"has {key}={value!r}; pass --demos with a file of this env (made "
                             "there when absent)")
     recorded_held = demos.metadata.get("held_stiffness")
-    if held_stiffness == FOUND:
-        if "stiffness_search" not in demos.metadata:
-            made = ("by the paper's augmentation" if recorded_held is None
-                    else f"at a given k = {recorded_held:g} k_max")
-            raise DemoError(f"demonstrations {path} were recorded {made}, not at a found "
-                            "stiffness (--demo-stiffness found); pass --demos with another file "
-                            "(made there when absent)")
+    if held_stiffness == FOUND and "stiffness_search" not in demos.metadata:
+        if demos.metadata.get("control") == "position":
+            raise DemoError(f"demonstrations {path} are position-control ones, not the script at a "
+                            "found stiffness (--demo-stiffness found, the default); clone them with "
+                            "--demo-stiffness paper (the paper's augmentation) or --demo-rungs N "
+                            "(replayed on the ladder)")
+        made = "in stiffness control" if recorded_held is None else f"at k = {recorded_held:g} k_max"
+        raise DemoError(f"demonstrations {path} were recorded {made}, not at a found stiffness "
+                        "(--demo-stiffness found, the default); pass --demos with another file "
+                        "(made there when absent), or --demo-stiffness K for a file held at K")
     elif held_stiffness is not None and recorded_held != held_stiffness:
         made = "by the paper's augmentation" if recorded_held is None else f"at k = {recorded_held:g} k_max"
         raise DemoError(f"demonstrations {path} were recorded {made}, not at k = {held_stiffness:g} "
