@@ -69,16 +69,8 @@ def load_for_training(path: str | os.PathLike, augment: bool,
                             f"has {key}={value!r}; pass --demos with a file of this env (made "
                             "there when absent)")
     recorded_held = demos.metadata.get("held_stiffness")
-    if held_stiffness == FOUND and "stiffness_search" not in demos.metadata:
-        if demos.metadata.get("control") == "position":
-            raise DemoError(f"demonstrations {path} are position-control ones, not the script at a "
-                            "found stiffness (--demo-stiffness found, the default); clone them with "
-                            "--demo-stiffness paper (the paper's augmentation) or --demo-rungs N "
-                            "(replayed on the ladder)")
-        made = "in stiffness control" if recorded_held is None else f"at k = {recorded_held:g} k_max"
-        raise DemoError(f"demonstrations {path} were recorded {made}, not at a found stiffness "
-                        "(--demo-stiffness found, the default); pass --demos with another file "
-                        "(made there when absent), or --demo-stiffness K for a file held at K")
+    if held_stiffness == FOUND:
+        _check_found(path, demos.metadata)
     elif held_stiffness is not None and recorded_held != held_stiffness:
         made = "by the paper's augmentation" if recorded_held is None else f"at k = {recorded_held:g} k_max"
         raise DemoError(f"demonstrations {path} were recorded {made}, not at k = {held_stiffness:g} "
@@ -99,6 +91,22 @@ def load_for_training(path: str | os.PathLike, augment: bool,
     if augmenting:
         demos = augment_to_stiffness(demos) if rungs == 1 else replay_on_ladder(demos, rungs)
     return as_buffer_arrays(demos)
+
+
+def _check_found(path: Path, metadata: dict[str, Any]) -> None:
+    """Refuse demonstrations that are not the script at a found stiffness (one line)."""
+    if "stiffness_search" in metadata:
+        return
+    recorded_held = metadata.get("held_stiffness")
+    if metadata.get("control") == "position":
+        raise DemoError(f"demonstrations {path} are position-control ones, not the script at a "
+                        "found stiffness (--demo-stiffness found, the default); clone them with "
+                        "--demo-stiffness paper (the paper's augmentation) or --demo-rungs N "
+                        "(replayed on the ladder)")
+    made = "in stiffness control" if recorded_held is None else f"at k = {recorded_held:g} k_max"
+    raise DemoError(f"demonstrations {path} were recorded {made}, not at a found stiffness "
+                    "(--demo-stiffness found, the default); pass --demos with another file "
+                    "(made there when absent), or --demo-stiffness K for a file held at K")
 
 
 def as_buffer_arrays(demos: DemoSet) -> dict:
