@@ -395,6 +395,21 @@ def test_save_every_keeps_the_policy_of_a_shorter_run(tmp_path):
     assert any(not torch.equal(c[name], tensor) for name, tensor in a.items())   # epoch 3 moved on
 
 
+def test_averaging_does_not_change_training(tmp_path):
+    """The last actor of a run with --policy-average F is, bit for bit, the export of the same run
+    with --policy-average 0: the average only changes which weights policy.pt carries."""
+    demos = tmp_path / "demos.npz"
+    args = ["--env", "toy", "--cycles", "3", "--batches", "5", "--test-episodes", "2",
+            "--no-progress", "--threads", "1", "--no-compile", "--demos", str(demos), "--epochs", "3"]
+    assert train_cli.main(args + ["--policy-average", "0.5", "--out", str(tmp_path / "avg")]) == 0
+    assert train_cli.main(args + ["--policy-average", "0", "--out", str(tmp_path / "last")]) == 0
+    latest = torch.jit.load(str(tmp_path / "avg" / "policy_latest.pt")).state_dict()
+    last = torch.jit.load(str(tmp_path / "last" / "policy.pt")).state_dict()
+    assert latest.keys() == last.keys()
+    for name, tensor in last.items():
+        torch.testing.assert_close(latest[name], tensor, rtol=0, atol=0)
+
+
 def test_policy_average_exports_the_mean_of_the_last_actors_and_survives_resume(tmp_path):
     """--policy-average 0.5 over 4 epochs: policy.pt carries the mean of the actors of epochs 3
     and 4 (kept by --save-every 1), policy_latest.pt the actor of epoch 4; a run stopped after

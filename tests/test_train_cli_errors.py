@@ -96,8 +96,8 @@ def test_demos_of_another_goal_layout_are_refused(tmp_path, capsys):
 
 
 TOOLKIT = {"find_demo_stiffness": True, "n_demos": 100, "filter_margin": "td-error",
-           "algorithm": "td3", "regulator": "never", "policy_average": 0.4}
-LEARNER = {k: TOOLKIT[k] for k in ("algorithm", "regulator", "policy_average")}
+           "algorithm": "td3", "regulator": "never"}
+LEARNER = {k: TOOLKIT[k] for k in ("algorithm", "regulator")}
 CLONING = {"n_demos": 100, **LEARNER}
 
 

@@ -176,8 +176,8 @@ def _parser() -> argparse.ArgumentParser:
                         "--n N)")
     p.add_argument("--policy-average", type=arguments.number(0.0, 1.0), default=None, metavar="F",
                    help="policy.pt averages the actor's weights over the last fraction F of each "
-                        f"stage's epochs (default {t['policy_average']:g}; --paper 0: the last "
-                        "actor; docs/learner.md)")
+                        f"stage's epochs (default {d.policy_average:g}: the last actor, the "
+                        "paper's; docs/learner.md)")
     p.add_argument("--save-every", type=arguments.count(0), default=None, metavar="N",
                    help="also keep the actor of every N-th epoch as policy_epochE.pt (default 0: "
                         "none)")

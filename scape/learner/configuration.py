@@ -20,7 +20,6 @@ TOOLKIT_DEFAULTS: dict[str, Any] = {
     "filter_margin": "td-error",     # the Q-filter tolerates the critic's TD error
     "algorithm": "td3",
     "regulator": "never",            # keep cloning the demonstrations
-    "policy_average": 0.4,           # policy.pt: the actor averaged over the last 40 % of epochs
 }
 
 
