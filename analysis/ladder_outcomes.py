@@ -15,17 +15,15 @@ import argparse
 from scape.demos.schema import DEMO_SEED
 from scape.demos.stiffness_ladder import DEFAULT_RUNGS, stiffness_ladder
 from scape.demos.stiffness_search import episode_outcomes
+from scape.learner.demo_data import k_lim_floor
 from scape.tasks import get_task
 
 
 def rung_outcomes(env: str, n: int, rungs: int) -> list[tuple[float, int, int]]:
     """(held stiffness, safe episodes, successful episodes) per rung, stiffest first."""
     task = get_task(env)
-    probe = task.make("stiffness")
-    floor = probe.unwrapped.k_lim_floor
-    probe.close()
     rows = []
-    for k in stiffness_ladder(floor, rungs):
+    for k in stiffness_ladder(k_lim_floor(task), rungs):
         demos = task.record_demos(n, DEMO_SEED, held_stiffness=k, keep_failures=True)
         safe, success = episode_outcomes(demos)
         rows.append((k, int(safe.sum()), int(success.sum())))

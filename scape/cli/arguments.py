@@ -137,6 +137,23 @@ def number(low: float | None = None, high: float | None = None, low_open: bool =
     return checked
 
 
+def held_stiffness(*words: str) -> Callable[[str], str | float]:
+    """A held stiffness: one of ``words`` or a fraction K of k_max, 0 < K <= 1."""
+    fraction = number(0.0, 1.0, low_open=True)
+    named = ", ".join(words)
+
+    @_checker("stiffness", ["", "x", "0", "1.5", "nan"])
+    def checked(text: str) -> str | float:
+        if text in words:
+            return text
+        try:
+            return fraction(text)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(f"must be {named} or a number in (0, 1], got "
+                                             f"{text!r}") from None
+    return checked
+
+
 def _interval(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:
     if low is None and high is None:
         return ""

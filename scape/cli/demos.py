@@ -12,7 +12,6 @@ default demonstrations of scape-train (docs/learner.md, The default method).
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
@@ -20,22 +19,6 @@ import numpy as np
 from scape.cli import arguments
 from scape.cli.signals import command
 from scape.demos.schema import DEMO_SEED, PAPER_DEMOS
-
-
-_fraction = arguments.number(0.0, 1.0, low_open=True)
-
-
-def held_stiffness(text: str) -> str | float:
-    """--stiffness: ``found`` or a fraction K of k_max, 0 < K <= 1."""
-    if text == "found":
-        return text
-    try:
-        return _fraction(text)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"must be found or a number in (0, 1], got {text!r}") from None
-
-
-held_stiffness.bad = ["", "x", "0", "1.5", "nan"]   # type: ignore[attr-defined]
 
 
 @command("scape-demos")
@@ -57,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--augment", action="store_true",
                         help="write the stiffness-control augmentation (k = k_lim = k_max) instead")
-    source.add_argument("--stiffness", type=held_stiffness, metavar="K|found",
+    source.add_argument("--stiffness", type=arguments.held_stiffness("found"), metavar="K|found",
                         help="record the script in stiffness control with k held at K k_max, "
                              "0 < K <= 1, or at the stiffness found by trying the script on the "
                              "ladder (found: what scape-train's default demonstrations are; "

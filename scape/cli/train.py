@@ -41,21 +41,6 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
 # --demo-stiffness's words beside a number, as TrainConfig fields
 _DEMO_STIFFNESS_WORDS = {"found": {"find_demo_stiffness": True, "demo_stiffness": 0.0},
                          "paper": {"find_demo_stiffness": False, "demo_stiffness": 0.0}}
-_held_fraction = arguments.number(0.0, 1.0, low_open=True)
-
-
-def demo_stiffness(text: str) -> str | float:
-    """--demo-stiffness: ``found``, ``paper`` or a fraction K of k_max, 0 < K <= 1."""
-    if text in _DEMO_STIFFNESS_WORDS:
-        return text
-    try:
-        return _held_fraction(text)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"must be found, paper or a number in (0, 1], got "
-                                         f"{text!r}") from None
-
-
-demo_stiffness.bad = ["", "x", "0", "1.5", "nan"]   # type: ignore[attr-defined]
 
 
 def demo_file(text: str) -> str:
@@ -114,7 +99,8 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"cloning source after the regulator's switch (default {d.self_imitation}: "
                         "the whole replay, the paper's; successful: only episodes that ended in "
                         "overall success)")
-    p.add_argument("--demo-stiffness", type=demo_stiffness, default=None, metavar="found|paper|K",
+    p.add_argument("--demo-stiffness", type=arguments.held_stiffness(*_DEMO_STIFFNESS_WORDS),
+                   default=None, metavar="found|paper|K",
                    help="the stiffness of the demonstrations the run makes (default found: the "
                         "scripted demonstrator at the stiffest of 1, 0.45, 0.2, 0.089, 0.04 k_max "
                         "(the ladder down to the k_lim floor) at which every one of its episodes "

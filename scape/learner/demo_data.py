@@ -144,15 +144,19 @@ def record_task_demos(task, n: int, seed: int, env_kwargs: dict[str, Any] | None
     options = {**(env_kwargs or {}), "uncertainties": uncertainties}
     search = None
     if held_stiffness == FOUND:
-        env = task.make("stiffness", **options)
-        try:
-            floor = env.unwrapped.k_lim_floor
-        finally:
-            env.close()
         held_stiffness, search = find_held_stiffness(
             lambda k: task.record_demos(n, seed, held_stiffness=k, keep_failures=True, **options),
-            floor)
+            k_lim_floor(task, options))
     demos = task.record_demos(n, seed, held_stiffness=held_stiffness, **options)
     if search is not None:
         demos.metadata["stiffness_search"] = search
     return demos
+
+
+def k_lim_floor(task, env_kwargs: dict[str, Any] | None = None) -> float:
+    """The bottom of ``task``'s stiffness ladder: its env's k_lim floor (units of k_max)."""
+    env = task.make("stiffness", **(env_kwargs or {}))
+    try:
+        return float(env.unwrapped.k_lim_floor)
+    finally:
+        env.close()

@@ -190,9 +190,10 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if not cfg.clone_stiffness and not cloning_stiffness:
         raise TrainError(f"--no-stiffness-cloning applies to methods that clone stiffness-"
                          f"control demonstrations, not '{method.name}'")
-    if cfg.demo_stiffness > 0 and (not cloning_stiffness
-                                   or any(s.uses_demos and s.control != "stiffness" for s in stages)):
-        raise TrainError(f"--demo-stiffness records stiffness-control demonstrations; method "
+    held = "--demo-stiffness found" if cfg.find_demo_stiffness else "--demo-stiffness"
+    if cfg.demo_recording is not None and (
+            not cloning_stiffness or any(s.uses_demos and s.control != "stiffness" for s in stages)):
+        raise TrainError(f"{held} records stiffness-control demonstrations; method "
                          f"'{method.name}' does not clone them")
     filtered = any(s.uses_demos and s.q_filter for s in stages)
     if cfg.filter_critic != "first" and not filtered:
@@ -210,14 +211,10 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.filter_margin == "td-error-pose" and cfg.filter_scope != "parts":
         raise TrainError("--q-filter-margin td-error-pose gives the margin to the pose part's "
                          "decision: add --q-filter-scope parts")
-    if cfg.find_demo_stiffness and not cloning_stiffness:
-        raise TrainError(f"--demo-stiffness found records stiffness-control demonstrations; "
-                         f"method '{method.name}' does not clone them")
-    if cfg.find_demo_stiffness and (cfg.demo_stiffness > 0 or cfg.demo_rungs > 1):
-        raise TrainError("--demo-stiffness found records the script at the stiffness it finds; "
-                         "it does not go with a given stiffness or the ladder (--demo-rungs)")
-    if cfg.demo_stiffness > 0 and cfg.demo_rungs > 1:
-        raise TrainError("--demo-stiffness records the script at one held stiffness; the ladder "
+    if cfg.find_demo_stiffness and cfg.demo_stiffness > 0:
+        raise TrainError("--demo-stiffness is found or a given K, not both")
+    if cfg.demo_recording is not None and cfg.demo_rungs > 1:
+        raise TrainError(f"{held} records the script at one held stiffness; the ladder "
                          "(--demo-rungs) replays position-control demonstrations: give one of them")
     if cfg.n_demos != PAPER_DEMOS and not any(s.uses_demos for s in stages):
         raise TrainError(f"--n-demos applies to methods that clone demonstrations; method "
