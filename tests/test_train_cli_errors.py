@@ -24,7 +24,9 @@ def _error(capsys, argv) -> str:
                                           ("--n-demos", "0"), ("--save-every", "-1"),
                                           ("--policy-average", "1.5"),
                                           ("--policy-average", "-0.1"),
-                                          ("--policy-average", "nan")])
+                                          ("--policy-average", "nan"),
+                                          ("--stiffness-noise", "1.5"),
+                                          ("--stiffness-noise", "-0.1")])
 def test_negative_numbers_are_refused_naming_the_option(tmp_path, capsys, option, value):
     err = _error(capsys, ["--out", str(tmp_path / "run"), option, value])
     assert option in err

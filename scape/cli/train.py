@@ -35,7 +35,7 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "q_filter_critic": "filter_critic", "q_filter_margin": "filter_margin",
                 "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every",
                 "policy_average": "policy_average", "demo_rungs": "demo_rungs",
-                "q_filter_scope": "filter_scope"}
+                "q_filter_scope": "filter_scope", "stiffness_noise": "stiffness_noise"}
 
 
 # --demo-stiffness's words beside a number, as TrainConfig fields
@@ -164,6 +164,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="policy.pt averages the actor's weights over the last fraction F of each "
                         f"stage's epochs (default {d.policy_average:g}: the last actor, the "
                         "paper's; docs/learner.md)")
+    p.add_argument("--stiffness-noise", type=arguments.number(0.0, 1.0), default=None, metavar="S",
+                   help="std of the exploration noise on the stiffness entries [a_k, a_klim] "
+                        "(default 0: the method's noise on every entry, the paper's 0.1)")
     p.add_argument("--save-every", type=arguments.count(0), default=None, metavar="N",
                    help="also keep the actor of every N-th epoch as policy_epochE.pt (default 0: "
                         "none)")

@@ -230,16 +230,17 @@ class DDPGBC:
         with torch.no_grad():
             return self._full_action(self.actor, self.inputs(o, g), o, g)
 
-    def act(self, o: np.ndarray, g: np.ndarray, rng: np.random.Generator, noise_eps: float = 0.0,
-            random_eps: float = 0.0) -> np.ndarray:
-        """One action for one raw observation: Gaussian noise, clipping, then epsilon-random."""
+    def act(self, o: np.ndarray, g: np.ndarray, rng: np.random.Generator,
+            noise_eps: float | np.ndarray = 0.0, random_eps: float = 0.0) -> np.ndarray:
+        """One action for one raw observation: Gaussian noise (one std, or one per explored
+        entry), clipping, then epsilon-random."""
         if self.base_policy is None:
             u = self._act_numpy(np.asarray(o, np.float32), np.asarray(g, np.float32))
         else:
             o_t = torch.from_numpy(np.asarray(o, np.float32)).unsqueeze(0)
             g_t = torch.from_numpy(np.asarray(g, np.float32)).unsqueeze(0)
             u = self.policy(o_t, g_t)[0].numpy().astype(np.float64)
-        if noise_eps > 0.0 or random_eps > 0.0:
+        if np.any(np.asarray(noise_eps) > 0.0) or random_eps > 0.0:
             nb = self.cfg.base_action_dim  # the frozen base part is not explored
             own = u[nb:]
             own = np.clip(own + noise_eps * rng.standard_normal(own.shape), -1.0, 1.0)

@@ -100,6 +100,7 @@ class TrainConfig:
     policy_average: float = 0.0     # > 0: policy.pt averages the actor over this end fraction of a stage
     demo_rungs: int = 1             # > 1: position demos replayed on a ladder of this many stiffnesses
     filter_scope: str = "action"    # the Q-filter decides per action | per part (pose, stiffness)
+    stiffness_noise: float = 0.0    # > 0: exploration noise std on the stiffness entries
     find_demo_stiffness: bool = False   # demos made by the run are the script at the stiffness
                                         # scape.demos.stiffness_search finds
 
@@ -160,6 +161,8 @@ class TrainConfig:
             raise TrainError(f"--regulator must be one of {', '.join(RULES)}, got '{self.regulator}'")
         if not 0.0 <= self.policy_average <= 1.0:
             raise TrainError(f"--policy-average must be in [0, 1], got {self.policy_average}")
+        if not 0.0 <= self.stiffness_noise <= 1.0:
+            raise TrainError(f"--stiffness-noise must be in [0, 1], got {self.stiffness_noise:g}")
         if self.self_imitation not in SELF_IMITATION:
             raise TrainError(f"--self-imitation must be one of {', '.join(SELF_IMITATION)}, "
                              f"got '{self.self_imitation}'")
@@ -615,9 +618,18 @@ class Trainer:
             f.write(msg + "\n")
         self._say(msg)
 
+    def _exploration_noise(self) -> float | np.ndarray:
+        """The Gaussian exploration std: the stage's on every entry, or with --stiffness-noise
+        that std on the stiffness entries [a_k, a_klim] of a stiffness-control action."""
+        st, dims = self.stage, self.agent.cfg.stiffness_dims
+        if self.cfg.stiffness_noise <= 0.0 or dims == 0:
+            return st.noise_eps
+        noise = np.full(self.agent.cfg.action_dim - self.agent.cfg.base_action_dim, st.noise_eps)
+        noise[-dims:] = self.cfg.stiffness_noise
+        return noise
+
     def _explore_policy(self, o, g, rng: np.random.Generator):
-        st = self.stage
-        return self.agent.act(o, g, rng, st.noise_eps, st.random_eps)
+        return self.agent.act(o, g, rng, self._exploration_noise(), self.stage.random_eps)
 
     def _greedy_policy(self, o, g, rng: np.random.Generator):
         return self.agent.act(o, g, rng)
