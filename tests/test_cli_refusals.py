@@ -28,6 +28,7 @@ CASES = [  # (module, argv with {tmp} for the test's folder, words the error lin
     ("evaluate", ["--policy", "{tmp}/file.txt", "--video-episodes", "2"], "only with --video"),
     ("demos", ["--n", "1", "--out", "{tmp}/file.txt"], "exists"),
     ("demos", ["--seed", "-1", "--out", "{tmp}/d.npz"], "--seed"),
+    ("demos", ["--explore-stiffness", "--out", "{tmp}/d.npz"], "--explore-stiffness needs --stiffness"),
     ("plot", ["{tmp}", "--out", "{tmp}/file.txt"], "is a file, not a folder"),
     ("deploy", ["--sim", "--policy", "scripted:hold", "--duration", "-1"], "--duration"),
     ("deploy", ["--sim", "--policy", "scripted:hold", "--log-csv", "{tmp}/run.csv"], "--sim"),

@@ -72,3 +72,25 @@ def test_block_demonstrations_at_the_found_stiffness_are_those_held_there(tmp_pa
     loaded = load_for_training(save_demos(tmp_path / "found.npz", found), augment=True,
                                held_stiffness="found")
     assert loaded["metadata"]["stiffness_search"] == search
+
+
+def test_the_demonstrator_explores_the_stiffness_and_brings_k_back():
+    """With stiffness exploration the held script's stiffness entries carry the learner's noise
+    (seeded: the same file twice), its pose entries stay the script's, k leaves the held value
+    and the feedback brings it back; the file says how it was recorded. Without it the
+    stiffness entries are the exact hold (a_klim = 0 while k_lim = k_max)."""
+    block, held = get_task("block"), 0.447
+    clean = record_task_demos(block, 2, 0, None, held)
+    explored = record_task_demos(block, 2, 0, None, held, stiffness_exploration=(0.1, 0.1))
+    again = record_task_demos(block, 2, 0, None, held, stiffness_exploration=(0.1, 0.1))
+    np.testing.assert_array_equal(explored.actions, again.actions)
+    assert np.all(clean.actions[..., -1] == 0.0)
+    k = explored.obs[..., -2]                                   # k / k_max, the observation's
+    settled = k[:, 5:]
+    assert np.abs(settled - held).max() > 0.05                  # the noise moved k off the hold
+    assert np.abs(np.median(settled) - held) < 0.01             # and the feedback brought it back
+    assert not np.allclose(explored.actions[..., -2:], clean.actions[..., -2:])
+    assert explored.metadata["stiffness_exploration"] == {"noise": 0.1, "random": 0.1, "seed": 0}
+    assert "stiffness_exploration" not in clean.metadata
+    with pytest.raises(ValueError, match="needs a held stiffness"):
+        record_task_demos(block, 1, 0, None, None, stiffness_exploration=(0.1, 0.1))

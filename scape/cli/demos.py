@@ -45,11 +45,18 @@ def main(argv: list[str] | None = None) -> int:
                              "0 < K <= 1, or at the stiffness found by trying the script on the "
                              "ladder (found: what scape-train's default demonstrations are; "
                              "docs/learner.md)")
+    parser.add_argument("--explore-stiffness", action="store_true",
+                        help="with --stiffness: the script plays the learner's exploration noise "
+                             "(that of methods with demonstrations) on its stiffness entries, and "
+                             "its held stiffness brings k back (docs/learner.md)")
     parser.add_argument("--env-kwargs", nargs="+", type=arguments.key_value, default=[],
                         metavar="KEY=VALUE",
                         help="env options (as scape-train --env-kwargs; a run refuses demos "
                              "recorded with other options)")
     args = parser.parse_args(argv)
+    if args.explore_stiffness and args.stiffness is None:
+        parser.error("--explore-stiffness needs --stiffness K|found (position control has no "
+                     "stiffness entries)")
     try:
         arguments.refuse_existing("--out", args.out, args.force)
     except arguments.UsageError as error:
@@ -66,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         return arguments.fail("scape-demos", error)
     try:
         demos = record_task_demos(task, args.n, args.seed, env_kwargs, args.stiffness,
-                                  args.uncertainties)
+                                  args.uncertainties, _learner_exploration() if
+                                  args.explore_stiffness else None)
     except (RuntimeError, ValueError) as error:
         print(f"scape-demos: error: {error}", file=sys.stderr)
         return 2
@@ -87,6 +95,14 @@ def main(argv: list[str] | None = None) -> int:
     if "stiffness_search" in demos.metadata:
         print(f"held stiffness found: {demos.metadata['held_stiffness']:.3g} k_max")
     return 0
+
+
+def _learner_exploration() -> tuple[float, float]:
+    """(Gaussian std, share of random actions) of the learner's exploration with demonstrations."""
+    from scape.learner.presets import Stage
+
+    stage = Stage()
+    return stage.noise_eps, stage.random_eps
 
 
 if __name__ == "__main__":

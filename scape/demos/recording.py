@@ -31,23 +31,50 @@ STIFFNESS_RATE = _core.StiffnessCommand(k_max=1.0).rate
 
 
 @dataclass(frozen=True)
+class StiffnessExploration:
+    """Exploration noise the demonstrator plays on its stiffness entries while it holds a
+    stiffness (noise injection into the supervisor, DART: Laskey et al. 2017): Gaussian noise of
+    std ``noise`` on [a_k, a_klim], and with probability ``random`` per step uniform ones instead.
+    The held stiffness is a feedback law, so the next steps bring k back, and the episodes show
+    the learner states with k off the held value and the actions that restore it; the episodes
+    keep the actions applied. ``seed`` seeds the noise of a recording (episode after episode)."""
+    noise: float
+    random: float
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.noise and 0.0 <= self.random <= 1.0):
+            raise ValueError(f"stiffness exploration needs noise >= 0 and 0 <= random <= 1, got "
+                             f"{self.noise!r}, {self.random!r}")
+
+
+@dataclass(frozen=True)
 class HeldStiffness:
     """A position-control script played in stiffness control: the script's action, then
     a_k driving k to ``stiffness`` k_max within the first steps and holding it there, and
-    a_klim = 0 (k_lim stays at k_max)."""
+    a_klim holding k_lim at k_max; with ``exploration``, its noise on those two entries."""
     script: DemoScript
     stiffness: float   # fraction of k_max, in (0, 1]
+    exploration: StiffnessExploration | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.stiffness <= 1.0:
             raise ValueError(f"the held stiffness must be in (0, 1] k_max, got {self.stiffness!r}")
+        seed = 0 if self.exploration is None else self.exploration.seed
+        object.__setattr__(self, "_rng", np.random.default_rng(seed))
 
     def start(self) -> Policy:
-        act = self.script.start()
+        act, explore, rng = self.script.start(), self.exploration, self._rng
 
         def held(obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-            a_k = np.clip((self.stiffness - info["k"] / info["k_max"]) / STIFFNESS_RATE, -1.0, 1.0)
-            return np.append(act(obs, info), [a_k, 0.0])
+            k, k_lim = info["k"] / info["k_max"], info["k_lim"] / info["k_max"]
+            stiffness = np.clip(np.array([self.stiffness - k, 1.0 - k_lim]) / STIFFNESS_RATE,
+                                -1.0, 1.0)
+            if explore is not None:
+                stiffness = np.clip(stiffness + explore.noise * rng.standard_normal(2), -1.0, 1.0)
+                if rng.random() < explore.random:
+                    stiffness = rng.uniform(-1.0, 1.0, 2)
+            return np.append(act(obs, info), stiffness)
         return held
 
 
@@ -93,10 +120,11 @@ def record_episode(env: gym.Env, seed: int, script: DemoScript, horizon: int,
 def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int = PAPER_DEMOS, seed: int = 0,
                  uncertainties: bool | dict[str, bool] = False, max_attempts: int | None = None,
                  keep_failures: bool = False, held_stiffness: float | None = None,
+                 stiffness_exploration: StiffnessExploration | None = None,
                  **env_kwargs: Any) -> DemoSet:
     """Records ``n`` scripted position-control episodes of the env ``gym_id`` (with
     ``held_stiffness`` K: stiffness-control episodes of the script at k = K k_max, see
-    :class:`HeldStiffness`).
+    :class:`HeldStiffness`, with ``stiffness_exploration`` played on the stiffness entries).
 
     Attempt j resets with seed ``seed + j``. Only successful episodes are kept unless
     ``keep_failures``. Uncertainties are off by default, as in the authors' demos. Raises
@@ -108,7 +136,11 @@ def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int
     constants = asdict(script) if is_dataclass(script) else {}
     control = "position"
     if held_stiffness is not None:
-        script, control = HeldStiffness(script, float(held_stiffness)), "stiffness"
+        script = HeldStiffness(script, float(held_stiffness), stiffness_exploration)
+        control = "stiffness"
+    elif stiffness_exploration is not None:
+        raise ValueError("stiffness exploration needs a held stiffness (position control has no "
+                         "stiffness entries)")
     kwargs = dict(env_kwargs, control=control, uncertainties=uncertainties)
     env = gym.make(gym_id, **kwargs)
     horizon = int(env.spec.max_episode_steps)
@@ -133,6 +165,8 @@ def record_demos(gym_id: str, env_version: int | str, script: DemoScript, n: int
         "env_version": env_version,
         "control": control,
         **({} if held_stiffness is None else {"held_stiffness": float(held_stiffness)}),
+        **({} if stiffness_exploration is None else
+           {"stiffness_exploration": asdict(stiffness_exploration)}),
         "seed": seed,
         "uncertainties": unc,
         "env_kwargs": {k: asdict(v) if is_dataclass(v) else v

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from scape.demos import DemoSet, augment_to_stiffness, load_demos, replay_on_ladder, save_demos
+from scape.demos.recording import StiffnessExploration
 from scape.demos.schema import DEMO_SEED
 from scape.demos.stiffness_search import FOUND, find_held_stiffness
 
@@ -136,18 +137,24 @@ def make_demo_file(task, n: int, path: str | os.PathLike,
 
 def record_task_demos(task, n: int, seed: int, env_kwargs: dict[str, Any] | None = None,
                       held_stiffness: float | str | None = None,
-                      uncertainties: bool = False) -> DemoSet:
+                      uncertainties: bool = False,
+                      stiffness_exploration: tuple[float, float] | None = None) -> DemoSet:
     """``task``'s n scripted demonstrations: in position control, or held at k = K k_max, or with
     ``held_stiffness`` ``"found"`` at the stiffness ``scape.demos.stiffness_search`` finds for
-    these n episodes (the rungs tried in the metadata's ``stiffness_search``). RuntimeError or
-    ValueError (one line) when the script cannot make them."""
-    options = {**(env_kwargs or {}), "uncertainties": uncertainties}
+    these n episodes (the rungs tried in the metadata's ``stiffness_search``). With
+    ``stiffness_exploration`` (noise, random) the held script plays that exploration on its
+    stiffness entries, in the search too (``scape.demos.recording.StiffnessExploration``).
+    RuntimeError or ValueError (one line) when the script cannot make them."""
+    options: dict[str, Any] = {**(env_kwargs or {}), "uncertainties": uncertainties}
+    recording = dict(options)
+    if stiffness_exploration is not None:
+        recording["stiffness_exploration"] = StiffnessExploration(*stiffness_exploration, seed=seed)
     search = None
     if held_stiffness == FOUND:
         held_stiffness, search = find_held_stiffness(
-            lambda k: task.record_demos(n, seed, held_stiffness=k, keep_failures=True, **options),
+            lambda k: task.record_demos(n, seed, held_stiffness=k, keep_failures=True, **recording),
             k_lim_floor(task, options))
-    demos = task.record_demos(n, seed, held_stiffness=held_stiffness, **options)
+    demos = task.record_demos(n, seed, held_stiffness=held_stiffness, **recording)
     if search is not None:
         demos.metadata["stiffness_search"] = search
     return demos
