@@ -87,14 +87,14 @@ def test_buffer_ring_and_state_dict_roundtrip():
 
 def _agent(q_filter=True, q_weight=0.001, seed=0, hidden=32, matmul_dtype="float32", compile=False,
            algorithm="ddpg", cloned_dims=0, filter_critic="first", filter_margin="none",
-           workers=1, cloning_rows=128, filter_scope="action"):
+           workers=1, cloning_rows=128, filter_scope="action", q_term="fixed"):
     torch.manual_seed(seed)
     a = DDPGBC(AgentConfig(obs_dim=3, goal_dim=1, action_dim=2, T=20, hidden=hidden,
                            q_filter=q_filter, q_weight=q_weight, matmul_dtype=matmul_dtype,
                            compile=compile, algorithm=algorithm, cloned_dims=cloned_dims,
                            filter_critic=filter_critic, filter_margin=filter_margin,
                            workers=workers, cloning_rows=cloning_rows,
-                           filter_scope=filter_scope, stiffness_dims=1))
+                           filter_scope=filter_scope, stiffness_dims=1, q_term=q_term))
     rng = np.random.default_rng(seed)
     a.o_norm.update(rng.normal(size=(100, 3)))
     a.g_norm.update(rng.normal(size=(100, 1)))
@@ -202,6 +202,41 @@ def test_explicit_backward_equals_autograd(cloned_dims, filter_margin, filter_sc
         a.update(*batch, n_bc=32)
         b.update_autograd(*batch, n_bc=32)
     _assert_same_training(a, b, rtol=1e-4, atol=1e-5)
+
+
+def _returns_near(agent: DDPGBC, q: float) -> DDPGBC:
+    """The agent with its critics' output bias set so that Q starts near ``q``."""
+    with torch.no_grad():
+        for critic in (agent.critic, agent.critic_target):
+            critic.body[-1].bias.fill_(q)
+    agent._refresh_stacks()
+    return agent
+
+
+def test_the_normalized_q_term_divides_the_q_gradient_by_the_mean_return():
+    """--q-term normalized: the explicit backward equals autograd; the actor's Q term is the
+    paper's while |Q| < 1 and w_q / mean |Q(s, pi(s))| beyond, so that at Q near -8 the actor's
+    step differs from the fixed weight's."""
+    batch = _batch(seed=5)
+    a = _returns_near(_agent(q_term="normalized"), -8.0)
+    b = _returns_near(_agent(q_term="normalized"), -8.0)
+    for _ in range(3):
+        a.update(*batch, n_bc=32)
+        b.update_autograd(*batch, n_bc=32)
+    _assert_same_training(a, b, rtol=1e-4, atol=1e-5)
+
+    normalized, fixed = (_returns_near(_agent(q_term=t), -8.0) for t in ("normalized", "fixed"))
+    x = normalized.inputs(batch[0], batch[1])
+    with torch.no_grad():
+        mean_q = normalized.critic(x, normalized.actor(x)).abs().mean().item()
+    assert mean_q > 4.0
+    for agent in (normalized, fixed):
+        agent.update_autograd(*batch, n_bc=32)
+    assert not all(torch.allclose(p, q, rtol=1e-5, atol=1e-7)
+                   for p, q in zip(normalized.actor.parameters(), fixed.actor.parameters()))
+    assert normalized.q_term_scale(torch.full((4,), -mean_q)).item() == pytest.approx(1 / mean_q)
+    assert normalized.q_term_scale(torch.full((4,), -0.5)).item() == 1.0
+    assert fixed.q_term_scale(torch.full((4,), -8.0)).item() == 1.0
 
 
 def _td3_reference_step(agent: DDPGBC, o, g, o2, u, r, n_bc, noise):

@@ -35,7 +35,8 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "q_filter_critic": "filter_critic", "q_filter_margin": "filter_margin",
                 "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every",
                 "policy_average": "policy_average", "demo_rungs": "demo_rungs",
-                "q_filter_scope": "filter_scope", "stiffness_noise": "stiffness_noise"}
+                "q_filter_scope": "filter_scope", "stiffness_noise": "stiffness_noise",
+                "q_term": "q_term"}
 
 
 # --demo-stiffness's words beside a number, as TrainConfig fields
@@ -55,7 +56,8 @@ demo_file.bad = ["", ".", "/proc/x/d.npz", "/dev/null/d.npz"]   # type: ignore[a
 
 def _parser() -> argparse.ArgumentParser:
     from scape.learner.configuration import TOOLKIT_DEFAULTS as t
-    from scape.learner.ddpg_bc import ALGORITHMS, FILTER_CRITICS, FILTER_MARGINS, FILTER_SCOPES
+    from scape.learner.ddpg_bc import (ALGORITHMS, FILTER_CRITICS, FILTER_MARGINS, FILTER_SCOPES,
+                                       Q_TERMS)
     from scape.learner.presets import METHODS
     from scape.learner.regulator import RULES
     from scape.learner.trainer import SELF_IMITATION, TrainConfig
@@ -164,6 +166,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="policy.pt averages the actor's weights over the last fraction F of each "
                         f"stage's epochs (default {d.policy_average:g}: the last actor, the "
                         "paper's; docs/learner.md)")
+    p.add_argument("--q-term", default=None, choices=list(Q_TERMS),
+                   help="weight of the actor's Q term: fixed, the paper's 0.001 (default), or "
+                        "normalized: divided by max(1, mean |Q(s, pi(s))|) of the batch, as "
+                        "TD3+BC balances it against the cloning term (docs/learner.md)")
     p.add_argument("--stiffness-noise", type=arguments.number(0.0, 1.0), default=None, metavar="S",
                    help="std of the exploration noise on the stiffness entries [a_k, a_klim] "
                         "(default 0: the method's noise on every entry, the paper's 0.1)")

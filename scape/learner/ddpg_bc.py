@@ -46,6 +46,12 @@ several stiffnesses, a good motion at a crushing stiffness is refused whole, and
 during a poor motion too. Without stiffness entries (position control) the parts are the action.
 ``filter_margin="td-error-pose"`` (with ``"parts"``) gives the TD-error margin to the pose part's
 decision only; the stiffness part keeps the plain comparison.
+
+With ``q_term="normalized"`` the actor's Q term is weighed w_q / max(1, mean |Q(s, pi(s))|) over
+the batch (detached), as TD3+BC (Fujimoto and Gu 2021) weighs it against its cloning term: the
+returns grow from about -1 to -1 / (1 - gamma) as the critic learns the horizon, and with the
+fixed weight the Q term's gradient grows with them while the cloning term's does not. The
+normalised weight keeps the balance the paper's weights have at |Q| = 1.
 """
 from __future__ import annotations
 
@@ -98,6 +104,7 @@ class AgentConfig:
     filter_margin: str = "none"    # none | td-error | td-error-pose: the Q-filter's tolerance (module docstring)
     filter_scope: str = "action"   # action | parts: one Q-filter decision per action, or per part
     stiffness_dims: int = 0        # the action's last entries that are the stiffness part
+    q_term: str = "fixed"          # fixed | normalized: the actor's Q-term weight (module docstring)
 
     @property
     def bc_scale(self) -> float:
@@ -128,6 +135,7 @@ ALGORITHMS = ("ddpg", "td3")
 FILTER_CRITICS = ("first", "second")
 FILTER_MARGINS = ("none", "td-error", "td-error-pose")
 FILTER_SCOPES = ("action", "parts")
+Q_TERMS = ("fixed", "normalized")
 
 
 def _compiled(fn):
@@ -173,6 +181,8 @@ class DDPGBC:
                              f"got '{c.filter_scope}'")
         if c.filter_margin == "td-error-pose" and c.filter_scope != "parts":
             raise ValueError("filter_margin 'td-error-pose' needs filter_scope 'parts'")
+        if c.q_term not in Q_TERMS:
+            raise ValueError(f"q_term must be one of {', '.join(Q_TERMS)}, got '{c.q_term}'")
         if not 0 <= c.stiffness_dims < c.action_dim:
             raise ValueError(f"stiffness_dims must be in [0, {c.action_dim}), got {c.stiffness_dims}")
         n_in = c.obs_dim + c.goal_dim
@@ -367,7 +377,8 @@ class DDPGBC:
         # critic: L_Q = mean (y - Q(s, a))^2 -> weight gradients from the first n rows only;
         # actor term -w_q mean Q(s, pi) -> input gradient of the last n rows only
         critic_loss = (y - q).square().mean()
-        grad_q = torch.cat([(2.0 / n) * (q - y), torch.full_like(q_pi, -c.q_weight / n)])
+        q_term = c.q_weight * self.q_term_scale(q_pi)
+        grad_q = torch.cat([(2.0 / n) * (q - y), (-q_term / n).expand_as(q_pi)])
         critic_grads, dq_dinput = critic.backward(critic_inputs, grad_q.unsqueeze(-1),
                                                   weight_rows=n, input_rows=n if actor_step else 0)
         filter_loss = critic_loss
@@ -379,7 +390,7 @@ class DDPGBC:
                 filter_loss = (q_second[:, 0] - y).square().mean()
 
         # actor: L_pi = -w_q mean Q(s, pi) + w_q l2 mean pi^2 + w_bc sum_clone ||pi - a||^2
-        actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
+        actor_loss = -q_term * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = torch.zeros((), dtype=q.dtype)
         if n_bc > 0:
             filter_stack = self._stacks["critic2" if c.filter_critic == "second" else "critic"]
@@ -442,7 +453,8 @@ class DDPGBC:
         pi = own if self.base_policy is None else torch.cat(
             [self.base_policy(o[..., : c.base_obs_dim], g).detach(), own], dim=-1)
         q_pi = self.critic(x, pi).squeeze(-1)
-        actor_loss = -c.q_weight * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
+        q_term = c.q_weight * self.q_term_scale(q_pi.detach())
+        actor_loss = -q_term * q_pi.mean() + c.q_weight * c.action_l2 * own.square().mean()
         n_pass = 0.0
         if n_bc > 0:
             filter_critic = self.critic2 if c.filter_critic == "second" else self.critic
@@ -515,6 +527,13 @@ class DDPGBC:
         keep = torch.cat([keep_pose.unsqueeze(-1).expand(n, split),
                           keep_stiffness.unsqueeze(-1).expand(n, c.stiffness_dims)], dim=-1)
         return keep * columns
+
+    def q_term_scale(self, q_pi: torch.Tensor) -> torch.Tensor:
+        """The factor of the actor's Q term: 1 (the paper's fixed weight), or with
+        ``q_term="normalized"`` 1 / max(1, mean |Q(s, pi(s))|) of this batch (module docstring)."""
+        if self.cfg.q_term == "normalized":
+            return 1.0 / q_pi.abs().mean().clamp(min=1.0)
+        return torch.ones((), dtype=q_pi.dtype)
 
     def _filter_margin(self, filter_loss: torch.Tensor) -> torch.Tensor | float:
         """The Q-filter's tolerance: the root of its critic's mean squared TD error on this batch

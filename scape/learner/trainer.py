@@ -32,7 +32,7 @@ import torch
 from scape.demos.schema import PAPER_DEMOS, recording_suffix
 from scape.demos.stiffness_search import FOUND
 from scape.learner.ddpg_bc import (ALGORITHMS, DDPGBC, FILTER_CRITICS, FILTER_MARGINS,
-                                   FILTER_SCOPES, AgentConfig)
+                                   FILTER_SCOPES, Q_TERMS, AgentConfig)
 from scape.learner.demo_data import DemoError, load_for_training, make_demo_file
 from scape.learner.export import export_policy
 from scape.learner.her_replay import EpisodeBuffer
@@ -101,6 +101,7 @@ class TrainConfig:
     demo_rungs: int = 1             # > 1: position demos replayed on a ladder of this many stiffnesses
     filter_scope: str = "action"    # the Q-filter decides per action | per part (pose, stiffness)
     stiffness_noise: float = 0.0    # > 0: exploration noise std on the stiffness entries
+    q_term: str = "fixed"           # the actor's Q-term weight: fixed (the paper's) | normalized
     find_demo_stiffness: bool = False   # demos made by the run are the script at the stiffness
                                         # scape.demos.stiffness_search finds
 
@@ -181,6 +182,8 @@ class TrainConfig:
         if self.filter_margin not in FILTER_MARGINS:
             raise TrainError(f"--q-filter-margin must be one of {', '.join(FILTER_MARGINS)}, "
                              f"got '{self.filter_margin}'")
+        if self.q_term not in Q_TERMS:
+            raise TrainError(f"--q-term must be one of {', '.join(Q_TERMS)}, got '{self.q_term}'")
         if self.filter_scope not in FILTER_SCOPES:
             raise TrainError(f"--q-filter-scope must be one of {', '.join(FILTER_SCOPES)}, "
                              f"got '{self.filter_scope}'")
@@ -441,6 +444,7 @@ class Trainer:
                            algorithm=cfg.algorithm, filter_critic=cfg.filter_critic,
                            filter_margin=cfg.filter_margin, filter_scope=cfg.filter_scope,
                            stiffness_dims=2 if stage.control == "stiffness" else 0,
+                           q_term=cfg.q_term,
                            cloned_dims=0 if cfg.clone_stiffness or stage.control != "stiffness"
                            else action_dim - 2)
         self.agent = DDPGBC(acfg, base_policy=base)
