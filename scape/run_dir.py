@@ -98,6 +98,8 @@ def method_label(train: dict) -> str:
         notes.append(f"demos at the found k = {held:.3g} k_max" if held else "demos at a found k")
     elif held:
         notes.append(f"demos at k = {held:g} k_max")
+    if demos.get("stiffness_exploration"):
+        notes.append("demos exploring the stiffness")
     uncertain = demos.get("uncertainties")
     if any(uncertain.values()) if isinstance(uncertain, dict) else bool(uncertain):
         notes.append("demos with uncertainties")
@@ -121,6 +123,10 @@ def method_label(train: dict) -> str:
         notes.append(f"batch {int(train['batch_size'])}")
     if train.get("self_imitation", "replay") != "replay":
         notes.append(f"self-imitation from {train['self_imitation']} episodes")
+    if float(train.get("stiffness_noise") or 0.0) > 0.0:
+        notes.append(f"stiffness noise {float(train['stiffness_noise']):g}")
+    if train.get("q_term", "fixed") != "fixed":
+        notes.append(f"Q term {train['q_term']}")
     if float(train.get("policy_average") or 0.0) > 0.0:
         notes.append(f"policy averaged over the last {float(train['policy_average']):.0%}")
     return f"{method} ({', '.join(notes)})" if notes else method

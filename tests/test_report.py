@@ -184,7 +184,8 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
             "pre_s0": {"method": "il", "pretrain_steps": 5000, "batch_size": 2048,
                        "n_demos": 100},
             "margin_s0": {"method": "scape", "algorithm": "td3", "filter_critic": "second",
-                          "filter_margin": "td-error"}}
+                          "filter_margin": "td-error"},
+            "qterm_s0": {"method": "scape", "q_term": "normalized", "stiffness_noise": 0.3}}
     for name, train in runs.items():
         run = tmp_path / name
         run.mkdir()
@@ -200,3 +201,4 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
     assert "scape (self-imitation from successful episodes, policy averaged over the last 40%)" in rows
     assert "il (pre-trained 5000 steps, 100 demos, batch 2048)" in rows
     assert "scape (td3, Q-filter on the second critic, Q-filter margin: td-error)" in rows
+    assert "scape (stiffness noise 0.3, Q term normalized)" in rows
