@@ -256,12 +256,12 @@ def test_tiny_sweep_on_ray_skips_done_and_resumes_interrupted(tmp_path, loopback
     assert "overall  success" in (done / "eval.txt").read_text()
     done_files = {p.name: p.stat().st_mtime_ns for p in done.iterdir()}
 
-    # seed 1 with many epochs, interrupted (SIGINT, as Ctrl-C) once its first epoch is written
+    # seed 1 with many epochs, interrupted (SIGINT, as Ctrl-C) once its first checkpoint is written
     proc = loopback_sweep(TINY[:4] + ["--epochs", "400"] + TINY[6:] + ["--seeds", "0", "1",
                                                                      "--out", str(out)] + TINY_TRAIN,
                           tmp_path)
     deadline = time.monotonic() + 200
-    while len(read_metrics(cut)) < 1:
+    while not (cut / "checkpoint.pt").is_file():       # written after the epoch's metrics row
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()[0][-3000:]
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
