@@ -204,6 +204,17 @@ def test_explicit_backward_equals_autograd(cloned_dims, filter_margin, filter_sc
     _assert_same_training(a, b, rtol=1e-4, atol=1e-5)
 
 
+def test_random_actions_of_the_stiffness_scope_draw_only_the_last_entries():
+    """act(random_eps=1, random_last=m): the first entries stay the policy's (noise 0 here), the
+    last m are drawn; random_last=0 draws the whole action."""
+    agent, o, g = _agent(), np.zeros(3), np.zeros(1)
+    greedy = agent.act(o, g, np.random.default_rng(0))
+    part = agent.act(o, g, np.random.default_rng(1), 0.0, 1.0, random_last=1)
+    whole = agent.act(o, g, np.random.default_rng(1), 0.0, 1.0)
+    assert part[0] == greedy[0] and part[1] != greedy[1] and -1.0 <= part[1] <= 1.0
+    assert whole[0] != greedy[0] and whole[1] == part[1]
+
+
 def _returns_near(agent: DDPGBC, q: float) -> DDPGBC:
     """The agent with its critics' output bias set so that Q starts near ``q``."""
     with torch.no_grad():

@@ -36,7 +36,7 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every",
                 "policy_average": "policy_average", "demo_rungs": "demo_rungs",
                 "q_filter_scope": "filter_scope", "stiffness_noise": "stiffness_noise",
-                "q_term": "q_term"}
+                "q_term": "q_term", "random_scope": "random_scope"}
 
 
 # --demo-stiffness's words beside a number, as TrainConfig fields
@@ -60,6 +60,7 @@ def _parser() -> argparse.ArgumentParser:
                                        Q_TERMS)
     from scape.learner.presets import METHODS
     from scape.learner.regulator import RULES
+    from scape.learner.trainer import RANDOM_SCOPES
     from scape.learner.trainer import SELF_IMITATION, TrainConfig
     from scape.tasks import TASKS, task_names
 
@@ -170,6 +171,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="weight of the actor's Q term: fixed, the paper's 0.001 (default), or "
                         "normalized: divided by max(1, mean |Q(s, pi(s))|) of the batch, as "
                         "TD3+BC balances it against the cloning term (docs/learner.md)")
+    p.add_argument("--random-scope", default=None, choices=list(RANDOM_SCOPES),
+                   help="what the exploration's random actions (10 %% of the steps) draw: the "
+                        "whole action (default, the paper's) or the stiffness entries [a_k, "
+                        "a_klim] only, the pose keeping the policy's noisy action")
     p.add_argument("--stiffness-noise", type=arguments.number(0.0, 1.0), default=None, metavar="S",
                    help="std of the exploration noise on the stiffness entries [a_k, a_klim] "
                         "(default 0: the method's noise on every entry, the paper's 0.1)")

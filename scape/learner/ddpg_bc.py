@@ -241,9 +241,11 @@ class DDPGBC:
             return self._full_action(self.actor, self.inputs(o, g), o, g)
 
     def act(self, o: np.ndarray, g: np.ndarray, rng: np.random.Generator,
-            noise_eps: float | np.ndarray = 0.0, random_eps: float = 0.0) -> np.ndarray:
+            noise_eps: float | np.ndarray = 0.0, random_eps: float = 0.0,
+            random_last: int = 0) -> np.ndarray:
         """One action for one raw observation: Gaussian noise (one std, or one per explored
-        entry), clipping, then epsilon-random."""
+        entry), clipping, then epsilon-random (the whole explored action, or with
+        ``random_last`` = m its last m entries only)."""
         if self.base_policy is None:
             u = self._act_numpy(np.asarray(o, np.float32), np.asarray(g, np.float32))
         else:
@@ -255,7 +257,9 @@ class DDPGBC:
             own = u[nb:]
             own = np.clip(own + noise_eps * rng.standard_normal(own.shape), -1.0, 1.0)
             if rng.random() < random_eps:
-                own = rng.uniform(-1.0, 1.0, own.shape)
+                drawn = rng.uniform(-1.0, 1.0, own.shape)
+                own = drawn if random_last == 0 else np.concatenate(
+                    [own[:-random_last], drawn[-random_last:]])
             u[nb:] = own
         return u
 

@@ -59,6 +59,9 @@ METRIC_COLUMNS = [
 ]
 
 
+RANDOM_SCOPES = ("action", "stiffness")   # what exploration's random actions draw
+
+
 class TrainError(Exception):
     """A problem with the user's input (unknown env or method, bad files): one-line message."""
 
@@ -102,6 +105,7 @@ class TrainConfig:
     filter_scope: str = "action"    # the Q-filter decides per action | per part (pose, stiffness)
     stiffness_noise: float = 0.0    # > 0: exploration noise std on the stiffness entries
     q_term: str = "fixed"           # the actor's Q-term weight: fixed (the paper's) | normalized
+    random_scope: str = "action"    # exploration's random actions: the whole action | stiffness
     find_demo_stiffness: bool = False   # demos made by the run are the script at the stiffness
                                         # scape.demos.stiffness_search finds
 
@@ -182,6 +186,9 @@ class TrainConfig:
         if self.filter_margin not in FILTER_MARGINS:
             raise TrainError(f"--q-filter-margin must be one of {', '.join(FILTER_MARGINS)}, "
                              f"got '{self.filter_margin}'")
+        if self.random_scope not in RANDOM_SCOPES:
+            raise TrainError(f"--random-scope must be one of {', '.join(RANDOM_SCOPES)}, "
+                             f"got '{self.random_scope}'")
         if self.q_term not in Q_TERMS:
             raise TrainError(f"--q-term must be one of {', '.join(Q_TERMS)}, got '{self.q_term}'")
         if self.filter_scope not in FILTER_SCOPES:
@@ -222,6 +229,9 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.demo_recording is not None and cfg.demo_rungs > 1:
         raise TrainError(f"{held} records the script at one held stiffness; the ladder "
                          "(--demo-rungs) replays position-control demonstrations: give one of them")
+    if cfg.random_scope == "stiffness" and not any(s.control == "stiffness" for s in stages):
+        raise TrainError(f"--random-scope stiffness draws the stiffness entries; method "
+                         f"'{method.name}' has none")
     if cfg.n_demos != PAPER_DEMOS and not any(s.uses_demos for s in stages):
         raise TrainError(f"--n-demos applies to methods that clone demonstrations; method "
                          f"'{method.name}' has none")
@@ -633,7 +643,9 @@ class Trainer:
         return noise
 
     def _explore_policy(self, o, g, rng: np.random.Generator):
-        return self.agent.act(o, g, rng, self._exploration_noise(), self.stage.random_eps)
+        random_last = self.agent.cfg.stiffness_dims if self.cfg.random_scope == "stiffness" else 0
+        return self.agent.act(o, g, rng, self._exploration_noise(), self.stage.random_eps,
+                              random_last)
 
     def _greedy_policy(self, o, g, rng: np.random.Generator):
         return self.agent.act(o, g, rng)
