@@ -3,8 +3,10 @@
     python analysis/exploration_outcomes.py POLICY.pt [--episodes 40]
 
 The policy acts greedily, with the Gaussian noise of methods with demonstrations (std 0.1 on
-every entry), with their 10 % uniform random actions, and with both (the exploration episodes
-of training); episodes from seed 30000, uncertainties on. Prints how many reach the goal.
+every entry), with their 10 % uniform random actions, with both (the exploration episodes of
+training), and with both but the random actions drawing the stiffness entries only
+(``--random-scope stiffness``); episodes from seed 30000, uncertainties on. Prints how many
+reach the goal and how many stay safe.
 """
 from __future__ import annotations
 
@@ -33,18 +35,25 @@ def main() -> None:
         sys.exit(f"exploration_outcomes: {error}")
     stage, rng = Stage(), np.random.default_rng(0)
     T, n = int(env.spec.max_episode_steps), int(meta["action_dim"])
-    for noise, random in ((0.0, 0.0), (stage.noise_eps, 0.0), (0.0, stage.random_eps),
-                          (stage.noise_eps, stage.random_eps)):
-        reached = 0
+    drawn_stiffness = 2 if meta["control"] == "stiffness" else n
+    for noise, random, drawn in ((0.0, 0.0, n), (stage.noise_eps, 0.0, n),
+                                 (0.0, stage.random_eps, n), (stage.noise_eps, stage.random_eps, n),
+                                 (stage.noise_eps, stage.random_eps, drawn_stiffness)):
+        reached = safe = 0
         for episode in range(args.episodes):
             obs, info = env.reset(seed=30_000 + episode)
+            intact = True
             for _ in range(T):
                 action = np.clip(act(obs) + noise * rng.standard_normal(n), -1.0, 1.0)
                 if rng.random() < random:
-                    action = rng.uniform(-1.0, 1.0, n)
+                    action[n - drawn:] = rng.uniform(-1.0, 1.0, drawn)
                 obs, _, _, _, info = env.step(action)
+                intact &= bool(info["is_safe"])
             reached += bool(info["is_success"])
-        print(f"noise {noise:g}, random actions {random:.0%}: {reached}/{args.episodes} at the goal")
+            safe += intact
+        what = "" if drawn == n else " (of the stiffness entries)"
+        print(f"noise {noise:g}, random actions {random:.0%}{what}: {reached}/{args.episodes} "
+              f"at the goal, {safe} intact")
 
 
 if __name__ == "__main__":

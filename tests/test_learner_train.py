@@ -451,23 +451,21 @@ def test_policy_average_exports_the_mean_of_the_last_actors_and_survives_resume(
         torch.testing.assert_close(resumed[k], sd["policy.pt"][k], rtol=0, atol=0)
 
 
-@pytest.mark.parametrize("method, expected", [("scape", [0.1, 0.5, 0.5]), ("position", 0.1)])
-def test_stiffness_noise_explores_the_stiffness_entries_only(tmp_path, monkeypatch, method, expected):
+def test_stiffness_noise_explores_the_stiffness_entries_only(tmp_path, monkeypatch):
     """--stiffness-noise S: exploration draws the stiffness entries [a_k, a_klim] with std S and
-    the pose entries with the method's 0.1; position control has no stiffness entries to widen.
-    The evaluation episodes stay noiseless."""
+    the pose entry with the method's 0.1; the evaluation episodes stay noiseless."""
     from scape.learner.ddpg_bc import DDPGBC
 
     act, seen = DDPGBC.act, []
 
-    def recording(self, o, g, rng, noise_eps=0.0, random_eps=0.0):
+    def recording(self, o, g, rng, noise_eps=0.0, random_eps=0.0, random_last=0):
         seen.append(np.array(noise_eps, dtype=float))
-        return act(self, o, g, rng, noise_eps, random_eps)
+        return act(self, o, g, rng, noise_eps, random_eps, random_last)
 
     monkeypatch.setattr(DDPGBC, "act", recording)
-    assert train_cli.main(SMALL + ["--method", method, "--epochs", "1", "--stiffness-noise", "0.5",
+    assert train_cli.main(SMALL + ["--epochs", "1", "--stiffness-noise", "0.5",
                                    "--demos", str(tmp_path / "d.npz"),
                                    "--out", str(tmp_path / "run")]) == 0
     explored = [s for s in seen if np.any(s > 0)]
-    assert explored and all(np.allclose(s, expected) for s in explored)
+    assert explored and all(np.allclose(s, [0.1, 0.5, 0.5]) for s in explored)
     assert any(np.all(s == 0) for s in seen)                     # the test episodes

@@ -79,6 +79,7 @@ def test_demo_file_of_another_task_is_refused(tmp_path, capsys):
     (["--method", "position", "--demo-stiffness", "0.4"], "method 'position' does not clone them"),
     (["--method", "position", "--no-stiffness-cloning"], "not 'position'"),
     (["--method", "position", "--random-scope", "stiffness"], "method 'position' has none"),
+    (["--method", "position", "--stiffness-noise", "0.3"], "method 'position' has none"),
     (["--regulator", "never", "--self-imitation", "successful"], "needs the imitation regulator"),
 ])
 def test_env_and_method_options_are_checked_before_anything_is_written(tmp_path, capsys, argv, needle):

@@ -60,8 +60,7 @@ def _parser() -> argparse.ArgumentParser:
                                        Q_TERMS)
     from scape.learner.presets import METHODS
     from scape.learner.regulator import RULES
-    from scape.learner.trainer import RANDOM_SCOPES
-    from scape.learner.trainer import SELF_IMITATION, TrainConfig
+    from scape.learner.trainer import RANDOM_SCOPES, SELF_IMITATION, TrainConfig
     from scape.tasks import TASKS, task_names
 
     d = TrainConfig()

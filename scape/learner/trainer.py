@@ -229,8 +229,12 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.demo_recording is not None and cfg.demo_rungs > 1:
         raise TrainError(f"{held} records the script at one held stiffness; the ladder "
                          "(--demo-rungs) replays position-control demonstrations: give one of them")
-    if cfg.random_scope == "stiffness" and not any(s.control == "stiffness" for s in stages):
+    stiffness_control = any(s.control == "stiffness" for s in stages)
+    if cfg.random_scope == "stiffness" and not stiffness_control:
         raise TrainError(f"--random-scope stiffness draws the stiffness entries; method "
+                         f"'{method.name}' has none")
+    if cfg.stiffness_noise > 0 and not stiffness_control:
+        raise TrainError(f"--stiffness-noise explores the stiffness entries; method "
                          f"'{method.name}' has none")
     if cfg.n_demos != PAPER_DEMOS and not any(s.uses_demos for s in stages):
         raise TrainError(f"--n-demos applies to methods that clone demonstrations; method "
