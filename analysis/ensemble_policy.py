@@ -29,13 +29,10 @@ class ActionMean(nn.Module):
         self.metadata_json = metadata_json
 
     def forward(self, observation: torch.Tensor, desired_goal: torch.Tensor) -> torch.Tensor:
-        total = torch.zeros(0)
-        count = 0
+        actions = []
         for member in self.members:
-            action = member(observation, desired_goal)
-            total = action if count == 0 else total + action
-            count += 1
-        return total / count
+            actions.append(member(observation, desired_goal))
+        return torch.stack(actions).mean(dim=0)
 
 
 def main() -> None:

@@ -409,6 +409,7 @@ class Trainer:
             self._restore(self._resume_state)
             self._resume_state = None
         self.metadata = self._metadata(*dims)
+        self.exploration = self._exploration()
 
     def _make_envs(self) -> tuple[int, int, int]:
         """One env per worker; the episode length, reward and info layout from a first step.
@@ -636,20 +637,20 @@ class Trainer:
             f.write(msg + "\n")
         self._say(msg)
 
-    def _exploration_noise(self) -> float | np.ndarray:
-        """The Gaussian exploration std: the stage's on every entry, or with --stiffness-noise
-        that std on the stiffness entries [a_k, a_klim] of a stiffness-control action."""
+    def _exploration(self) -> tuple[float | np.ndarray, float, int]:
+        """The stage's exploration as ``DDPGBC.act`` takes it: the Gaussian std (the stage's on
+        every entry, or with --stiffness-noise that std on the stiffness entries [a_k, a_klim]),
+        the share of random actions, and how many last entries they draw (0: all; with
+        --random-scope stiffness the stiffness entries)."""
         st, dims = self.stage, self.agent.cfg.stiffness_dims
-        if self.cfg.stiffness_noise <= 0.0 or dims == 0:
-            return st.noise_eps
-        noise = np.full(self.agent.cfg.action_dim - self.agent.cfg.base_action_dim, st.noise_eps)
-        noise[-dims:] = self.cfg.stiffness_noise
-        return noise
+        noise: float | np.ndarray = st.noise_eps
+        if self.cfg.stiffness_noise > 0.0 and dims > 0:
+            noise = np.full(self.agent.cfg.action_dim - self.agent.cfg.base_action_dim, st.noise_eps)
+            noise[-dims:] = self.cfg.stiffness_noise
+        return noise, st.random_eps, dims if self.cfg.random_scope == "stiffness" else 0
 
     def _explore_policy(self, o, g, rng: np.random.Generator):
-        random_last = self.agent.cfg.stiffness_dims if self.cfg.random_scope == "stiffness" else 0
-        return self.agent.act(o, g, rng, self._exploration_noise(), self.stage.random_eps,
-                              random_last)
+        return self.agent.act(o, g, rng, *self.exploration)
 
     def _greedy_policy(self, o, g, rng: np.random.Generator):
         return self.agent.act(o, g, rng)
