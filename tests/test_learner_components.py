@@ -70,6 +70,14 @@ def test_her_future_relabelling_is_vectorised_and_correct():
     assert hit.any() and np.all(s["r"][hit] > -0.1)
 
 
+@pytest.mark.parametrize("future_p", [0.0, 0.5])
+def test_her_relabels_the_share_of_goals_replay_k_sets(future_p):
+    """--replay-k 0 leaves every goal the episode's own; k = 1 relabels half."""
+    s = _buffer(T=10).sample(20_000, np.random.default_rng(2), _reward, future_p=future_p)
+    relabelled = s["g"][:, 0] >= 0
+    assert abs(relabelled.mean() - future_p) < 0.02
+
+
 def test_buffer_ring_and_state_dict_roundtrip():
     buf = EpisodeBuffer(10, 2, 1, 1, 30, {"force_est": (2,)})   # 3 episodes
     full = _buffer(n_episodes=5)

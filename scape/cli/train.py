@@ -36,7 +36,7 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every",
                 "policy_average": "policy_average", "demo_rungs": "demo_rungs",
                 "q_filter_scope": "filter_scope", "stiffness_noise": "stiffness_noise",
-                "q_term": "q_term", "random_scope": "random_scope"}
+                "q_term": "q_term", "random_scope": "random_scope", "replay_k": "replay_k"}
 
 
 # --demo-stiffness's words beside a number, as TrainConfig fields
@@ -177,6 +177,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--stiffness-noise", type=arguments.number(0.0, 1.0), default=None, metavar="S",
                    help="std of the exploration noise on the stiffness entries [a_k, a_klim] "
                         "(default 0: the method's noise on every entry, the paper's 0.1)")
+    p.add_argument("--replay-k", type=arguments.count(0), default=None, metavar="K",
+                   help=f"HER: relabelled goals per real goal, a sampled transition's goal "
+                        f"replaced by a later achieved goal of its episode with p = 1 - 1/(1 + K) "
+                        f"(default {d.replay_k}, the paper's: p = 0.8; 0: no relabelling)")
     p.add_argument("--save-every", type=arguments.count(0), default=None, metavar="N",
                    help="also keep the actor of every N-th epoch as policy_epochE.pt (default 0: "
                         "none)")

@@ -81,7 +81,7 @@ class TrainConfig:
     n_demos: int = PAPER_DEMOS      # demonstration episodes cloned
     demos: str = ""                 # demonstration file; made there when absent
     buffer_size: int = 1_000_000
-    replay_k: int = 4
+    replay_k: int = 4               # HER: relabelled goals per real goal (p = 1 - 1/(1 + k))
     threads: int = 1
     device: str = "cpu"
     matmul_dtype: str = "auto"      # auto: bfloat16 where the CPU has AMX, else float32
@@ -158,6 +158,7 @@ class TrainConfig:
                  ("--regulator-episodes", self.regulator_episodes, 1, "at least 1"),
                  ("--pretrain-steps", self.pretrain_steps, 0, "0 (none) or more"),
                  ("--save-every", self.save_every, 0, "0 (none) or more"),
+                 ("--replay-k", self.replay_k, 0, "0 (no relabelling) or more"),
                  ("--demo-rungs", self.demo_rungs, 1, "at least 1"))
         for option, value, lowest, what in rules:
             if value < lowest:
