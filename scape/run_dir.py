@@ -125,6 +125,8 @@ def method_label(train: dict) -> str:
         notes.append(f"self-imitation from {train['self_imitation']} episodes")
     if float(train.get("stiffness_noise") or 0.0) > 0.0:
         notes.append(f"stiffness noise {float(train['stiffness_noise']):g}")
+    if train.get("random_eps") is not None:
+        notes.append(f"random actions {float(train['random_eps']):g}")
     if int(train.get("replay_k", 4)) != 4:
         notes.append(f"HER k = {int(train['replay_k'])}" if int(train["replay_k"]) else "no HER")
     if train.get("q_term", "fixed") != "fixed":

@@ -469,3 +469,23 @@ def test_stiffness_noise_explores_the_stiffness_entries_only(tmp_path, monkeypat
     explored = [s for s in seen if np.any(s > 0)]
     assert explored and all(np.allclose(s, [0.1, 0.5, 0.5]) for s in explored)
     assert any(np.all(s == 0) for s in seen)                     # the test episodes
+
+
+@pytest.mark.parametrize("given,expected", [([], 0.1), (["--random-eps", "0"], 0.0),
+                                            (["--random-eps", "0.25"], 0.25)])
+def test_random_eps_sets_the_share_of_random_actions(tmp_path, monkeypatch, given, expected):
+    """--random-eps E: the exploration takes a random action with probability E (default the
+    paper's 0.1 for a stage that clones demonstrations); the test episodes take none."""
+    from scape.learner.ddpg_bc import DDPGBC
+
+    act, seen = DDPGBC.act, []
+
+    def recording(self, o, g, rng, noise_eps=0.0, random_eps=0.0, random_last=0):
+        if np.any(np.asarray(noise_eps) > 0):
+            seen.append(random_eps)
+        return act(self, o, g, rng, noise_eps, random_eps, random_last)
+
+    monkeypatch.setattr(DDPGBC, "act", recording)
+    assert train_cli.main(SMALL + ["--epochs", "1", *given, "--demos", str(tmp_path / "d.npz"),
+                                   "--out", str(tmp_path / "run")]) == 0
+    assert seen and set(seen) == {expected}

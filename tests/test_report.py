@@ -187,7 +187,7 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
                           "filter_margin": "td-error"},
             "qterm_s0": {"method": "scape", "q_term": "normalized", "stiffness_noise": 0.3},
             "noher_s0": {"method": "scape", "replay_k": 0},
-            "herk1_s0": {"method": "scape", "replay_k": 1}}
+            "herk1_s0": {"method": "scape", "replay_k": 1, "random_eps": 0.0}}
     for name, train in runs.items():
         run = tmp_path / name
         run.mkdir()
@@ -204,4 +204,4 @@ def test_method_options_env_options_and_the_regulator_switch_are_named(tmp_path)
     assert "il (pre-trained 5000 steps, 100 demos, batch 2048)" in rows
     assert "scape (td3, Q-filter on the second critic, Q-filter margin: td-error)" in rows
     assert "scape (stiffness noise 0.3, Q term normalized)" in rows
-    assert "scape (no HER)" in rows and "scape (HER k = 1)" in rows
+    assert "scape (no HER)" in rows and "scape (random actions 0, HER k = 1)" in rows

@@ -27,7 +27,8 @@ def _error(capsys, argv) -> str:
                                           ("--policy-average", "nan"),
                                           ("--stiffness-noise", "1.5"),
                                           ("--stiffness-noise", "-0.1"),
-                                          ("--replay-k", "-1")])
+                                          ("--replay-k", "-1"), ("--random-eps", "1.5"),
+                                          ("--random-eps", "-0.1")])
 def test_negative_numbers_are_refused_naming_the_option(tmp_path, capsys, option, value):
     err = _error(capsys, ["--out", str(tmp_path / "run"), option, value])
     assert option in err

@@ -36,7 +36,8 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "batch_size": "batch_size", "n_demos": "n_demos", "save_every": "save_every",
                 "policy_average": "policy_average", "demo_rungs": "demo_rungs",
                 "q_filter_scope": "filter_scope", "stiffness_noise": "stiffness_noise",
-                "q_term": "q_term", "random_scope": "random_scope", "replay_k": "replay_k"}
+                "q_term": "q_term", "random_scope": "random_scope", "replay_k": "replay_k",
+                "random_eps": "random_eps"}
 
 
 # --demo-stiffness's words beside a number, as TrainConfig fields
@@ -174,6 +175,10 @@ def _parser() -> argparse.ArgumentParser:
                    help="what the exploration's random actions (10 %% of the steps) draw: the "
                         "whole action (default, the paper's) or the stiffness entries [a_k, "
                         "a_klim] only, the pose keeping the policy's noisy action")
+    p.add_argument("--random-eps", type=arguments.number(0.0, 1.0), default=None, metavar="E",
+                   help="share of the exploration's steps that take a random action (default: "
+                        "the paper's, 0.1 where the stage clones demonstrations, else 0.3; 0: "
+                        "none, the Gaussian noise only)")
     p.add_argument("--stiffness-noise", type=arguments.number(0.0, 1.0), default=None, metavar="S",
                    help="std of the exploration noise on the stiffness entries [a_k, a_klim] "
                         "(default 0: the method's noise on every entry, the paper's 0.1)")

@@ -106,6 +106,7 @@ class TrainConfig:
     stiffness_noise: float = 0.0    # > 0: exploration noise std on the stiffness entries
     q_term: str = "fixed"           # the actor's Q-term weight: fixed (the paper's) | normalized
     random_scope: str = "action"    # exploration's random actions: the whole action | stiffness
+    random_eps: float | None = None  # share of random actions; None: the stage's (the paper's)
     find_demo_stiffness: bool = False   # demos made by the run are the script at the stiffness
                                         # scape.demos.stiffness_search finds
 
@@ -167,6 +168,8 @@ class TrainConfig:
             raise TrainError(f"--regulator must be one of {', '.join(RULES)}, got '{self.regulator}'")
         if not 0.0 <= self.policy_average <= 1.0:
             raise TrainError(f"--policy-average must be in [0, 1], got {self.policy_average}")
+        if self.random_eps is not None and not 0.0 <= self.random_eps <= 1.0:
+            raise TrainError(f"--random-eps must be in [0, 1], got {self.random_eps:g}")
         if not 0.0 <= self.stiffness_noise <= 1.0:
             raise TrainError(f"--stiffness-noise must be in [0, 1], got {self.stiffness_noise:g}")
         if self.self_imitation not in SELF_IMITATION:
@@ -641,14 +644,15 @@ class Trainer:
     def _exploration(self) -> tuple[float | np.ndarray, float, int]:
         """The stage's exploration as ``DDPGBC.act`` takes it: the Gaussian std (the stage's on
         every entry, or with --stiffness-noise that std on the stiffness entries [a_k, a_klim]),
-        the share of random actions, and how many last entries they draw (0: all; with
-        --random-scope stiffness the stiffness entries)."""
+        the share of random actions (the stage's, or --random-eps), and how many last entries
+        they draw (0: all; with --random-scope stiffness the stiffness entries)."""
         st, dims = self.stage, self.agent.cfg.stiffness_dims
         noise: float | np.ndarray = st.noise_eps
         if self.cfg.stiffness_noise > 0.0 and dims > 0:
             noise = np.full(self.agent.cfg.action_dim - self.agent.cfg.base_action_dim, st.noise_eps)
             noise[-dims:] = self.cfg.stiffness_noise
-        return noise, st.random_eps, dims if self.cfg.random_scope == "stiffness" else 0
+        random_eps = st.random_eps if self.cfg.random_eps is None else self.cfg.random_eps
+        return noise, random_eps, dims if self.cfg.random_scope == "stiffness" else 0
 
     def _explore_policy(self, o, g, rng: np.random.Generator):
         return self.agent.act(o, g, rng, *self.exploration)
