@@ -238,11 +238,13 @@ def _same_env_class(recorded: str, wanted: str) -> bool:
 
 
 def read_demos(path: str | os.PathLike, task: Any, env_kwargs: dict[str, Any] | None = None,
-               held_stiffness: float | str | None = None, episodes: int | None = None) -> dict:
+               held_stiffness: float | str | None = None, episodes: int | None = None,
+               uncertainties: bool = False) -> dict:
     """A demonstration file (``.npz`` of ``scape.demos``) for ``task`` (a ``scape.tasks.Task``):
     refused when it is not one, was written by another version of the format or of the env,
     was recorded for another task or with other env options (``env_kwargs``: the run's), at
-    another held stiffness (``"found"``: not at a found one), or holds fewer than ``episodes``.
+    another held stiffness (``"found"``: not at a found one), without the env's uncertainties
+    where ``uncertainties`` asks for them, or holds fewer than ``episodes``.
     Returns the demonstrations as the learner's buffer lays them out (``scape.learner.demo_data.load_for_training``)."""
     from scape.demos.schema import FORMAT_VERSION, read_demo_metadata
     from scape.learner.demo_data import DemoError, load_for_training
@@ -269,7 +271,7 @@ def read_demos(path: str | os.PathLike, task: Any, env_kwargs: dict[str, Any] | 
         return load_for_training(
             path, augment=False, required_env_kwargs={**task.demo_env_kwargs, **(env_kwargs or {})},
             env_defaults=effective_env_kwargs(task, {}), held_stiffness=held_stiffness,
-            env_version=_env_version(task), episodes=episodes)
+            uncertainties=uncertainties, env_version=_env_version(task), episodes=episodes)
     except DemoError as error:
         raise InputFileError(str(error)) from None
 

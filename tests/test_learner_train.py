@@ -489,3 +489,20 @@ def test_random_eps_sets_the_share_of_random_actions(tmp_path, monkeypatch, give
     assert train_cli.main(SMALL + ["--epochs", "1", *given, "--demos", str(tmp_path / "d.npz"),
                                    "--out", str(tmp_path / "run")]) == 0
     assert seen and set(seen) == {expected}
+
+
+def test_demo_uncertainties_record_the_demonstrations_in_the_perturbed_env(tmp_path, monkeypatch):
+    """--demo-uncertainties: the run's own demonstration file is named for it and recorded with
+    every uncertainty of the env on; without it the file is the clean one."""
+    from scape.demos.schema import read_demo_metadata
+    from scape.learner.trainer import demo_path
+
+    monkeypatch.chdir(tmp_path)
+    for flag, suffix, recorded in (("--demo-uncertainties", "_unc", True),
+                                   ("--no-demo-uncertainties", "", False)):
+        assert train_cli.main(SMALL + ["--epochs", "1", flag, "--out", str(tmp_path / flag)]) == 0
+        cfg = TrainConfig.of_run(tmp_path / flag)
+        assert cfg.demo_uncertainties is recorded
+        path = demo_path(cfg)
+        assert path.name == f"toy_position_found_n100{suffix}.npz" and path.is_file()
+        assert set(read_demo_metadata(path)["uncertainties"].values()) == {recorded}

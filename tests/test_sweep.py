@@ -142,6 +142,10 @@ def test_a_variant_has_its_run_directory_its_options_and_its_demonstrations(tmp_
     assert paper[paper.index("--demos") + 1].endswith("toy_paper_found_n100.npz")  # the default's
     more = command_of(trials[0], ["--n-demos", "50"]).train
     assert more[more.index("--demos") + 1].endswith("toy_paper_found_n50.npz")   # never the 100-file
+    clean = command_of(trials[0], ["--no-demo-uncertainties"]).train
+    uncertain = command_of(trials[0], ["--demo-uncertainties"]).train
+    assert clean[clean.index("--demos") + 1].endswith("toy_paper_found_n100.npz")
+    assert uncertain[uncertain.index("--demos") + 1].endswith("toy_paper_found_n100_unc.npz")
 
 
 def test_workers_reach_the_trainer_only_when_not_one(tmp_path):

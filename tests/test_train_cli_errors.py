@@ -83,6 +83,7 @@ def test_demo_file_of_another_task_is_refused(tmp_path, capsys):
     (["--method", "position", "--random-scope", "stiffness"], "method 'position' has none"),
     (["--method", "position", "--stiffness-noise", "0.3"], "method 'position' has none"),
     (["--regulator", "never", "--self-imitation", "successful"], "needs the imitation regulator"),
+    (["--method", "rl", "--demo-uncertainties"], "method 'rl' has none"),
 ])
 def test_env_and_method_options_are_checked_before_anything_is_written(tmp_path, capsys, argv, needle):
     err = _error(capsys, ["--env", "block", "--out", str(tmp_path / "run"), *argv])
@@ -217,3 +218,15 @@ def test_demo_file_of_another_env_version_is_refused(tmp_path, capsys):
     err = _error(capsys, ["--env", "block", "--epochs", "1", "--out", str(tmp_path / "run"),
                           "--demos", str(path), "--no-compile", "--no-progress", "--paper"])
     assert "recorded with version -1 of scape/Block-v0, this is version 0" in err
+
+
+def test_demos_recorded_without_the_uncertainties_are_refused_where_they_are_asked_for(tmp_path, capsys):
+    from scape.demos import save_demos
+    from scape.tasks import get_task
+
+    demos = save_demos(tmp_path / "clean.npz", get_task("block").record_demos(1, 0))
+    err = _error(capsys, ["--env", "block", "--out", str(tmp_path / "run"), "--demos", str(demos),
+                          "--demo-stiffness", "paper", "--n-demos", "1", "--demo-uncertainties",
+                          "--epochs", "1", "--no-progress", "--no-compile"])
+    assert "were recorded without the env's uncertainties" in err
+    assert not (tmp_path / "run").exists()

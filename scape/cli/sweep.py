@@ -135,12 +135,12 @@ def _check_demo_files(trials: list, states: dict, folder: Path, configs: dict) -
         if states[trial].state != "new" or not any(s.uses_demos
                                                    for s in METHODS[trial.method].stages):
             continue
-        env_kwargs, held, n = demo_options(configs.get(trial, {}))
-        path = demo_file(folder, trial.env, trial.variant, held, n)
+        env_kwargs, held, n, uncertain = demo_options(configs.get(trial, {}))
+        path = demo_file(folder, trial.env, trial.variant, held, n, uncertain)
         if path in checked or not path.exists():
             continue
         try:
-            read_demos(path, get_task(trial.env), env_kwargs, held, n)
+            read_demos(path, get_task(trial.env), env_kwargs, held, n, uncertain)
         except InputFileError as error:
             raise SweepError(f"trial {trial.name}: {error}") from None
         checked.add(path)

@@ -37,7 +37,7 @@ _RUN_OPTIONS = {"env": "env", "method": "method", "seed": "seed", "steps": "step
                 "policy_average": "policy_average", "demo_rungs": "demo_rungs",
                 "q_filter_scope": "filter_scope", "stiffness_noise": "stiffness_noise",
                 "q_term": "q_term", "random_scope": "random_scope", "replay_k": "replay_k",
-                "random_eps": "random_eps"}
+                "random_eps": "random_eps", "demo_uncertainties": "demo_uncertainties"}
 
 
 # --demo-stiffness's words beside a number, as TrainConfig fields
@@ -111,6 +111,12 @@ def _parser() -> argparse.ArgumentParser:
                         "demonstrations, k = k_max, as --paper; K: the script held at k = K k_max, "
                         "0 < K <= 1); a --demos file must have been recorded so (scape-demos "
                         "--stiffness found|K; docs/learner.md)")
+    p.add_argument("--demo-uncertainties", action=argparse.BooleanOptionalAction, default=None,
+                   help="the demonstrations the run makes are recorded with the env's "
+                        "uncertainties on (observation noise, kicks, control failures), as the "
+                        "policy trains and is evaluated (default %s; a --demos file must have "
+                        "been recorded so: scape-demos --uncertainties)"
+                        % ("on" if t.get("demo_uncertainties") else "off, the paper's"))
     p.add_argument("--no-stiffness-cloning", dest="clone_stiffness", action="store_const",
                    const=False, default=None,
                    help="the cloning term leaves out the stiffness entries (a_k, a_klim) of the "
@@ -267,7 +273,7 @@ def _check_demo_file(cfg) -> None:
         task = get_task(cfg.env)
     except UnknownTaskError:
         return                        # the Trainer names the known tasks
-    read_demos(path, task, cfg.env_kwargs, cfg.demo_recording, cfg.n_demos)
+    read_demos(path, task, cfg.env_kwargs, cfg.demo_recording, cfg.n_demos, cfg.demo_uncertainties)
 
 
 def _parse_env_kwargs(args: argparse.Namespace, env: str) -> str:

@@ -52,15 +52,16 @@ ARRAY_KEYS = ("obs", "achieved_goal", "desired_goal", "actions", "rewards", "epi
 FORMAT_VERSION = 1
 
 
-def recording_suffix(held_stiffness: float | str | None, n: int) -> str:
+def recording_suffix(held_stiffness: float | str | None, n: int, uncertainties: bool = False) -> str:
     """What a default demonstration file's name adds for how it was recorded: ``_k<K>`` for a
     held stiffness K, ``_found`` for one the search found, ``_n<N>`` for N episodes other than
-    the paper's (``_k0.4_n100``, ``_found_n100``)."""
+    the paper's, ``_unc`` for episodes recorded with the env's uncertainties on (``_k0.4_n100``,
+    ``_found_n100_unc``)."""
     if isinstance(held_stiffness, str):
         held = f"_{held_stiffness}"
     else:
         held = f"_k{held_stiffness:g}" if held_stiffness else ""
-    return held + (f"_n{n}" if n != PAPER_DEMOS else "")
+    return held + (f"_n{n}" if n != PAPER_DEMOS else "") + ("_unc" if uncertainties else "")
 
 
 @dataclass

@@ -32,7 +32,7 @@ class DemoError(ValueError):
 def load_for_training(path: str | os.PathLike, augment: bool,
                       required_env_kwargs: dict[str, Any] | None = None,
                       env_defaults: dict[str, Any] | None = None,
-                      held_stiffness: float | str | None = None,
+                      held_stiffness: float | str | None = None, uncertainties: bool = False,
                       env_version: int | None = None, episodes: int | None = None,
                       rungs: int = 1, dims: tuple[int, int] | None = None) -> dict:
     """Read demonstrations (the first ``episodes`` of the file, when given); with ``augment``,
@@ -46,6 +46,7 @@ def load_for_training(path: str | os.PathLike, augment: bool,
     in ``env_defaults`` (a file without a kwarg was recorded with its default; without a default,
     with the value required). ``held_stiffness`` K: refuse a file not recorded at k = K k_max;
     ``"found"``: one not recorded at a stiffness ``scape.demos.stiffness_search`` found.
+    ``uncertainties``: refuse a file recorded without every uncertainty of the env on.
     ``env_version``: refuse a file recorded with another version of the env (its goals or rewards
     mean something else there)."""
     path = Path(path)
@@ -76,6 +77,10 @@ def load_for_training(path: str | os.PathLike, augment: bool,
         made = "by the paper's augmentation" if recorded_held is None else f"at k = {recorded_held:g} k_max"
         raise DemoError(f"demonstrations {path} were recorded {made}, not at k = {held_stiffness:g} "
                         "k_max (--demo-stiffness); pass --demos with another file (made there when absent)")
+    if uncertainties and not _recorded_with_uncertainties(demos.metadata):
+        raise DemoError(f"demonstrations {path} were recorded without the env's uncertainties "
+                        "(--demo-uncertainties, the default); pass --demos with a file recorded "
+                        "with them (scape-demos --uncertainties), or --no-demo-uncertainties")
     augmenting = augment and demos.metadata.get("control") == "position"
     if dims is not None:
         grown = 2 if augmenting else 0   # the augmentation appends [k, k_lim] and [a_k, a_klim]
@@ -92,6 +97,12 @@ def load_for_training(path: str | os.PathLike, augment: bool,
     if augmenting:
         demos = augment_to_stiffness(demos) if rungs == 1 else replay_on_ladder(demos, rungs)
     return as_buffer_arrays(demos)
+
+
+def _recorded_with_uncertainties(metadata: dict[str, Any]) -> bool:
+    """Whether the episodes were recorded with every uncertainty of the env on."""
+    recorded = metadata.get("uncertainties", False)
+    return all(recorded.values()) if isinstance(recorded, dict) else bool(recorded)
 
 
 def _check_found(path: Path, metadata: dict[str, Any]) -> None:
@@ -124,12 +135,13 @@ def as_buffer_arrays(demos: DemoSet) -> dict:
 
 def make_demo_file(task, n: int, path: str | os.PathLike,
                    env_kwargs: dict[str, Any] | None = None,
-                   held_stiffness: float | str | None = None, seed: int = DEMO_SEED) -> None:
+                   held_stiffness: float | str | None = None, seed: int = DEMO_SEED,
+                   uncertainties: bool = False) -> None:
     """Record n scripted position-control demonstrations of ``task`` (a ``scape.tasks.Task``) to
-    path, as ``scape-demos --env NAME --n N --out FILE [--env-kwargs ...] [--stiffness K|found]``
-    does (:func:`record_task_demos`)."""
+    path, as ``scape-demos --env NAME --n N --out FILE [--env-kwargs ...] [--stiffness K|found]
+    [--uncertainties]`` does (:func:`record_task_demos`)."""
     try:
-        demos = record_task_demos(task, n, seed, env_kwargs, held_stiffness)
+        demos = record_task_demos(task, n, seed, env_kwargs, held_stiffness, uncertainties)
     except (RuntimeError, ValueError) as error:
         raise DemoError(f"making demonstrations failed: {error}") from None
     save_demos(path, demos)

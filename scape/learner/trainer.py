@@ -109,6 +109,8 @@ class TrainConfig:
     random_eps: float | None = None  # share of random actions; None: the stage's (the paper's)
     find_demo_stiffness: bool = False   # demos made by the run are the script at the stiffness
                                         # scape.demos.stiffness_search finds
+    demo_uncertainties: bool = False    # demos made by the run are recorded with the env's
+                                        # uncertainties on, as the policy trains and is evaluated
 
     @property
     def demo_recording(self) -> float | str | None:
@@ -240,6 +242,9 @@ def check_method_options(cfg: TrainConfig, method: Method) -> None:
     if cfg.stiffness_noise > 0 and not stiffness_control:
         raise TrainError(f"--stiffness-noise explores the stiffness entries; method "
                          f"'{method.name}' has none")
+    if cfg.demo_uncertainties and not any(s.uses_demos for s in stages):
+        raise TrainError(f"--demo-uncertainties records demonstrations; method '{method.name}' "
+                         "has none")
     if cfg.n_demos != PAPER_DEMOS and not any(s.uses_demos for s in stages):
         raise TrainError(f"--n-demos applies to methods that clone demonstrations; method "
                          f"'{method.name}' has none")
@@ -259,7 +264,7 @@ def demo_path(cfg: TrainConfig) -> Path:
     of another configuration never share it."""
     if cfg.demos:
         return Path(cfg.demos)
-    recorded = recording_suffix(cfg.demo_recording, cfg.n_demos)
+    recorded = recording_suffix(cfg.demo_recording, cfg.n_demos, cfg.demo_uncertainties)
     options = "".join(f"_{k}-{str(v).lower()}" for k, v in sorted(cfg.env_kwargs.items()))
     return Path("demos") / f"{cfg.env}_position{recorded}{options}.npz"
 
@@ -517,9 +522,11 @@ class Trainer:
         if not path.exists():
             what = ("" if held is None else " at the stiffness a search of the ladder finds"
                     if held == FOUND else f" at k = {held:g} k_max")
+            what += " with the env's uncertainties on" if cfg.demo_uncertainties else ""
             self._say(f"making {cfg.n_demos} demonstrations{what} into {path}")
             try:
-                make_demo_file(self.spec, cfg.n_demos, path, cfg.env_kwargs, held)
+                make_demo_file(self.spec, cfg.n_demos, path, cfg.env_kwargs, held,
+                               uncertainties=cfg.demo_uncertainties)
             except DemoError as error:
                 raise TrainError(str(error)) from None
         laddered = self._replays_on_ladder()
@@ -531,7 +538,7 @@ class Trainer:
                 path, augment=self.stage.demos == "augmented",
                 required_env_kwargs={**self.spec.demo_env_kwargs, **cfg.env_kwargs},
                 env_defaults=effective_env_kwargs(self.spec, {}), held_stiffness=held,
-                env_version=getattr(self.env.unwrapped, "env_version", None),
+                uncertainties=cfg.demo_uncertainties, env_version=getattr(self.env.unwrapped, "env_version", None),
                 episodes=cfg.n_demos, rungs=cfg.demo_rungs if laddered else 1,
                 dims=(obs_dim, action_dim))
         except DemoError as error:

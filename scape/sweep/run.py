@@ -39,13 +39,14 @@ def _make_demos(trials: list[Trial], folder: Path,
     from scape.tasks import get_task
 
     for trial in trials:
-        env_kwargs, held, n = demo_options(configs.get(trial, {}))
-        path = demo_file(folder, trial.env, trial.variant, held, n)
+        env_kwargs, held, n, uncertain = demo_options(configs.get(trial, {}))
+        path = demo_file(folder, trial.env, trial.variant, held, n, uncertain)
         if not path.exists():
             print(f"making {n} demonstrations of {trial.env} into {path}", flush=True)
             folder.mkdir(parents=True, exist_ok=True)
             try:
-                make_demo_file(get_task(trial.env), n, path, env_kwargs, held)
+                make_demo_file(get_task(trial.env), n, path, env_kwargs, held,
+                               uncertainties=uncertain)
             except DemoError as error:
                 raise SweepError(str(error)) from None
 

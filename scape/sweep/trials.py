@@ -84,15 +84,16 @@ class TrialCommand:
 
 
 def demo_file(folder: Path, env: str, variant: Variant = Variant(),
-              held_stiffness: float | str | None = None, n: int | None = None) -> Path:
+              held_stiffness: float | str | None = None, n: int | None = None,
+              uncertainties: bool = False) -> Path:
     """The sweep's demonstration file of ``env`` under ``variant`` (shared by its trials, made
     once): ``<env>_position.npz``, or ``<env>_<variant>.npz`` (a variant's env options change
     what is recorded), with ``_k<K>`` for demonstrations at a held stiffness K (``_found``: at the
-    stiffness the search finds) and ``_n<N>`` for
-    N episodes other than the paper's number."""
+    stiffness the search finds), ``_n<N>`` for N episodes other than the paper's number and
+    ``_unc`` for episodes recorded with the env's uncertainties on."""
     from scape.demos.schema import PAPER_DEMOS, recording_suffix
 
-    recorded = recording_suffix(held_stiffness, PAPER_DEMOS if n is None else n)
+    recorded = recording_suffix(held_stiffness, PAPER_DEMOS if n is None else n, uncertainties)
     return folder / f"{env}_{variant.name or 'position'}{recorded}.npz"
 
 
@@ -194,14 +195,16 @@ def check_trial_dirs(trials: list[Trial], out: Path) -> dict[Trial, TrialState]:
     return states
 
 
-def demo_options(config: dict) -> tuple[dict, float | str | None, int]:
-    """(env options, held demo stiffness: K, ``"found"`` or None, number of episodes) of the
-    demonstrations of a trial whose resolved TrainConfig fields are ``config``."""
+def demo_options(config: dict) -> tuple[dict, float | str | None, int, bool]:
+    """(env options, held demo stiffness: K, ``"found"`` or None, number of episodes, recorded
+    with the env's uncertainties) of the demonstrations of a trial whose resolved TrainConfig
+    fields are ``config``."""
     from scape.demos.schema import PAPER_DEMOS
     from scape.demos.stiffness_search import FOUND
 
     held = FOUND if config.get("find_demo_stiffness") else config.get("demo_stiffness") or None
-    return config.get("env_kwargs", {}), held, config.get("n_demos", PAPER_DEMOS)
+    return (config.get("env_kwargs", {}), held, config.get("n_demos", PAPER_DEMOS),
+            bool(config.get("demo_uncertainties", False)))
 
 
 def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_options: list[str],
@@ -212,8 +215,8 @@ def trial_command(trial: Trial, out: Path, demos: Path, workers: int, train_opti
     if (run / "checkpoint.pt").is_file():
         train = ["-m", "scape.cli.train", "--out", str(run), "--resume"]
     else:
-        _, held, n = demo_options(config or {})
-        demos_path = demo_file(demos, trial.env, trial.variant, held, n).resolve()
+        _, held, n, uncertain = demo_options(config or {})
+        demos_path = demo_file(demos, trial.env, trial.variant, held, n, uncertain).resolve()
         train = ["-m", "scape.cli.train", "--env", trial.env, "--method", trial.method,
                  "--seed", str(trial.seed), "--out", str(run), "--demos", str(demos_path),
                  *train_options, *trial.variant.options]
