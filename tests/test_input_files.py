@@ -181,7 +181,7 @@ COMMANDS = [
 ]
 
 # Where a command finds the file when it is not where the good folder keeps it.
-PLACED = {("scape-sweep", "demos.npz"): "sweep_demos/toy_position_found_n100.npz"}
+PLACED = {("scape-sweep", "demos.npz"): "sweep_demos/toy_position_found_n100_unc.npz"}
 
 MODULES = {"scape-train": "train", "scape-eval": "evaluate", "scape-plot": "plot",
            "scape-deploy": "deploy", "scape-emulate": "emulate", "scape-sweep": "sweep",

@@ -135,13 +135,13 @@ def test_a_variant_has_its_run_directory_its_options_and_its_demonstrations(tmp_
     command = command_of(trials[2], ["--cycles", "2"])
     assert command.run_dir == str((tmp_path / "toy" / "held" / "scape_s0").resolve())
     train = command.train
-    assert train[train.index("--demos") + 1] == str((tmp_path / "demos" / "toy_held_k0.4_n100.npz").resolve())
+    assert train[train.index("--demos") + 1] == str((tmp_path / "demos" / "toy_held_k0.4_n100_unc.npz").resolve())
     assert train[train.index("--cycles"):train.index("--cycles") + 6] == [
         "--cycles", "2", "--demo-stiffness", "0.4", "--regulator", "never"]
     paper = command_of(trials[0], []).train
-    assert paper[paper.index("--demos") + 1].endswith("toy_paper_found_n100.npz")  # the default's
+    assert paper[paper.index("--demos") + 1].endswith("toy_paper_found_n100_unc.npz")  # the default's
     more = command_of(trials[0], ["--n-demos", "50"]).train
-    assert more[more.index("--demos") + 1].endswith("toy_paper_found_n50.npz")   # never the 100-file
+    assert more[more.index("--demos") + 1].endswith("toy_paper_found_n50_unc.npz")   # never the 100-file
     clean = command_of(trials[0], ["--no-demo-uncertainties"]).train
     uncertain = command_of(trials[0], ["--demo-uncertainties"]).train
     assert clean[clean.index("--demos") + 1].endswith("toy_paper_found_n100.npz")

@@ -102,10 +102,10 @@ def test_demos_of_another_goal_layout_are_refused(tmp_path, capsys):
     assert "recorded with goal_includes_force=True, this env has goal_includes_force=False" in err
 
 
-TOOLKIT = {"find_demo_stiffness": True, "n_demos": 100, "filter_margin": "td-error",
-           "algorithm": "td3", "regulator": "never"}
+TOOLKIT = {"find_demo_stiffness": True, "demo_uncertainties": True, "n_demos": 100,
+           "filter_margin": "td-error", "algorithm": "td3", "regulator": "never"}
 LEARNER = {k: TOOLKIT[k] for k in ("algorithm", "regulator")}
-CLONING = {"n_demos": 100, **LEARNER}
+CLONING = {"n_demos": 100, "demo_uncertainties": True, **LEARNER}
 
 
 @pytest.mark.parametrize("env", ["nufingers", "block", "chip", "nufingers-stiff"])

@@ -3,12 +3,14 @@
     scape-demos --env nufingers --n 25 --out demos/nufingers_position.npz [--augment]
     scape-demos --env block --n 25 --out demos/block_position.npz
     scape-demos --env nufingers-stiff --stiffness 0.004 --out demos/nufingers-stiff_k0.004.npz
-    scape-demos --env block --n 100 --stiffness found --out demos/block_position_found_n100.npz
+    scape-demos --env block --n 100 --stiffness found --uncertainties \
+        --out demos/block_position_found_n100_unc.npz
     scape-demos --env block --env-kwargs goal_includes_force=true --out demos/block_goal-force.npz
 
 ``--stiffness K`` records the same script in stiffness control with k held at K k_max;
-``--stiffness found`` at the stiffest rung of the ladder at which every episode is safe, the
-default demonstrations of scape-train (docs/learner.md, The default method).
+``--stiffness found`` at the stiffest rung of the ladder at which every episode is safe; with
+``--uncertainties`` (observation noise, kicks, control failures on) that is the file scape-train
+makes by default (docs/learner.md, The default method).
 """
 from __future__ import annotations
 

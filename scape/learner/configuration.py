@@ -3,7 +3,8 @@
 One configuration trains every task: a task supplies facts (its env, demonstrator, k_max, SR_ref,
 budget), never learner or demonstration options. ``TrainConfig``'s own field defaults are the
 paper's method as written (DDPG, the imitation regulator, the last actor exported, the paper's
-augmentation at k = k_max of 25 demonstrations, the Q-filter without a margin);
+augmentation at k = k_max of 25 demonstrations recorded without the uncertainties, the Q-filter
+without a margin);
 :data:`TOOLKIT_DEFAULTS` are where the toolkit's default departs from it (docs/learner.md, "The
 default method"; what each measured on the three tasks: docs/results.md). ``scape-train --paper`` trains the paper's method.
 """
@@ -16,6 +17,7 @@ from scape.learner.trainer import TrainConfig, method_options_fit
 
 TOOLKIT_DEFAULTS: dict[str, Any] = {
     "find_demo_stiffness": True,     # demos: the script at the stiffness the ladder's search finds
+    "demo_uncertainties": True,      # ... recorded in the perturbed env the policy learns in
     "n_demos": 100,                  # demonstration episodes cloned
     "filter_margin": "td-error",     # the Q-filter tolerates the critic's TD error
     "algorithm": "td3",
