@@ -538,9 +538,9 @@ class Trainer:
                 path, augment=self.stage.demos == "augmented",
                 required_env_kwargs={**self.spec.demo_env_kwargs, **cfg.env_kwargs},
                 env_defaults=effective_env_kwargs(self.spec, {}), held_stiffness=held,
-                uncertainties=cfg.demo_uncertainties, env_version=getattr(self.env.unwrapped, "env_version", None),
-                episodes=cfg.n_demos, rungs=cfg.demo_rungs if laddered else 1,
-                dims=(obs_dim, action_dim))
+                uncertainties=cfg.demo_uncertainties,
+                env_version=getattr(self.env.unwrapped, "env_version", None), episodes=cfg.n_demos,
+                rungs=cfg.demo_rungs if laddered else 1, dims=(obs_dim, action_dim))
         except DemoError as error:
             raise TrainError(str(error)) from None
         if held == FOUND:
