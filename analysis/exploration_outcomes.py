@@ -26,6 +26,7 @@ def main() -> None:
     args = parser.parse_args()
     import torch
 
+    from scape.learner.ddpg_bc import explored
     from scape.learner.presets import Stage
 
     task = json.loads(torch.jit.load(args.policy).metadata_json)["env"]
@@ -44,9 +45,7 @@ def main() -> None:
             obs, info = env.reset(seed=30_000 + episode)
             intact = True
             for _ in range(T):
-                action = np.clip(act(obs) + noise * rng.standard_normal(n), -1.0, 1.0)
-                if rng.random() < random:
-                    action[n - drawn:] = rng.uniform(-1.0, 1.0, drawn)
+                action = explored(act(obs), rng, noise, random, 0 if drawn == n else drawn)
                 obs, _, _, _, info = env.step(action)
                 intact &= bool(info["is_safe"])
             reached += bool(info["is_success"])

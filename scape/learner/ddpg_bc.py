@@ -165,6 +165,19 @@ def _adam(params, lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr, foreach=True)
 
 
+def explored(action: np.ndarray, rng: np.random.Generator, noise_eps: float | np.ndarray,
+             random_eps: float, random_last: int = 0) -> np.ndarray:
+    """The exploration of one action: Gaussian noise (one std, or one per entry), clipped to
+    [-1, 1], then with probability ``random_eps`` a uniform random action (all of it, or with
+    ``random_last`` = m its last m entries only)."""
+    action = np.clip(action + noise_eps * rng.standard_normal(action.shape), -1.0, 1.0)
+    if rng.random() < random_eps:
+        drawn = rng.uniform(-1.0, 1.0, action.shape)
+        action = drawn if random_last == 0 else np.concatenate(
+            [action[:-random_last], drawn[-random_last:]])
+    return action
+
+
 class DDPGBC:
     def __init__(self, config: AgentConfig, base_policy: torch.jit.ScriptModule | None = None):
         self.cfg = c = config
@@ -254,13 +267,7 @@ class DDPGBC:
             u = self.policy(o_t, g_t)[0].numpy().astype(np.float64)
         if np.any(np.asarray(noise_eps) > 0.0) or random_eps > 0.0:
             nb = self.cfg.base_action_dim  # the frozen base part is not explored
-            own = u[nb:]
-            own = np.clip(own + noise_eps * rng.standard_normal(own.shape), -1.0, 1.0)
-            if rng.random() < random_eps:
-                drawn = rng.uniform(-1.0, 1.0, own.shape)
-                own = drawn if random_last == 0 else np.concatenate(
-                    [own[:-random_last], drawn[-random_last:]])
-            u[nb:] = own
+            u[nb:] = explored(u[nb:], rng, noise_eps, random_eps, random_last)
         return u
 
     def _act_numpy(self, o: np.ndarray, g: np.ndarray) -> np.ndarray:
